@@ -1,0 +1,31 @@
+//! Checks that `cargo xtask setup` has provisioned MuJoCo, bakes its folder
+//! into the binaries' rpath (no LD_LIBRARY_PATH needed) and points the crate
+//! at Gymnasium's model files, which are embedded at compile time.
+
+use std::path::Path;
+
+const MUJOCO_VERSION: &str = "3.17.0";
+const GYMNASIUM_VERSION: &str = "1.4.0";
+
+fn main() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let deps = root.join(".deps");
+    let lib_dir = deps.join(format!("mujoco-{MUJOCO_VERSION}/lib"));
+    let assets = deps.join(format!("gymnasium-{GYMNASIUM_VERSION}/assets"));
+    let stamp = deps.join("READY");
+    println!("cargo::rerun-if-changed={}", stamp.display());
+    println!("cargo::rerun-if-changed=build.rs");
+
+    let ready = lib_dir.join(format!("libmujoco.so.{MUJOCO_VERSION}")).is_file()
+        && assets.join("hopper.xml").is_file()
+        && stamp.is_file();
+    if !ready {
+        println!(
+            "cargo::error=MuJoCo {MUJOCO_VERSION} is not set up in {}: run `cargo xtask setup` once (the README's commands do it for you)",
+            deps.display()
+        );
+        return;
+    }
+    println!("cargo::rustc-link-arg=-Wl,-rpath,{}", lib_dir.display());
+    println!("cargo::rustc-env=MGAIL_GYMNASIUM_ASSETS={}", assets.display());
+}

@@ -1,0 +1,125 @@
+//! `mgail env ...` and the interim demo.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::{Args, Subcommand};
+
+use mgail::env::{self, bench, replay};
+use mgail::io::write_atomic;
+
+#[derive(Debug, Subcommand)]
+pub enum EnvCommand {
+    /// Lists the environments with their dimensions.
+    List,
+    /// Replays actions from a physics state; writes the observations,
+    /// rewards, flags, reward terms and states as JSON.
+    Replay {
+        /// JSON object with `env_id`, `qpos0`, `qvel0` and `actions`.
+        input: PathBuf,
+        /// Where to write the result (standard output if absent).
+        #[arg(long, short)]
+        output: Option<PathBuf>,
+    },
+    /// Environment steps per second next to the bare `mj_step` rate.
+    Bench {
+        /// One environment (all of them if absent).
+        #[arg(long)]
+        env: Option<String>,
+        /// Environment steps to time per environment.
+        #[arg(long, default_value_t = 20_000)]
+        steps: usize,
+        /// Seed of the random actions.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Environment steps per environment.
+    #[arg(long, default_value_t = 5_000)]
+    steps: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+pub fn run(cmd: EnvCommand) -> Result<()> {
+    match cmd {
+        EnvCommand::List => list(),
+        EnvCommand::Replay { input, output } => replay_file(&input, output.as_deref()),
+        EnvCommand::Bench { env, steps, seed } => {
+            let ids: Vec<String> = match env {
+                Some(id) => vec![id],
+                None => env::ENV_IDS.iter().map(|s| s.to_string()).collect(),
+            };
+            print_bench(&ids, steps, seed)
+        }
+    }
+}
+
+fn list() -> Result<()> {
+    println!("{:<16} {:>7} {:>6} {:>4} {:>4} {:>7} {:>6}", "id", "obs", "action", "nq", "nv", "dt", "limit");
+    for id in env::ENV_IDS {
+        let e = env::make(id)?;
+        let s = e.spec();
+        println!(
+            "{:<16} {:>7} {:>6} {:>4} {:>4} {:>7} {:>6}",
+            s.id, s.obs_dim, s.action_dim(), s.nq, s.nv, s.dt, s.max_episode_steps
+        );
+    }
+    println!("MuJoCo {} (loaded library checked), model files of Gymnasium 1.4.0", env::MUJOCO_VERSION);
+    Ok(())
+}
+
+fn replay_file(input: &std::path::Path, output: Option<&std::path::Path>) -> Result<()> {
+    let text = std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
+    let request = replay::parse_input(&text).with_context(|| format!("{}", input.display()))?;
+    let result = replay::replay(&request).with_context(|| format!("{}", input.display()))?;
+    let json = serde_json::to_vec(&result)?;
+    match output {
+        Some(path) => write_atomic(path, &json).with_context(|| format!("writing {}", path.display()))?,
+        None => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(&json)?;
+            out.write_all(b"\n")?;
+        }
+    }
+    Ok(())
+}
+
+fn print_bench(ids: &[String], steps: usize, seed: u64) -> Result<()> {
+    println!(
+        "{:<16} {:>6} {:>14} {:>14} {:>18} {:>10}",
+        "env", "skip", "env steps/s", "mj_step/s", "skip×env / mj_step", "overhead"
+    );
+    for id in ids {
+        let r = bench::bench(id, steps, seed)?;
+        match (r.mj_steps_per_sec, r.efficiency()) {
+            (Some(raw), Some(eff)) => println!(
+                "{:<16} {:>6} {:>14.0} {:>14.0} {:>18.3} {:>9.1}%",
+                r.env_id, r.frame_skip, r.env_steps_per_sec, raw, eff, (1.0 / eff - 1.0) * 100.0
+            ),
+            _ => println!("{:<16} {:>6} {:>14.0} {:>14} {:>18} {:>10}", r.env_id, r.frame_skip, r.env_steps_per_sec, "-", "-", "-"),
+        }
+    }
+    Ok(())
+}
+
+pub fn demo(args: DemoArgs) -> Result<()> {
+    println!("Random-policy rollouts, {} steps per environment (seed {})", args.steps, args.seed);
+    println!(
+        "{:<16} {:>8} {:>14} {:>10} {:>11} {:>12}",
+        "env", "episodes", "return", "length", "terminated", "steps/s"
+    );
+    for id in env::ENV_IDS {
+        let s = bench::random_rollout(id, args.steps, args.seed)?;
+        println!(
+            "{:<16} {:>8} {:>7.1} ± {:<5.1} {:>10.1} {:>10.0}% {:>12.0}",
+            s.env_id, s.episodes, s.mean_return, s.std_return, s.mean_length, s.terminated_fraction * 100.0, s.steps_per_sec
+        );
+    }
+    Ok(())
+}

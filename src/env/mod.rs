@@ -1,0 +1,272 @@
+//! Environments: the [`Env`] trait the learners use, and the registry that
+//! makes one from its Gymnasium id.
+//!
+//! The MuJoCo tasks ([`locomotion`]) reproduce Gymnasium 1.4.0's
+//! HalfCheetah-v5, Hopper-v5, Walker2d-v5 and Ant-v5 with default arguments,
+//! on the same MuJoCo binary (3.17.0) and model files, so that a replay of
+//! the same actions from the same state gives the same numbers bit for bit.
+//! [`pendulum`] is Gymnasium's classic-control Pendulum-v1, in pure Rust: the
+//! fast environment of the learner tests.
+//!
+//! Conventions shared with Gymnasium (without wrappers other than the time
+//! limit): actions are `f64`; out-of-range actions are passed on (MuJoCo
+//! clamps `ctrl` to `ctrlrange`, while the control cost sees the raw
+//! action); stepping after termination is allowed; `truncated` is set once
+//! the episode has lasted [`EnvSpec::max_episode_steps`] steps.
+
+pub mod bench;
+mod locomotion;
+mod mujoco;
+mod numpy;
+pub mod pendulum;
+pub mod replay;
+
+use serde::{Deserialize, Serialize};
+
+use crate::rng::SeededRng;
+
+pub use locomotion::{Ant, AntTask, HalfCheetah, HalfCheetahTask, Hopper, HopperTask, MujocoEnv, Task, Walker2d, Walker2dTask};
+pub use mujoco::{MUJOCO_VERSION, Sim, check_mujoco_version};
+
+/// What a learner needs to know about an environment.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EnvSpec {
+    /// Gymnasium id, e.g. `"Hopper-v5"`.
+    pub id: &'static str,
+    /// Length of an observation.
+    pub obs_dim: usize,
+    /// Lower bound of each action component (the actuator `ctrlrange`).
+    pub action_low: Vec<f64>,
+    /// Upper bound of each action component.
+    pub action_high: Vec<f64>,
+    /// Seconds of simulated time per [`Env::step`].
+    pub dt: f64,
+    /// Time limit: `truncated` is set from this many steps after a reset on.
+    pub max_episode_steps: usize,
+    /// Length of the position part of the physics state (MuJoCo's `nq`).
+    pub nq: usize,
+    /// Length of the velocity part of the physics state (MuJoCo's `nv`).
+    pub nv: usize,
+}
+
+impl EnvSpec {
+    /// Number of action components.
+    pub fn action_dim(&self) -> usize {
+        self.action_low.len()
+    }
+}
+
+/// Named per-step quantities, as in Gymnasium's `info` dict: the reward
+/// terms (`reward = Σ reward_*`) and the positions and velocities the tasks
+/// report. A field is `None` where the task does not define it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct StepInfo {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_forward: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_ctrl: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_contact: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_survive: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_position: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y_position: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_velocity: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y_velocity: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z_distance_from_origin: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distance_from_origin: Option<f64>,
+}
+
+/// The outcome of one [`Env::step`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// Observation after the step.
+    pub obs: Vec<f64>,
+    /// The environment's reward.
+    pub reward: f64,
+    /// The reward's named terms and other per-step quantities.
+    pub info: StepInfo,
+    /// The task ended (the robot fell): do not bootstrap past this step.
+    pub terminated: bool,
+    /// The time limit was reached: the episode was cut, not ended.
+    pub truncated: bool,
+}
+
+/// Everything that determines an environment's future given the same
+/// actions: enough to checkpoint a run mid-episode and resume it exactly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvState {
+    /// The environment this state belongs to.
+    pub env_id: String,
+    /// Steps since the last reset (drives truncation).
+    pub elapsed_steps: u64,
+    /// The simulator's state: for MuJoCo, `mjSTATE_INTEGRATION` (time,
+    /// qpos, qvel, activations, warm-start, controls, applied forces, ...);
+    /// for Pendulum, `[θ, θ̇]`.
+    pub physics: Vec<f64>,
+    /// Derived quantities an observation or the next reward reads before the
+    /// simulator recomputes them (for MuJoCo: `xpos` and `cfrc_ext`).
+    pub derived: Vec<f64>,
+}
+
+/// A reinforcement-learning environment.
+///
+/// Randomness comes only from the generator passed to [`Env::reset`].
+pub trait Env: Send {
+    /// Dimensions, bounds, `dt` and time limit.
+    fn spec(&self) -> &EnvSpec;
+
+    /// Starts a new episode from the task's reset distribution, drawing from
+    /// `rng`, and returns the first observation.
+    fn reset(&mut self, rng: &mut SeededRng) -> Vec<f64>;
+
+    /// Applies `action` for one step (`frame_skip` physics steps).
+    ///
+    /// # Errors
+    /// [`EnvError::ActionLength`] or [`EnvError::NonFiniteAction`]; the state
+    /// is unchanged then.
+    fn step(&mut self, action: &[f64]) -> Result<Step, EnvError>;
+
+    /// The observation of the current state.
+    fn observation(&self) -> Vec<f64>;
+
+    /// The physics state as positions and velocities (`qpos`, `qvel`).
+    fn qpos_qvel(&self) -> (Vec<f64>, Vec<f64>);
+
+    /// Sets positions and velocities (Gymnasium's `set_state`: the rest of
+    /// the simulator state is left as it is, derived quantities recomputed).
+    ///
+    /// # Errors
+    /// [`EnvError::StateLength`] or [`EnvError::NonFiniteState`].
+    fn set_qpos_qvel(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<(), EnvError>;
+
+    /// The full state, for exact checkpoints.
+    fn save_state(&self) -> EnvState;
+
+    /// Restores a state saved by [`Env::save_state`] of the same env id.
+    ///
+    /// # Errors
+    /// [`EnvError::StateMismatch`] if the state is of another environment or
+    /// has the wrong size.
+    fn restore_state(&mut self, state: &EnvState) -> Result<(), EnvError>;
+}
+
+/// Errors of the environment layer.
+#[derive(Debug, thiserror::Error)]
+#[allow(missing_docs)]
+pub enum EnvError {
+    #[error("unknown environment id `{id}`; known ids: {}", known.join(", "))]
+    UnknownEnv { id: String, known: Vec<&'static str> },
+    #[error("{env}: action has {got} components, expected {expected}")]
+    ActionLength { env: &'static str, expected: usize, got: usize },
+    #[error("{env}: action component {index} is not finite ({value})")]
+    NonFiniteAction { env: &'static str, index: usize, value: f64 },
+    #[error("{env}: {field} has {got} components, expected {expected}")]
+    StateLength { env: &'static str, field: &'static str, expected: usize, got: usize },
+    #[error("{env}: {field}[{index}] is not finite ({value})")]
+    NonFiniteState { env: &'static str, field: &'static str, index: usize, value: f64 },
+    #[error("{env}: cannot restore state: {reason}")]
+    StateMismatch { env: &'static str, reason: String },
+    #[error("MuJoCo: {0}")]
+    Mujoco(String),
+}
+
+/// The ids [`make`] knows, in a stable order.
+pub const ENV_IDS: &[&str] = &["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5"];
+
+/// Makes the environment with Gymnasium id `id`, with Gymnasium's default
+/// arguments.
+///
+/// # Errors
+/// [`EnvError::UnknownEnv`] (listing the known ids), or
+/// [`EnvError::Mujoco`] if the MuJoCo library is not the pinned version.
+pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
+    Ok(match id {
+        "Pendulum-v1" => Box::new(pendulum::Pendulum::new()),
+        "HalfCheetah-v5" => Box::new(HalfCheetah::new()?),
+        "Hopper-v5" => Box::new(Hopper::new()?),
+        "Walker2d-v5" => Box::new(Walker2d::new()?),
+        "Ant-v5" => Box::new(Ant::new()?),
+        _ => return Err(EnvError::UnknownEnv { id: id.to_owned(), known: ENV_IDS.to_vec() }),
+    })
+}
+
+/// Checks an action against the spec: length and finiteness.
+pub(crate) fn check_action(spec: &EnvSpec, action: &[f64]) -> Result<(), EnvError> {
+    if action.len() != spec.action_dim() {
+        return Err(EnvError::ActionLength { env: spec.id, expected: spec.action_dim(), got: action.len() });
+    }
+    if let Some((index, &value)) = action.iter().enumerate().find(|(_, a)| !a.is_finite()) {
+        return Err(EnvError::NonFiniteAction { env: spec.id, index, value });
+    }
+    Ok(())
+}
+
+/// Checks a qpos/qvel pair against the spec: lengths and finiteness.
+pub(crate) fn check_qpos_qvel(spec: &EnvSpec, qpos: &[f64], qvel: &[f64]) -> Result<(), EnvError> {
+    for (field, values, expected) in [("qpos", qpos, spec.nq), ("qvel", qvel, spec.nv)] {
+        if values.len() != expected {
+            return Err(EnvError::StateLength { env: spec.id, field, expected, got: values.len() });
+        }
+        if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(EnvError::NonFiniteState { env: spec.id, field, index, value });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_id_lists_the_known_ones() {
+        let Err(err) = make("Hopper-v3") else { panic!("Hopper-v3 must be unknown") };
+        let text = err.to_string();
+        assert!(text.contains("Hopper-v3"), "{text}");
+        for id in ENV_IDS {
+            assert!(text.contains(id), "{text} does not list {id}");
+        }
+    }
+
+    #[test]
+    fn every_registered_env_can_be_made_and_stepped() {
+        for id in ENV_IDS {
+            let mut env = make(id).unwrap();
+            assert_eq!(env.spec().id, *id);
+            let obs = env.reset(&mut crate::rng::from_seed(1));
+            assert_eq!(obs.len(), env.spec().obs_dim, "{id}");
+            let step = env.step(&vec![0.0; env.spec().action_dim()]).unwrap();
+            assert_eq!(step.obs.len(), env.spec().obs_dim, "{id}");
+            assert!(step.reward.is_finite(), "{id}");
+        }
+    }
+
+    #[test]
+    fn bad_actions_are_rejected_without_stepping() {
+        for id in ENV_IDS {
+            let mut env = make(id).unwrap();
+            env.reset(&mut crate::rng::from_seed(2));
+            let before = env.save_state();
+            let n = env.spec().action_dim();
+            let err = env.step(&vec![0.0; n + 1]).unwrap_err();
+            assert!(matches!(err, EnvError::ActionLength { expected, got, .. } if expected == n && got == n + 1), "{id}: {err}");
+            let mut bad = vec![0.0; n];
+            bad[n - 1] = f64::NAN;
+            let err = env.step(&bad).unwrap_err();
+            assert!(matches!(err, EnvError::NonFiniteAction { index, .. } if index == n - 1), "{id}: {err}");
+            bad[n - 1] = f64::INFINITY;
+            assert!(env.step(&bad).is_err(), "{id}");
+            assert_eq!(env.save_state(), before, "{id}: a rejected action changed the state");
+        }
+    }
+}

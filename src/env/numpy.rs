@@ -1,0 +1,85 @@
+//! numpy's floating-point reduction order, so that reward terms computed
+//! from the same doubles round exactly as Gymnasium's do.
+
+/// `np.sum` of a contiguous float64 array: numpy's pairwise summation
+/// (8 accumulators up to 128 elements, recursive halving beyond), added to
+/// the reduction's initial value 0.0. Checked against numpy 2.4 on random
+/// arrays of lengths 1–1000 (tools/README.md).
+pub(crate) fn pairwise_sum(a: &[f64]) -> f64 {
+    0.0 + pairwise(a)
+}
+
+fn pairwise(a: &[f64]) -> f64 {
+    let n = a.len();
+    if n < 8 {
+        let mut res = 0.0;
+        for &x in a {
+            res += x;
+        }
+        res
+    } else if n <= 128 {
+        let mut r = [a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]];
+        let whole = n - n % 8;
+        let mut i = 8;
+        while i < whole {
+            for (j, rj) in r.iter_mut().enumerate() {
+                *rj += a[i + j];
+            }
+            i += 8;
+        }
+        let mut res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        for &x in &a[whole..] {
+            res += x;
+        }
+        res
+    } else {
+        let mut n2 = n / 2;
+        n2 -= n2 % 8;
+        pairwise(&a[..n2]) + pairwise(&a[n2..])
+    }
+}
+
+/// `np.sum(np.square(a))`.
+pub(crate) fn sum_of_squares(a: &[f64]) -> f64 {
+    // Squares of up to 128 numbers fit on the stack; longer inputs are not
+    // used by any task.
+    let mut buf = [0.0; 128];
+    assert!(a.len() <= buf.len(), "sum_of_squares: {} > 128 values", a.len());
+    for (b, &x) in buf.iter_mut().zip(a) {
+        *b = x * x;
+    }
+    pairwise_sum(&buf[..a.len()])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn short_arrays_add_left_to_right() {
+        let a = [1e16, 1.0, -1e16];
+        assert_eq!(pairwise_sum(&a), (1e16 + 1.0) - 1e16);
+    }
+
+    #[test]
+    fn eight_accumulators_change_the_rounding() {
+        // Left to right, the 1.0s are lost against 1e16; with numpy's eight
+        // accumulators, seven of them meet each other first.
+        let mut a = vec![1e16];
+        a.extend([1.0; 15]);
+        let left_to_right = a.iter().fold(0.0, |s, x| s + x);
+        let r: Vec<f64> = (0..8).map(|j| a[j] + a[j + 8]).collect();
+        let numpy_order = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        assert_eq!(pairwise_sum(&a), numpy_order);
+        assert_ne!(numpy_order, left_to_right);
+    }
+
+    #[test]
+    fn long_arrays_are_halved_on_multiples_of_eight() {
+        let a: Vec<f64> = (0..300).map(|i| 1.0 / (i as f64 + 1.0)).collect();
+        // 300 → 144 + 156; 144 → 72 + 72; 156 → 72 + 84.
+        let expect = (pairwise(&a[..72]) + pairwise(&a[72..144])) + (pairwise(&a[144..216]) + pairwise(&a[216..]));
+        assert_eq!(pairwise_sum(&a), expect);
+        assert!((pairwise_sum(&a) - a.iter().sum::<f64>()).abs() < 1e-12);
+    }
+}

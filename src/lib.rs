@@ -1,0 +1,30 @@
+//! # mgail
+//!
+//! Imitation learning from a few expert demonstrations and many cheap
+//! non-expert ones: GAIL and its non-expert-aware variants (U-, V-, M- and
+//! MM-GAIL) on the Gymnasium-v5 MuJoCo locomotion tasks.
+//!
+//! The modules follow the pipeline, and dependencies point one way:
+//! - [`env`]: environments (MuJoCo tasks identical to Gymnasium 1.4.0's v5
+//!   versions, and Pendulum-v1), with seeded resets and exact state get/set.
+//! - [`io`]: atomic file writes.
+//! - [`rng`]: the seeded generators every random draw comes from.
+//!
+//! ```no_run
+//! use mgail::{env, rng};
+//! let mut hopper = env::make("Hopper-v5")?;
+//! let mut rng = rng::from_seed(0);
+//! let obs = hopper.reset(&mut rng);
+//! let step = hopper.step(&vec![0.0; hopper.spec().action_dim()])?;
+//! assert_eq!(obs.len(), step.obs.len());
+//! # Ok::<(), env::EnvError>(())
+//! ```
+
+#![deny(missing_docs)]
+
+pub mod env;
+pub mod io;
+pub mod rng;
+
+/// mgail's version, recorded in every file it writes.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,172 @@
+//! Replays of Gymnasium 1.4.0 + MuJoCo 3.17.0 reference trajectories
+//! (tests/fixtures/replay, written by tools/gym_reference.py) must agree to
+//! 1e-9; with the same MuJoCo binary and inputs they are in fact identical.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use mgail::env::replay::{ReplayOutput, parse_input, replay};
+use serde::Deserialize;
+
+#[derive(Deserialize)]
+struct Fixture {
+    expected: Expected,
+}
+
+#[derive(Deserialize)]
+struct Expected {
+    obs0: Vec<f64>,
+    steps: Vec<ExpectedStep>,
+}
+
+#[derive(Deserialize)]
+struct ExpectedStep {
+    obs: Vec<f64>,
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+    info: std::collections::BTreeMap<String, f64>,
+    qpos: Vec<f64>,
+    qvel: Vec<f64>,
+}
+
+const TOLERANCE: f64 = 1e-9;
+
+fn fixtures() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/replay");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    files.sort();
+    files
+}
+
+/// Largest |a − b| over two equally long slices.
+fn max_diff(what: &str, a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len(), "{what}: lengths differ");
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+fn compare(name: &str, got: &ReplayOutput, expected: &Expected) -> f64 {
+    let mut worst = max_diff(&format!("{name} obs0"), &got.obs0, &expected.obs0);
+    assert_eq!(got.steps.len(), expected.steps.len(), "{name}: step count");
+    for (t, (g, e)) in got.steps.iter().zip(&expected.steps).enumerate() {
+        let at = format!("{name} step {t}");
+        worst = worst
+            .max(max_diff(&format!("{at} obs"), &g.obs, &e.obs))
+            .max(max_diff(&format!("{at} qpos"), &g.qpos, &e.qpos))
+            .max(max_diff(&format!("{at} qvel"), &g.qvel, &e.qvel))
+            .max((g.reward - e.reward).abs());
+        assert_eq!(g.terminated, e.terminated, "{at}: terminated");
+        assert_eq!(g.truncated, e.truncated, "{at}: truncated");
+        let info = serde_json::to_value(&g.info).unwrap();
+        let info = info.as_object().unwrap();
+        let keys: Vec<&String> = info.keys().collect();
+        assert_eq!(keys, e.info.keys().collect::<Vec<_>>(), "{at}: info keys");
+        for (k, v) in &e.info {
+            let got = info[k].as_f64().unwrap();
+            assert!((got - v).abs() <= TOLERANCE * v.abs().max(1.0), "{at}: info.{k} {got} vs {v}");
+        }
+    }
+    worst
+}
+
+#[test]
+fn replays_match_gymnasium() {
+    let files = fixtures();
+    let mut envs_seen = std::collections::BTreeSet::new();
+    for path in &files {
+        let text = std::fs::read_to_string(path).unwrap();
+        let input = parse_input(&text).unwrap();
+        let fixture: Fixture = serde_json::from_str(&text).unwrap();
+        let got = replay(&input).unwrap();
+        let name = path.file_name().unwrap().to_string_lossy();
+        let worst = compare(&name, &got, &fixture.expected);
+        assert!(worst <= TOLERANCE, "{name}: max difference {worst:e}");
+        envs_seen.insert(input.env_id.clone());
+    }
+    let all: std::collections::BTreeSet<String> = mgail::env::ENV_IDS.iter().map(|s| s.to_string()).collect();
+    assert_eq!(envs_seen, all, "every environment has reference trajectories");
+}
+
+/// The fixtures exercise what is easy to get wrong: out-of-bounds actions,
+/// steps after termination, truncation.
+#[test]
+fn fixtures_cover_the_hard_cases() {
+    for path in fixtures() {
+        let text = std::fs::read_to_string(&path).unwrap();
+        let input = parse_input(&text).unwrap();
+        let fixture: Fixture = serde_json::from_str(&text).unwrap();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let env = mgail::env::make(&input.env_id).unwrap();
+        let spec = env.spec();
+        let out_of_bounds = input.actions.iter().flatten().enumerate().filter(|(i, a)| {
+            let j = i % spec.action_dim();
+            **a < spec.action_low[j] || **a > spec.action_high[j]
+        });
+        assert!(out_of_bounds.count() > 10, "{name}: too few out-of-bounds actions");
+        let steps = &fixture.expected.steps;
+        match input.env_id.as_str() {
+            "Pendulum-v1" => assert!(steps.iter().any(|s| s.truncated), "{name}: no truncation"),
+            "HalfCheetah-v5" => assert!(steps.iter().all(|s| !s.terminated)),
+            _ => {
+                let first = steps.iter().position(|s| s.terminated).expect("terminates");
+                assert!(steps.len() > first + 20, "{name}: too few steps after termination");
+            }
+        }
+    }
+}
+
+fn mgail() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mgail"))
+}
+
+#[test]
+fn cli_replay_writes_the_same_numbers() {
+    let path = fixtures().into_iter().find(|p| p.to_string_lossy().contains("Hopper")).unwrap();
+    let out = std::env::temp_dir().join(format!("mgail-replay-{}.json", std::process::id()));
+    let status = mgail().args(["env", "replay"]).arg(&path).arg("--output").arg(&out).status().unwrap();
+    assert!(status.success());
+    let got: ReplayOutput = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let fixture: Fixture = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert!(compare("cli", &got, &fixture.expected) <= TOLERANCE);
+    std::fs::remove_file(out).unwrap();
+}
+
+#[test]
+fn cli_reports_bad_input_by_file_and_field() {
+    let dir = std::env::temp_dir().join(format!("mgail-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cases = [
+        ("missing.json", r#"{"env_id": "Hopper-v5", "qpos0": [], "qvel0": []}"#, "actions"),
+        ("type.json", r#"{"env_id": "Hopper-v5", "qpos0": [0,0,0,0,0,0], "qvel0": [0,0,0,0,0,0], "actions": [[0,0,"a"]]}"#, "actions[0][2]"),
+        ("syntax.json", r#"{"env_id": "Hopper-v5", "#, "line 1"),
+        ("unknown.json", r#"{"env_id": "Hopper-v9", "qpos0": [], "qvel0": [], "actions": []}"#, "Walker2d-v5"),
+        ("length.json", r#"{"env_id": "Hopper-v5", "qpos0": [0,0,0,0,0,0], "qvel0": [0,0,0,0,0,0], "actions": [[0,0,0],[0,0]]}"#, "actions[1]"),
+        ("state.json", r#"{"env_id": "Hopper-v5", "qpos0": [0,0,0], "qvel0": [0,0,0,0,0,0], "actions": []}"#, "qpos0"),
+    ];
+    for (file, json, needle) in cases {
+        let path = dir.join(file);
+        std::fs::write(&path, json).unwrap();
+        let out = mgail().args(["env", "replay"]).arg(&path).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{file}: accepted");
+        assert!(stderr.contains(file) && stderr.contains(needle), "{file}: `{stderr}` lacks `{needle}`");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn cli_list_and_bench_run() {
+    let out = mgail().args(["env", "list"]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for id in mgail::env::ENV_IDS {
+        assert!(text.contains(id), "list lacks {id}");
+    }
+    let out = mgail().args(["env", "bench", "--env", "Hopper-v5", "--steps", "300"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("Hopper-v5"));
+}

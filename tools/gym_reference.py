@@ -1,0 +1,174 @@
+#!/usr/bin/env python3
+"""Reference trajectories from Gymnasium 1.4.0 + MuJoCo 3.17.0, and a check
+of `mgail env replay` against fresh ones.
+
+A development tool, not part of mgail. It runs in its own virtual
+environment (.deps/reference-venv, made on first use from
+tools/deps/reference-requirements.txt), so the versions are pinned.
+
+    python3 tools/gym_reference.py generate --out tests/fixtures/replay
+    python3 tools/gym_reference.py check --mgail target/release/mgail --seed 1000
+
+Each trajectory file is a replay request that `mgail env replay` reads as it
+is (env_id, qpos0, qvel0, actions) plus what Gymnasium produced
+(`expected`: obs0 and, per step, obs, reward, terminated, truncated, info,
+qpos, qvel). The state is set explicitly after a seeded reset; the actions
+include out-of-bounds ones, and stepping goes on after termination.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+VENV = ROOT / ".deps" / "reference-venv"
+REQUIREMENTS = ROOT / "tools" / "deps" / "reference-requirements.txt"
+ENVS = ["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5"]
+
+
+def ensure_venv():
+    """Re-runs this script inside the pinned virtual environment."""
+    if Path(sys.prefix).resolve() == VENV.resolve():
+        return
+    python = VENV / "bin" / "python"
+    if not python.exists():
+        print(f"creating {VENV}", file=sys.stderr)
+        venv.EnvBuilder(with_pip=True).create(VENV)
+        subprocess.run([str(python), "-m", "pip", "install", "-q", "-r", str(REQUIREMENTS)], check=True)
+    os.execv(str(python), [str(python), __file__, *sys.argv[1:]])
+
+
+def trajectory(env_id, seed, steps, style):
+    """One reference trajectory as a dict (see the module doc)."""
+    import gymnasium as gym
+    import mujoco
+    import numpy as np
+
+    assert mujoco.__version__ == "3.17.0", mujoco.__version__
+    assert gym.__version__ == "1.4.0", gym.__version__
+    rng = np.random.default_rng(seed)
+    env = gym.make(env_id)
+    env.reset(seed=seed)
+    raw = env.unwrapped
+    if env_id == "Pendulum-v1":
+        qpos0 = np.array([rng.uniform(-np.pi, np.pi)])
+        qvel0 = np.array([rng.uniform(-1.0, 1.0)])
+        raw.state = np.array([qpos0[0], qvel0[0]])
+    else:
+        # A perturbed reset state, so that the reset distribution is not
+        # the only thing tested.
+        qpos0 = raw.data.qpos.copy() + rng.normal(0.0, 0.02, raw.model.nq)
+        qvel0 = raw.data.qvel.copy() + rng.normal(0.0, 0.2, raw.model.nv)
+        raw.set_state(qpos0, qvel0)
+    obs0 = raw._get_obs()
+
+    low = env.action_space.low.astype(np.float64)
+    high = env.action_space.high.astype(np.float64)
+    mid, half = (low + high) / 2, (high - low) / 2
+    actions = []
+    for t in range(steps):
+        if style == "uniform":
+            # 1.5x the box: about a third of the components out of bounds.
+            a = mid + half * rng.uniform(-1.5, 1.5, low.shape)
+        else:
+            # Bang-bang with occasional large and zero components.
+            a = mid + half * rng.choice([-1.0, 1.0, 0.0, 3.0, -3.0], low.shape, p=[0.35, 0.35, 0.1, 0.1, 0.1])
+        actions.append(a)
+
+    steps_out = []
+    for a in actions:
+        obs, reward, terminated, truncated, info = env.step(np.asarray(a, dtype=np.float64))
+        if env_id == "Pendulum-v1":
+            qpos, qvel = [float(raw.state[0])], [float(raw.state[1])]
+        else:
+            qpos, qvel = raw.data.qpos.tolist(), raw.data.qvel.tolist()
+        steps_out.append({
+            "obs": [float(x) for x in obs],
+            "reward": float(reward),
+            "terminated": bool(terminated),
+            "truncated": bool(truncated),
+            "info": {k: float(v) for k, v in info.items()},
+            "qpos": qpos,
+            "qvel": qvel,
+        })
+    env.close()
+    return {
+        "env_id": env_id,
+        "generator": f"tools/gym_reference.py seed={seed} style={style} gymnasium={gym.__version__} mujoco={mujoco.__version__}",
+        "qpos0": [float(x) for x in qpos0],
+        "qvel0": [float(x) for x in qvel0],
+        "actions": [[float(x) for x in a] for a in actions],
+        "expected": {"obs0": [float(x) for x in obs0], "steps": steps_out},
+    }
+
+
+def generate(out_dir, seed):
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = []
+    for k, env_id in enumerate(ENVS):
+        # Pendulum's time limit is 200 steps: go past it to test truncation.
+        steps = 230 if env_id == "Pendulum-v1" else 200
+        for j, style in enumerate(["uniform", "bang"]):
+            traj = trajectory(env_id, seed + 10 * k + j, steps, style)
+            path = out_dir / f"{env_id}-{style}.json"
+            tmp = path.with_suffix(".tmp")
+            tmp.write_text(json.dumps(traj, separators=(",", ":")))
+            tmp.replace(path)
+            files.append(path)
+            print(f"wrote {path} ({steps} steps, terminated at "
+                  f"{next((i for i, s in enumerate(traj['expected']['steps']) if s['terminated']), None)})")
+    return files
+
+
+def max_diff(a, b):
+    return max((abs(x - y) for x, y in zip(a, b)), default=0.0)
+
+
+def check(mgail, seed):
+    worst = 0.0
+    with tempfile.TemporaryDirectory() as tmp:
+        for path in generate(Path(tmp), seed):
+            ref = json.loads(path.read_text())
+            out_path = Path(tmp) / "out.json"
+            subprocess.run([mgail, "env", "replay", str(path), "--output", str(out_path)], check=True)
+            got = json.loads(out_path.read_text())
+            exp = ref["expected"]
+            d_obs = max_diff(got["obs0"], exp["obs0"])
+            d_rew = 0.0
+            flags = True
+            for g, e in zip(got["steps"], exp["steps"], strict=True):
+                d_obs = max(d_obs, max_diff(g["obs"], e["obs"]))
+                d_rew = max(d_rew, abs(g["reward"] - e["reward"]))
+                flags &= g["terminated"] == e["terminated"] and g["truncated"] == e["truncated"]
+            worst = max(worst, d_obs, d_rew)
+            print(f"{path.name:<28} max|Δobs| {d_obs:.3e}  max|Δreward| {d_rew:.3e}  flags {'equal' if flags else 'DIFFER'}")
+            if not flags:
+                worst = float("inf")
+    print(f"worst difference: {worst:.3e}")
+    return 0 if worst <= 1e-6 else 1
+
+
+def main():
+    ensure_venv()
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    g = sub.add_parser("generate", help="write reference trajectories")
+    g.add_argument("--out", type=Path, default=ROOT / "tests" / "fixtures" / "replay")
+    g.add_argument("--seed", type=int, default=0)
+    c = sub.add_parser("check", help="compare `mgail env replay` with fresh trajectories")
+    c.add_argument("--mgail", default=str(ROOT / "target" / "release" / "mgail"))
+    c.add_argument("--seed", type=int, default=1000)
+    args = parser.parse_args()
+    if args.command == "generate":
+        generate(args.out, args.seed)
+        return 0
+    return check(args.mgail, args.seed)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
