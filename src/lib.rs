@@ -7,6 +7,7 @@
 //! The modules follow the pipeline, and dependencies point one way:
 //! - [`env`]: environments (MuJoCo tasks identical to Gymnasium 1.4.0's v5
 //!   versions, and Pendulum-v1), with seeded resets and exact state get/set.
+//! - [`nn`]: small MLPs (forward, backward, R-op) and Adam.
 //! - [`io`]: atomic file writes.
 //! - [`rng`]: the seeded generators every random draw comes from.
 //!
@@ -24,6 +25,7 @@
 
 pub mod env;
 pub mod io;
+pub mod nn;
 pub mod rng;
 
 /// mgail's version, recorded in every file it writes.

@@ -1,0 +1,22 @@
+//! Small dense networks: an MLP with its reverse and forward modes, and
+//! Adam. Nothing here knows about reinforcement learning.
+//!
+//! Why an explicit implementation over a GEMM crate rather than a general
+//! framework: the networks are tiny (2×100 tanh, inputs 3–105), so
+//! per-operation overhead dominates and frameworks pay it on every op;
+//! TRPO needs an exact Fisher-vector product, which wants forward mode
+//! (the R-op) that e.g. candle does not have; and a build of seconds rather
+//! than minutes. The measurements behind the choice are in
+//! `mgail bench nn` and docs/performance.md.
+//!
+//! Networks run in `f32` ([`Scalar`] also covers `f64`, which the gradient
+//! checks use): GEMM throughput doubles and the policy's noise dwarfs the
+//! rounding; sums over a batch (losses, KL, surrogate) accumulate in `f64`.
+
+pub mod adam;
+pub mod mlp;
+mod scalar;
+
+pub use adam::{Adam, AdamConfig};
+pub use mlp::{MlpShape, Scratch, Tape, backward, forward, jvp};
+pub use scalar::Scalar;
