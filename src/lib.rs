@@ -7,6 +7,7 @@
 //! The modules follow the pipeline, and dependencies point one way:
 //! - [`env`]: environments (MuJoCo tasks identical to Gymnasium 1.4.0's v5
 //!   versions, and Pendulum-v1), with seeded resets and exact state get/set.
+//! - [`rl`]: Gaussian policy, value function, GAE, TRPO, rollouts.
 //! - [`nn`]: small MLPs (forward, backward, R-op) and Adam.
 //! - [`io`]: atomic file writes.
 //! - [`rng`]: the seeded generators every random draw comes from.
@@ -26,6 +27,7 @@
 pub mod env;
 pub mod io;
 pub mod nn;
+pub mod rl;
 pub mod rng;
 
 /// mgail's version, recorded in every file it writes.

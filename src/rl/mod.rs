@@ -1,0 +1,18 @@
+//! Reinforcement learning: the Gaussian policy, the value function, GAE,
+//! TRPO, parallel rollouts, and the expert trainer built from them.
+//!
+//! A learner takes its rewards from a [`Batch`], so it does not care
+//! whether they came from the environment or from a discriminator.
+
+pub mod cg;
+pub mod gae;
+pub mod gaussian;
+pub mod parallel;
+pub mod rollout;
+pub mod trpo;
+pub mod value;
+
+pub use gaussian::GaussianPolicy;
+pub use rollout::{Batch, Worker, collect};
+pub use trpo::{TrpoConfig, TrpoStats};
+pub use value::ValueFunction;

@@ -1,0 +1,63 @@
+//! Deterministic data parallelism over a fixed number of threads.
+//!
+//! Work is split into contiguous parts by a rule that depends only on the
+//! sizes, each part runs on its own scoped thread (the first on the
+//! calling thread), and results come back in part order, so sums over
+//! parts are the same whatever the scheduling.
+
+use std::ops::Range;
+
+/// Splits `0..n` into `parts` contiguous ranges; the first `n % parts`
+/// ranges are one longer. `parts` is at least 1.
+pub fn split(n: usize, parts: usize) -> Vec<Range<usize>> {
+    let parts = parts.max(1);
+    let (base, extra) = (n / parts, n % parts);
+    let mut start = 0;
+    (0..parts)
+        .map(|i| {
+            let len = base + usize::from(i < extra);
+            let r = start..start + len;
+            start += len;
+            r
+        })
+        .collect()
+}
+
+/// Runs `f` on every element of `states`, one thread each, and returns
+/// the results in order.
+pub fn par_map<S: Send, R: Send>(states: &mut [S], f: impl Fn(&mut S) -> R + Sync) -> Vec<R> {
+    if states.len() <= 1 {
+        return states.iter_mut().map(&f).collect();
+    }
+    std::thread::scope(|scope| {
+        let f = &f;
+        let (first, rest) = states.split_first_mut().expect("non-empty");
+        let handles: Vec<_> = rest.iter_mut().map(|s| scope.spawn(move || f(s))).collect();
+        let mut out = vec![f(first)];
+        out.extend(handles.into_iter().map(|h| h.join().expect("worker thread panicked")));
+        out
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_covers_everything_in_order() {
+        assert_eq!(split(10, 3), vec![0..4, 4..7, 7..10]);
+        assert_eq!(split(2, 4), vec![0..1, 1..2, 2..2, 2..2]);
+        assert_eq!(split(5, 0), vec![0..5]);
+    }
+
+    #[test]
+    fn par_map_keeps_order() {
+        let mut xs: Vec<u64> = (0..5).collect();
+        let out = par_map(&mut xs, |x| {
+            *x *= 10;
+            *x + 1
+        });
+        assert_eq!(out, vec![1, 11, 21, 31, 41]);
+        assert_eq!(xs, vec![0, 10, 20, 30, 40]);
+    }
+}

@@ -1,0 +1,274 @@
+//! Rollouts: workers that each own an environment and a generator, step in
+//! parallel, and hand back one [`Batch`].
+//!
+//! Episodes continue across batches: a worker's environment is reset only
+//! when an episode ends, never at a batch boundary. Where a batch cuts an
+//! episode, the state reached is kept so that its value bootstraps the
+//! advantage. The batch is the concatenation of the workers' segments in
+//! worker order, and each worker draws only from its own generator, so the
+//! numbers depend on the worker count (part of the run's config) but not on
+//! thread scheduling.
+
+use serde::{Deserialize, Serialize};
+
+use super::gaussian::GaussianPolicy;
+use super::parallel::{par_map, split};
+use crate::env::{self, Env, EnvError, EnvState};
+use crate::nn::Tape;
+use crate::rng::{self, SeededRng};
+
+/// One rollout worker.
+pub struct Worker {
+    env: Box<dyn Env>,
+    rng: SeededRng,
+    obs: Vec<f64>,
+    episode_return: f64,
+    episode_length: usize,
+}
+
+/// What a checkpoint keeps of a worker.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkerState {
+    /// The environment's full state.
+    pub env: EnvState,
+    /// The worker's generator.
+    pub rng: SeededRng,
+    /// The current observation.
+    pub obs: Vec<f64>,
+    /// Return of the episode in progress so far.
+    pub episode_return: f64,
+    /// Length of the episode in progress so far.
+    pub episode_length: usize,
+}
+
+impl Worker {
+    /// Worker `index` of a run with `seed`: its own environment, reset with
+    /// its own generator.
+    pub fn new(env_id: &str, seed: u64, index: usize) -> Result<Self, EnvError> {
+        let mut env = env::make(env_id)?;
+        let mut rng = rng::derive(seed, 1000 + index as u64);
+        let obs = env.reset(&mut rng);
+        Ok(Self { env, rng, obs, episode_return: 0.0, episode_length: 0 })
+    }
+
+    /// The worker's state, for checkpoints.
+    pub fn save(&self) -> WorkerState {
+        WorkerState {
+            env: self.env.save_state(),
+            rng: self.rng.clone(),
+            obs: self.obs.clone(),
+            episode_return: self.episode_return,
+            episode_length: self.episode_length,
+        }
+    }
+
+    /// Restores a state saved by [`Worker::save`].
+    pub fn restore(&mut self, state: &WorkerState) -> Result<(), EnvError> {
+        self.env.restore_state(&state.env)?;
+        self.rng = state.rng.clone();
+        self.obs = state.obs.clone();
+        self.episode_return = state.episode_return;
+        self.episode_length = state.episode_length;
+        Ok(())
+    }
+
+    /// The environment's spec.
+    pub fn spec(&self) -> &env::EnvSpec {
+        self.env.spec()
+    }
+
+    fn collect(&mut self, policy: &GaussianPolicy, steps: usize) -> Result<Batch, EnvError> {
+        let (obs_dim, act_dim) = (policy.obs_dim(), policy.act_dim());
+        let mut batch = Batch::with_capacity(obs_dim, act_dim, steps);
+        let mut tape = Tape::default();
+        let mut obs32 = vec![0.0f32; obs_dim];
+        let mut action64 = vec![0.0f64; act_dim];
+        for t in 0..steps {
+            for (o, &x) in obs32.iter_mut().zip(&self.obs) {
+                *o = x as f32;
+            }
+            let action = policy.act(&obs32, 1, true, &mut self.rng, &mut tape);
+            for (a, &x) in action64.iter_mut().zip(&action) {
+                *a = f64::from(x);
+            }
+            let step = self.env.step(&action64)?;
+            batch.obs.extend_from_slice(&obs32);
+            batch.actions.extend_from_slice(&action);
+            batch.rewards.push(step.reward);
+            batch.terminated.push(step.terminated);
+            self.episode_return += step.reward;
+            self.episode_length += 1;
+            let episode_over = step.terminated || step.truncated;
+            let cut = t + 1 == steps && !episode_over;
+            batch.end.push(episode_over || cut);
+            if (step.truncated || cut) && !step.terminated {
+                batch.bootstrap_index.push(batch.rewards.len() - 1);
+                batch.bootstrap_obs.extend(step.obs.iter().map(|&x| x as f32));
+            }
+            if episode_over {
+                batch.episode_returns.push(self.episode_return);
+                batch.episode_lengths.push(self.episode_length);
+                self.episode_return = 0.0;
+                self.episode_length = 0;
+                self.obs = self.env.reset(&mut self.rng);
+            } else {
+                self.obs = step.obs;
+            }
+        }
+        Ok(batch)
+    }
+}
+
+/// Transitions collected under one policy.
+///
+/// Row `t` of `obs` (`len × obs_dim`) and `actions` (`len × act_dim`) is
+/// step t; `end[t]` marks an episode boundary after it (terminated,
+/// truncated or cut by the batch). For every boundary that is not a
+/// termination, `bootstrap_obs` holds the state reached, in the order of
+/// `bootstrap_index`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Batch {
+    /// Observation width.
+    pub obs_dim: usize,
+    /// Action width.
+    pub act_dim: usize,
+    /// Observations, `len × obs_dim`.
+    pub obs: Vec<f32>,
+    /// Actions taken, `len × act_dim` (the environment saw them as `f64`).
+    pub actions: Vec<f32>,
+    /// Environment rewards. Learners may replace them (GAIL's rewards come
+    /// from the discriminator).
+    pub rewards: Vec<f64>,
+    /// Whether step t ended its episode by termination.
+    pub terminated: Vec<bool>,
+    /// Whether an episode boundary follows step t.
+    pub end: Vec<bool>,
+    /// Steps whose successor state is in `bootstrap_obs`.
+    pub bootstrap_index: Vec<usize>,
+    /// Successor states of those steps, `bootstrap_index.len() × obs_dim`.
+    pub bootstrap_obs: Vec<f32>,
+    /// Environment returns of the episodes that ended in this batch.
+    pub episode_returns: Vec<f64>,
+    /// Their lengths.
+    pub episode_lengths: Vec<usize>,
+}
+
+impl Batch {
+    fn with_capacity(obs_dim: usize, act_dim: usize, steps: usize) -> Self {
+        Self {
+            obs_dim,
+            act_dim,
+            obs: Vec::with_capacity(steps * obs_dim),
+            actions: Vec::with_capacity(steps * act_dim),
+            ..Self::default()
+        }
+    }
+
+    /// Number of transitions.
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    /// Whether the batch is empty.
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+
+    fn append(&mut self, other: Batch) {
+        let offset = self.len();
+        self.obs.extend(other.obs);
+        self.actions.extend(other.actions);
+        self.rewards.extend(other.rewards);
+        self.terminated.extend(other.terminated);
+        self.end.extend(other.end);
+        self.bootstrap_index.extend(other.bootstrap_index.into_iter().map(|i| i + offset));
+        self.bootstrap_obs.extend(other.bootstrap_obs);
+        self.episode_returns.extend(other.episode_returns);
+        self.episode_lengths.extend(other.episode_lengths);
+    }
+
+    /// V(s') for every step: `values[t + 1]` inside an episode, V of the
+    /// kept successor state at truncations and cuts, 0 at terminations.
+    /// `values` are V of `obs`; `bootstrap_values` are V of `bootstrap_obs`.
+    pub fn next_values(&self, values: &[f64], bootstrap_values: &[f64]) -> Vec<f64> {
+        let mut next = vec![0.0; self.len()];
+        for t in 0..self.len() {
+            if !self.end[t] {
+                next[t] = values[t + 1];
+            }
+        }
+        for (&t, &v) in self.bootstrap_index.iter().zip(bootstrap_values) {
+            next[t] = v;
+        }
+        next
+    }
+}
+
+/// Collects `steps` transitions with `policy`, split over the workers as
+/// [`split`] divides them, the workers stepping in parallel.
+pub fn collect(workers: &mut [Worker], policy: &GaussianPolicy, steps: usize) -> Result<Batch, EnvError> {
+    let shares = split(steps, workers.len());
+    let mut jobs: Vec<(&mut Worker, usize)> = workers.iter_mut().zip(shares.iter().map(|r| r.len())).collect();
+    let parts = par_map(&mut jobs, |(worker, n)| worker.collect(policy, *n));
+    let mut batch = Batch::with_capacity(policy.obs_dim(), policy.act_dim(), steps);
+    for part in parts {
+        batch.append(part?);
+    }
+    Ok(batch)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn policy(seed: u64) -> GaussianPolicy {
+        GaussianPolicy::new(3, &[8], 1, 0.0, &mut rng::from_seed(seed))
+    }
+
+    #[test]
+    fn batches_are_deterministic_and_mark_boundaries() {
+        let p = policy(0);
+        let make = || (0..2).map(|i| Worker::new("Pendulum-v1", 7, i).unwrap()).collect::<Vec<_>>();
+        let (mut a, mut b) = (make(), make());
+        let x = collect(&mut a, &p, 450).unwrap();
+        let y = collect(&mut b, &p, 450).unwrap();
+        assert_eq!(x, y);
+        assert_eq!(x.len(), 450);
+        // Each worker's 225 steps: truncation after 200, a cut after 225.
+        assert_eq!(x.end.iter().filter(|&&e| e).count(), 4);
+        assert!(x.end[199] && x.end[224] && x.end[424] && x.end[449]);
+        assert_eq!(x.bootstrap_index, vec![199, 224, 424, 449]);
+        assert_eq!(x.episode_returns.len(), 2);
+        // The next batch continues the episodes (no reset at the boundary).
+        let z = collect(&mut a, &p, 450).unwrap();
+        assert!(z.end[174], "worker 0's second episode is truncated 175 steps into the next batch");
+    }
+
+    #[test]
+    fn restored_workers_continue_identically() {
+        let p = GaussianPolicy::new(11, &[8], 3, 0.0, &mut rng::from_seed(1));
+        let mut a = vec![Worker::new("Hopper-v5", 3, 0).unwrap()];
+        collect(&mut a, &p, 137).unwrap();
+        let saved: WorkerState = serde_json::from_str(&serde_json::to_string(&a[0].save()).unwrap()).unwrap();
+        let expect = collect(&mut a, &GaussianPolicy::new(11, &[8], 3, 0.0, &mut rng::from_seed(2)), 300).unwrap();
+        let mut b = vec![Worker::new("Hopper-v5", 99, 0).unwrap()];
+        b[0].restore(&saved).unwrap();
+        let got = collect(&mut b, &GaussianPolicy::new(11, &[8], 3, 0.0, &mut rng::from_seed(2)), 300).unwrap();
+        assert_eq!(got, expect);
+    }
+
+    #[test]
+    fn next_values_follow_the_boundaries() {
+        let b = Batch {
+            obs_dim: 1,
+            act_dim: 1,
+            rewards: vec![0.0; 4],
+            terminated: vec![false, true, false, false],
+            end: vec![false, true, false, true],
+            bootstrap_index: vec![3],
+            ..Batch::default()
+        };
+        assert_eq!(b.next_values(&[1.0, 2.0, 3.0, 4.0], &[9.0]), vec![2.0, 0.0, 4.0, 9.0]);
+    }
+}

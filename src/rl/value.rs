@@ -1,0 +1,128 @@
+//! The value function V(s): an MLP regressed on λ-returns with Adam.
+
+use rand::seq::SliceRandom;
+
+use crate::nn::{self, Adam, AdamConfig, MlpShape, Scratch, Tape};
+use crate::rng::SeededRng;
+
+/// A value network with its optimiser.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValueFunction {
+    /// `[obs_dim, hidden..., 1]`.
+    pub shape: MlpShape,
+    /// Flat parameters.
+    pub params: Vec<f32>,
+    /// Adam state.
+    pub adam: Adam<f32>,
+}
+
+impl ValueFunction {
+    /// A fresh network (output layer scaled by 0.1, zero bias).
+    pub fn new(obs_dim: usize, hidden: &[usize], adam: AdamConfig, rng: &mut SeededRng) -> Self {
+        let mut sizes = vec![obs_dim];
+        sizes.extend_from_slice(hidden);
+        sizes.push(1);
+        let shape = MlpShape::new(&sizes);
+        let params: Vec<f32> = shape.init(0.1, rng);
+        let adam = Adam::new(adam, params.len());
+        Self { shape, params, adam }
+    }
+
+    /// V of each observation (`n × obs_dim`).
+    pub fn predict(&self, obs: &[f32], n: usize) -> Vec<f64> {
+        let mut tape = Tape::default();
+        let mut out = Vec::with_capacity(n);
+        // Chunks keep the activations small and cache-resident.
+        let d = self.shape.n_in();
+        for (i, chunk) in obs.chunks(512 * d).enumerate() {
+            let rows = chunk.len() / d;
+            debug_assert!(i * 512 + rows <= n);
+            nn::forward(&self.shape, &self.params, chunk, rows, &mut tape);
+            out.extend(tape.output().iter().map(|&v| f64::from(v)));
+        }
+        out
+    }
+
+    /// Mean squared error of the predictions on (`obs`, `targets`).
+    pub fn loss(&self, obs: &[f32], targets: &[f64]) -> f64 {
+        let v = self.predict(obs, targets.len());
+        v.iter().zip(targets).map(|(v, t)| (v - t) * (v - t)).sum::<f64>() / targets.len().max(1) as f64
+    }
+
+    /// `epochs` passes of minibatch Adam on the mean squared error
+    /// (PyTorch's `MSELoss`, gradient 2(V − target)/B), each pass over a
+    /// fresh shuffle drawn from `rng`.
+    pub fn fit(&mut self, obs: &[f32], targets: &[f64], epochs: usize, minibatch: usize, rng: &mut SeededRng) {
+        let n = targets.len();
+        let d = self.shape.n_in();
+        let mut order: Vec<usize> = (0..n).collect();
+        let (mut tape, mut scratch) = (Tape::default(), Scratch::default());
+        let mut grad = vec![0.0f32; self.params.len()];
+        let (mut x, mut dy) = (Vec::new(), Vec::new());
+        for _ in 0..epochs {
+            order.shuffle(rng);
+            for idx in order.chunks(minibatch.max(1)) {
+                x.clear();
+                for &i in idx {
+                    x.extend_from_slice(&obs[i * d..(i + 1) * d]);
+                }
+                nn::forward(&self.shape, &self.params, &x, idx.len(), &mut tape);
+                let scale = 2.0 / idx.len() as f64;
+                dy.clear();
+                dy.extend(tape.output().iter().zip(idx).map(|(&v, &i)| (scale * (f64::from(v) - targets[i])) as f32));
+                grad.fill(0.0);
+                nn::backward(&self.shape, &self.params, &tape, &dy, &mut grad, None, &mut scratch);
+                self.adam.step(&mut self.params, &grad);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng;
+
+    #[test]
+    fn fits_a_smooth_function() {
+        let mut g = rng::from_seed(0);
+        let mut vf = ValueFunction::new(2, &[32, 32], AdamConfig { lr: 3e-3, ..AdamConfig::default() }, &mut g);
+        let n = 512;
+        let obs: Vec<f32> = (0..n * 2).map(|i| ((i * 37 % 101) as f32 / 50.0) - 1.0).collect();
+        let targets: Vec<f64> = obs.chunks(2).map(|o| f64::from(o[0]).sin() * 3.0 + f64::from(o[1])).collect();
+        let before = vf.loss(&obs, &targets);
+        vf.fit(&obs, &targets, 300, 64, &mut g);
+        let after = vf.loss(&obs, &targets);
+        assert!(after < 0.01 * before, "loss {before} → {after}");
+    }
+
+    #[test]
+    fn loss_gradient_matches_finite_differences() {
+        // One Adam step with a tiny lr moves the loss by ≈ −lr·Σ|g| (sign
+        // steps); check instead the backward pass of the MSE directly.
+        let mut g = rng::from_seed(1);
+        let vf = ValueFunction::new(3, &[5], AdamConfig::default(), &mut g);
+        let obs: Vec<f32> = (0..4 * 3).map(|i| (i as f32 * 0.37).sin()).collect();
+        let targets = [0.5, -1.0, 2.0, 0.0];
+        let shape = vf.shape.clone();
+        let p64: Vec<f64> = vf.params.iter().map(|&p| f64::from(p)).collect();
+        let o64: Vec<f64> = obs.iter().map(|&p| f64::from(p)).collect();
+        let loss = |p: &[f64]| {
+            let mut t = Tape::default();
+            nn::forward(&shape, p, &o64, 4, &mut t);
+            t.output().iter().zip(&targets).map(|(v, t)| (v - t) * (v - t)).sum::<f64>() / 4.0
+        };
+        let mut t = Tape::default();
+        nn::forward(&shape, &p64, &o64, 4, &mut t);
+        let dy: Vec<f64> = t.output().iter().zip(&targets).map(|(v, t)| 2.0 * (v - t) / 4.0).collect();
+        let mut grad = vec![0.0; p64.len()];
+        nn::backward(&shape, &p64, &t, &dy, &mut grad, None, &mut Scratch::default());
+        for i in 0..p64.len() {
+            let (mut a, mut b) = (p64.clone(), p64.clone());
+            a[i] += 1e-6;
+            b[i] -= 1e-6;
+            let fd = (loss(&a) - loss(&b)) / 2e-6;
+            assert!((fd - grad[i]).abs() < 1e-7 * (1.0 + fd.abs()), "{i}: {fd} vs {}", grad[i]);
+        }
+    }
+}
