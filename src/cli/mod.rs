@@ -1,6 +1,7 @@
 //! Command-line interface: parses arguments into one [`Cli`] and dispatches.
 
 mod env;
+mod train;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -18,9 +19,25 @@ enum Command {
     /// Environments: list, replay actions, benchmark.
     #[command(subcommand)]
     Env(env::EnvCommand),
+    /// Expert policies: train with TRPO.
+    #[command(subcommand)]
+    Expert(train::ExpertCommand),
+    /// Policy checkpoints: evaluate.
+    #[command(subcommand)]
+    Policy(train::PolicyCommand),
+    /// Benchmarks.
+    #[command(subcommand)]
+    Bench(BenchCommand),
     /// The end-to-end demo (for now: random-policy statistics of every
     /// environment, with the physics rate).
     Demo(env::DemoArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchCommand {
+    /// End-to-end training samples/s with one and two rollout workers,
+    /// next to the raw physics rate.
+    Train(train::BenchTrainArgs),
 }
 
 /// Parses the command line and runs the command.
@@ -29,6 +46,9 @@ pub fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Env(cmd) => env::run(cmd),
+        Command::Expert(cmd) => train::expert(cmd),
+        Command::Policy(cmd) => train::policy(cmd),
+        Command::Bench(BenchCommand::Train(args)) => train::bench_train(args),
         Command::Demo(args) => env::demo(args),
     }
 }

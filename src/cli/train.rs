@@ -1,0 +1,192 @@
+//! `mgail expert train`, `mgail policy eval`, `mgail bench train`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use mgail::env::bench;
+use mgail::rl::checkpoint::PolicyFile;
+use mgail::rl::evaluate;
+use mgail::rl::expert::{self, ExpertConfig, ExpertTrainer};
+
+#[derive(Debug, Subcommand)]
+pub enum ExpertCommand {
+    /// Trains a TRPO expert on the environment's reward (resumes if OUT
+    /// holds a run of the same config).
+    Train(TrainArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Environment id.
+    #[arg(long)]
+    env: String,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// TRPO iterations (default: the config's, 500).
+    #[arg(long)]
+    iterations: Option<u64>,
+    /// Transitions per iteration, K (default: the config's, 2000).
+    #[arg(long)]
+    samples_per_iteration: Option<usize>,
+    /// Rollout workers (default: the config's, 2).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// TOML file with an ExpertConfig (missing fields take the paper's
+    /// values for the environment); flags override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Run directory.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum PolicyCommand {
+    /// Mean ± std return of a policy checkpoint.
+    Eval {
+        /// Policy file (safetensors) written by `mgail expert train`.
+        #[arg(long)]
+        checkpoint: PathBuf,
+        /// Episodes.
+        #[arg(long, default_value_t = 10)]
+        episodes: usize,
+        /// Sample actions from the Gaussian instead of taking its mean.
+        #[arg(long)]
+        stochastic: bool,
+        /// Seed of the resets (and samples).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct BenchTrainArgs {
+    /// Environment id.
+    #[arg(long, default_value = "Hopper-v5")]
+    env: String,
+    /// Timed iterations per worker count.
+    #[arg(long, default_value_t = 10)]
+    iterations: u64,
+    /// Transitions per iteration.
+    #[arg(long, default_value_t = 1000)]
+    samples_per_iteration: usize,
+}
+
+fn resolve(args: &TrainArgs) -> Result<ExpertConfig> {
+    let mut config = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            let mut base: toml::Table = toml::to_string(&ExpertConfig::paper(&args.env))?.parse()?;
+            let file: toml::Table = text.parse().with_context(|| format!("{}", path.display()))?;
+            merge(&mut base, file);
+            toml::Value::Table(base).try_into::<ExpertConfig>().with_context(|| format!("{}", path.display()))?
+        }
+        None => ExpertConfig::paper(&args.env),
+    };
+    config.env_id.clone_from(&args.env);
+    config.seed = args.seed;
+    if let Some(n) = args.iterations {
+        config.iterations = n;
+    }
+    if let Some(k) = args.samples_per_iteration {
+        config.samples_per_iteration = k;
+    }
+    if let Some(w) = args.workers {
+        config.workers = w;
+    }
+    Ok(config)
+}
+
+/// Overlays `top` on `base`, table by table.
+fn merge(base: &mut toml::Table, top: toml::Table) {
+    for (k, v) in top {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(t)) => merge(b, t),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+pub fn expert(cmd: ExpertCommand) -> Result<()> {
+    let ExpertCommand::Train(args) = cmd;
+    let config = resolve(&args)?;
+    let bar = ProgressBar::new(config.iterations);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} it [{elapsed_precise} < {eta_precise}] {msg}")
+            .expect("valid template"),
+    );
+    let mut best_eval = f64::NEG_INFINITY;
+    let summary = expert::run(&config, &args.out, &mut |p| {
+        bar.set_position(p.stats.iteration);
+        if let Some(e) = p.eval_return {
+            best_eval = best_eval.max(e);
+        }
+        let ret = p.stats.mean_return.map(|r| format!("{r:.1}")).unwrap_or_else(|| "-".into());
+        bar.set_message(format!("return {ret} | eval best {best_eval:.1} | {:.0} samples/s", p.samples_per_sec));
+    })?;
+    bar.finish_and_clear();
+    if let Some(it) = summary.resumed_from {
+        println!("resumed from iteration {it}");
+    }
+    println!(
+        "{}: {} iterations, final deterministic return {:.1}; run in {}",
+        config.env_id,
+        summary.iterations,
+        summary.final_eval_return,
+        args.out.display()
+    );
+    Ok(())
+}
+
+pub fn policy(cmd: PolicyCommand) -> Result<()> {
+    let PolicyCommand::Eval { checkpoint, episodes, stochastic, seed } = cmd;
+    if episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let file = PolicyFile::load(&checkpoint)?;
+    let stats = evaluate(&file.policy, &file.env_id, episodes, stochastic, seed, 2)?;
+    println!(
+        "{} iteration {}: {} return {:.1} ± {:.1} over {episodes} episodes (mean length {:.0})",
+        file.env_id,
+        file.iteration,
+        if stochastic { "stochastic" } else { "deterministic" },
+        stats.mean(),
+        stats.std(),
+        stats.lengths.iter().sum::<usize>() as f64 / episodes as f64
+    );
+    Ok(())
+}
+
+pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
+    let raw = bench::bench(&args.env, 10_000, 0)?;
+    println!("{}: K = {}, {} timed iterations (evaluation excluded)", args.env, args.samples_per_iteration, args.iterations);
+    println!("{:<28} {:>12} {:>16}", "", "samples/s", "vs raw physics");
+    println!("{:<28} {:>12.0} {:>16}", "environment steps, 1 core", raw.env_steps_per_sec, "1.00");
+    let mut one = None;
+    for workers in [1, 2] {
+        let config = ExpertConfig {
+            env_id: args.env.clone(),
+            samples_per_iteration: args.samples_per_iteration,
+            workers,
+            ..ExpertConfig::paper(&args.env)
+        };
+        let mut trainer = ExpertTrainer::new(config)?;
+        trainer.iterate()?; // warm-up
+        let start = Instant::now();
+        for _ in 0..args.iterations {
+            trainer.iterate()?;
+        }
+        let rate = (args.iterations as usize * args.samples_per_iteration) as f64 / start.elapsed().as_secs_f64();
+        let vs_one = one.map(|o: f64| format!(" ({:.2}× one worker)", rate / o)).unwrap_or_default();
+        println!("{:<28} {:>12.0} {:>16.2}{vs_one}", format!("training, {workers} worker(s)"), rate, rate / raw.env_steps_per_sec);
+        one.get_or_insert(rate);
+    }
+    Ok(())
+}

@@ -1,0 +1,172 @@
+//! Policy and trainer files: safetensors (readable by numpy and PyTorch
+//! without our code) with the context as string metadata, written
+//! atomically.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+use safetensors::{Dtype, SafeTensors, tensor::TensorView};
+
+use super::GaussianPolicy;
+use crate::io::write_atomic;
+use crate::nn::MlpShape;
+
+/// Errors reading or writing checkpoint files; each names the file.
+#[derive(Debug, thiserror::Error)]
+#[allow(missing_docs)]
+pub enum CheckpointError {
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: not a safetensors file: {message}")]
+    Format { path: PathBuf, message: String },
+    #[error("{path}: field `{field}`: {message}")]
+    Field { path: PathBuf, field: String, message: String },
+}
+
+/// Format tag of policy files.
+pub const POLICY_FORMAT: &str = "mgail-policy/1";
+
+/// Writes named f32 tensors (1-D) and metadata to `path`, atomically.
+pub fn save_tensors(path: &Path, tensors: &[(&str, &[f32])], metadata: BTreeMap<String, String>) -> Result<(), CheckpointError> {
+    let bytes: Vec<(String, Vec<u8>, usize)> = tensors
+        .iter()
+        .map(|(name, data)| (name.to_string(), data.iter().flat_map(|x| x.to_le_bytes()).collect(), data.len()))
+        .collect();
+    let views: Vec<(String, TensorView<'_>)> = bytes
+        .iter()
+        .map(|(name, b, n)| (name.clone(), TensorView::new(Dtype::F32, vec![*n], b).expect("sizes agree")))
+        .collect();
+    let info: HashMap<String, String> = metadata.into_iter().collect();
+    let data = safetensors::serialize(views, Some(info)).map_err(|e| CheckpointError::Format { path: path.into(), message: e.to_string() })?;
+    write_atomic(path, &data).map_err(|source| CheckpointError::Io { path: path.into(), source })
+}
+
+/// A tensor file read back.
+pub struct TensorFile {
+    path: PathBuf,
+    tensors: HashMap<String, Vec<f32>>,
+    /// The string metadata.
+    pub metadata: HashMap<String, String>,
+}
+
+impl TensorFile {
+    /// Reads `path`; every tensor must be f32.
+    pub fn read(path: &Path) -> Result<Self, CheckpointError> {
+        let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io { path: path.into(), source })?;
+        let format = |message: String| CheckpointError::Format { path: path.into(), message };
+        let (_, meta) = SafeTensors::read_metadata(&bytes).map_err(|e| format(e.to_string()))?;
+        let st = SafeTensors::deserialize(&bytes).map_err(|e| format(e.to_string()))?;
+        let mut tensors = HashMap::new();
+        for name in st.names() {
+            let view = st.tensor(name).map_err(|e| format(e.to_string()))?;
+            if view.dtype() != Dtype::F32 {
+                return Err(CheckpointError::Field { path: path.into(), field: name.into(), message: format!("dtype {:?}, expected F32", view.dtype()) });
+            }
+            let data = view.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+            tensors.insert(name.to_string(), data);
+        }
+        Ok(Self { path: path.into(), tensors, metadata: meta.metadata().clone().unwrap_or_default() })
+    }
+
+    fn field_error(&self, field: &str, message: impl Into<String>) -> CheckpointError {
+        CheckpointError::Field { path: self.path.clone(), field: field.into(), message: message.into() }
+    }
+
+    /// The tensor `name`, which must have `len` finite values.
+    pub fn tensor(&self, name: &str, len: usize) -> Result<Vec<f32>, CheckpointError> {
+        let t = self.tensors.get(name).ok_or_else(|| self.field_error(name, "missing tensor"))?;
+        if t.len() != len {
+            return Err(self.field_error(name, format!("{} values, expected {len}", t.len())));
+        }
+        if let Some(i) = t.iter().position(|x| !x.is_finite()) {
+            return Err(self.field_error(name, format!("value {i} is not finite ({})", t[i])));
+        }
+        Ok(t.clone())
+    }
+
+    /// Metadata entry `key`, parsed as JSON into `T`.
+    pub fn meta<T: serde::de::DeserializeOwned>(&self, key: &str) -> Result<T, CheckpointError> {
+        let text = self.metadata.get(key).ok_or_else(|| self.field_error(key, "missing metadata entry"))?;
+        serde_json::from_str(text).map_err(|e| self.field_error(key, e.to_string()))
+    }
+}
+
+/// A policy together with what it is a policy for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyFile {
+    /// The environment the policy acts in.
+    pub env_id: String,
+    /// The policy.
+    pub policy: GaussianPolicy,
+    /// Training iteration it was saved at.
+    pub iteration: u64,
+    /// Free-form facts recorded with it (returns, seed, ...), JSON values.
+    pub info: BTreeMap<String, serde_json::Value>,
+}
+
+impl PolicyFile {
+    /// Writes the policy to `path` (safetensors: tensor `params`, metadata
+    /// `format`, `env_id`, `sizes`, `iteration`, `info`, `mgail_version`).
+    pub fn save(&self, path: &Path) -> Result<(), CheckpointError> {
+        let mut meta = BTreeMap::new();
+        meta.insert("format".into(), serde_json::to_string(POLICY_FORMAT).unwrap());
+        meta.insert("env_id".into(), serde_json::to_string(&self.env_id).unwrap());
+        meta.insert("sizes".into(), serde_json::to_string(self.policy.shape.sizes()).unwrap());
+        meta.insert("iteration".into(), self.iteration.to_string());
+        meta.insert("info".into(), serde_json::to_string(&self.info).unwrap());
+        meta.insert("mgail_version".into(), serde_json::to_string(crate::VERSION).unwrap());
+        save_tensors(path, &[("params", &self.policy.params)], meta)
+    }
+
+    /// Reads and validates a policy file.
+    pub fn load(path: &Path) -> Result<Self, CheckpointError> {
+        let file = TensorFile::read(path)?;
+        let format: String = file.meta("format")?;
+        if format != POLICY_FORMAT {
+            return Err(file.field_error("format", format!("`{format}`, expected `{POLICY_FORMAT}`")));
+        }
+        let sizes: Vec<usize> = file.meta("sizes")?;
+        if sizes.len() < 2 || sizes.contains(&0) {
+            return Err(file.field_error("sizes", format!("{sizes:?} is not a network shape")));
+        }
+        let shape = MlpShape::new(&sizes);
+        let params = file.tensor("params", shape.n_params() + shape.n_out())?;
+        Ok(Self {
+            env_id: file.meta("env_id")?,
+            policy: GaussianPolicy { shape, params },
+            iteration: file.meta("iteration")?,
+            info: file.meta("info")?,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng;
+
+    #[test]
+    fn policy_files_round_trip_and_bad_ones_name_the_field() {
+        let dir = std::env::temp_dir().join(format!("mgail-ckpt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let policy = GaussianPolicy::new(11, &[16, 16], 3, -0.5, &mut rng::from_seed(0));
+        let mut info = BTreeMap::new();
+        info.insert("eval_return".to_string(), serde_json::json!(123.5));
+        let file = PolicyFile { env_id: "Hopper-v5".into(), policy, iteration: 40, info };
+        let path = dir.join("p.safetensors");
+        file.save(&path).unwrap();
+        assert_eq!(PolicyFile::load(&path).unwrap(), file);
+
+        let mut meta = BTreeMap::new();
+        meta.insert("format".to_string(), format!("{POLICY_FORMAT:?}"));
+        meta.insert("sizes".to_string(), "[11, 16, 3]".to_string());
+        let bad = dir.join("bad.safetensors");
+        save_tensors(&bad, &[("params", &[0.0; 5])], meta).unwrap();
+        let err = PolicyFile::load(&bad).unwrap_err().to_string();
+        assert!(err.contains("bad.safetensors") && err.contains("params"), "{err}");
+        std::fs::write(&bad, b"garbage").unwrap();
+        let err = PolicyFile::load(&bad).unwrap_err().to_string();
+        assert!(err.contains("bad.safetensors"), "{err}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}

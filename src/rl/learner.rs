@@ -1,0 +1,133 @@
+//! The policy learner of every method in the paper: TRPO on GAE
+//! advantages, with a value function fitted to λ-returns (Appendix D).
+//! It takes rewards as a slice, so the same learner serves the expert
+//! (environment reward) and the GAIL family (discriminator reward).
+
+use serde::{Deserialize, Serialize};
+
+use super::gae::{gae, standardize};
+use super::{Batch, GaussianPolicy, TrpoConfig, TrpoStats, ValueFunction, trpo};
+use crate::nn::AdamConfig;
+use crate::rng::{self, SeededRng};
+
+/// The policy network.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PolicyConfig {
+    /// Hidden layer widths of the mean network (tanh units).
+    pub hidden: Vec<usize>,
+    /// Initial log standard deviation of every action component.
+    pub init_log_std: f32,
+}
+
+impl Default for PolicyConfig {
+    /// Two hidden layers of 100 tanh units (Ho & Ermon's architecture), σ = 1.
+    fn default() -> Self {
+        Self { hidden: vec![100, 100], init_log_std: 0.0 }
+    }
+}
+
+/// The value function and how it is fitted each iteration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ValueConfig {
+    /// Hidden layer widths (tanh units).
+    pub hidden: Vec<usize>,
+    /// Adam's settings, L2 term included.
+    pub adam: AdamConfig,
+    /// Passes over the batch per iteration.
+    pub epochs: usize,
+    /// Minibatch size.
+    pub minibatch: usize,
+}
+
+impl Default for ValueConfig {
+    /// The paper's: 2×100 tanh, Adam 3e-4 with β = (0.9, 0.999) and L2
+    /// 1e-3, 3 epochs of minibatches of 128.
+    fn default() -> Self {
+        Self { hidden: vec![100, 100], adam: AdamConfig { l2: 1e-3, ..AdamConfig::default() }, epochs: 3, minibatch: 128 }
+    }
+}
+
+/// Generalised advantage estimation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GaeConfig {
+    /// Discount γ.
+    pub gamma: f64,
+    /// GAE's λ.
+    pub lambda: f64,
+    /// Standardise the advantages to zero mean and unit variance before
+    /// the TRPO step.
+    pub standardize: bool,
+}
+
+impl Default for GaeConfig {
+    /// γ = 0.995, λ = 0.97, standardised (the paper's).
+    fn default() -> Self {
+        Self { gamma: 0.995, lambda: 0.97, standardize: true }
+    }
+}
+
+/// Everything the learner needs to know.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearnerConfig {
+    /// Policy network.
+    pub policy: PolicyConfig,
+    /// Value function.
+    pub value: ValueConfig,
+    /// Advantage estimation.
+    pub gae: GaeConfig,
+    /// Policy step.
+    pub trpo: TrpoConfig,
+}
+
+/// What one update did.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct UpdateStats {
+    /// Mean squared error of the value function on the batch's λ-returns,
+    /// before it was fitted to them.
+    pub value_loss: f64,
+    /// The TRPO step.
+    pub trpo: TrpoStats,
+}
+
+/// Policy, value function and the generator of the value fit's shuffles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Learner {
+    /// The policy being learned.
+    pub policy: GaussianPolicy,
+    /// Its value function.
+    pub value: ValueFunction,
+    /// Draws of the value fit.
+    pub rng: SeededRng,
+}
+
+impl Learner {
+    /// Fresh networks for `obs_dim → act_dim`, initialised from `seed`
+    /// (each network and the fit from a stream of its own).
+    pub fn new(obs_dim: usize, act_dim: usize, config: &LearnerConfig, seed: u64) -> Self {
+        let policy = GaussianPolicy::new(obs_dim, &config.policy.hidden, act_dim, config.policy.init_log_std, &mut rng::derive(seed, 3));
+        let value = ValueFunction::new(obs_dim, &config.value.hidden, config.value.adam, &mut rng::derive(seed, 4));
+        Self { policy, value, rng: rng::derive(seed, 5) }
+    }
+
+    /// One iteration of learning on `batch` with per-step `rewards`:
+    /// GAE from the current value function, the value fit, the TRPO step.
+    /// The batch is split over `threads` inside the TRPO step.
+    pub fn update(&mut self, batch: &Batch, rewards: &[f64], config: &LearnerConfig, threads: usize) -> UpdateStats {
+        assert_eq!(rewards.len(), batch.len(), "one reward per transition");
+        let values = self.value.predict(&batch.obs, batch.len());
+        let bootstrap = self.value.predict(&batch.bootstrap_obs, batch.bootstrap_index.len());
+        let next_values = batch.next_values(&values, &bootstrap);
+        let (mut adv, returns) = gae(rewards, &values, &next_values, &batch.terminated, &batch.end, config.gae.gamma, config.gae.lambda);
+        let value_loss = values.iter().zip(&returns).map(|(v, r)| (v - r) * (v - r)).sum::<f64>() / returns.len().max(1) as f64;
+        if config.gae.standardize {
+            standardize(&mut adv);
+        }
+        let trpo = trpo::update(&mut self.policy, &batch.obs, &batch.actions, &adv, &config.trpo, threads);
+        self.value.fit(&batch.obs, &returns, config.value.epochs, config.value.minibatch, &mut self.rng);
+        UpdateStats { value_loss, trpo }
+    }
+}
