@@ -1,0 +1,149 @@
+//! The TRPO learner end to end: it solves Pendulum, runs are reproducible,
+//! and an interrupted run resumes to the numbers of an uninterrupted one.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use mgail::rl::expert::{self, ExpertConfig};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("mgail-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// Pendulum needs a shorter horizon than the paper's γ = 0.995 to learn
+/// quickly; everything else is the paper's TRPO.
+fn pendulum(iterations: u64, k: usize) -> ExpertConfig {
+    let mut c = ExpertConfig::paper("Pendulum-v1");
+    c.iterations = iterations;
+    c.samples_per_iteration = k;
+    c.gae.gamma = 0.95;
+    c.gae.lambda = 0.95;
+    c.value.epochs = 10;
+    c.value.adam.lr = 1e-3;
+    c.eval_every = 0;
+    c
+}
+
+/// progress.csv without the timing columns (samples_per_sec, wall_sec).
+fn deterministic_progress(dir: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join("progress.csv")).unwrap();
+    text.lines().map(|l| l.split(',').take(9).collect::<Vec<_>>().join(",")).collect()
+}
+
+#[test]
+fn trpo_learns_pendulum() {
+    let dir = temp_dir("pendulum-learns");
+    let summary = expert::run(&pendulum(40, 2000), &dir, &mut |_| {}).unwrap();
+    assert!(summary.final_eval_return > -400.0, "final return {}", summary.final_eval_return);
+    // The learner improved on the initial policy by a wide margin.
+    let rows = deterministic_progress(&dir);
+    let first: f64 = rows[1].split(',').nth(3).unwrap().parse().unwrap();
+    assert!(first < -700.0, "the initial policy was already good? {first}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn same_seed_and_workers_give_identical_progress() {
+    let (a, b) = (temp_dir("repro-a"), temp_dir("repro-b"));
+    let mut config = ExpertConfig::paper("Hopper-v5");
+    config.iterations = 3;
+    config.samples_per_iteration = 300;
+    config.eval_episodes = 2;
+    config.checkpoint_every = 2;
+    expert::run(&config, &a, &mut |_| {}).unwrap();
+    expert::run(&config, &b, &mut |_| {}).unwrap();
+    let rows = deterministic_progress(&a);
+    assert_eq!(rows.len(), 4);
+    assert_eq!(rows, deterministic_progress(&b));
+    // A different seed gives different numbers.
+    let c = temp_dir("repro-c");
+    config.seed = 1;
+    expert::run(&config, &c, &mut |_| {}).unwrap();
+    assert_ne!(rows, deterministic_progress(&c));
+    for d in [a, b, c] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn resume_after_interruption_gives_identical_progress() {
+    let mut config = ExpertConfig::paper("Hopper-v5");
+    config.samples_per_iteration = 250;
+    config.eval_episodes = 2;
+    config.eval_every = 2;
+    config.checkpoint_every = 3;
+    config.iterations = 7;
+    let straight = temp_dir("resume-straight");
+    expert::run(&config, &straight, &mut |_| {}).unwrap();
+
+    // A run killed during iteration 5: the state on disk is iteration 3's,
+    // progress.csv has rows 4 and a torn row 5.
+    let broken = temp_dir("resume-broken");
+    expert::run(&ExpertConfig { iterations: 3, ..config.clone() }, &broken, &mut |_| {}).unwrap();
+    let straight_rows = std::fs::read_to_string(straight.join("progress.csv")).unwrap();
+    let row4 = straight_rows.lines().nth(4).unwrap();
+    let mut f = std::fs::OpenOptions::new().append(true).open(broken.join("progress.csv")).unwrap();
+    std::io::Write::write_all(&mut f, format!("{row4}\n5,1250,3,12").as_bytes()).unwrap();
+    drop(f);
+    let summary = expert::run(&config, &broken, &mut |_| {}).unwrap();
+    assert_eq!(summary.resumed_from, Some(3));
+    assert_eq!(deterministic_progress(&broken), deterministic_progress(&straight));
+    let policy = |d: &Path| std::fs::read(d.join("checkpoints/policy-000007.safetensors")).unwrap();
+    let (pa, pb) = (policy(&straight), policy(&broken));
+    assert_eq!(mgail::rl::checkpoint::PolicyFile::load(&straight.join("checkpoints/policy-000007.safetensors")).unwrap().policy,
+               mgail::rl::checkpoint::PolicyFile::load(&broken.join("checkpoints/policy-000007.safetensors")).unwrap().policy);
+    assert_eq!(pa.len(), pb.len());
+    for d in [straight, broken] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn resume_refuses_a_different_config() {
+    let dir = temp_dir("resume-refuse");
+    let config = pendulum(2, 200);
+    expert::run(&config, &dir, &mut |_| {}).unwrap();
+    let err = expert::run(&ExpertConfig { samples_per_iteration: 300, ..config }, &dir, &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("different config"), "{err}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+fn mgail() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mgail"))
+}
+
+#[test]
+fn cli_trains_evaluates_and_rejects_bad_configs() {
+    let dir = temp_dir("cli-train");
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("c.toml");
+    std::fs::write(&cfg, "checkpoint_every = 1\neval_episodes = 2\n[trpo]\nmax_kl = 0.02\n").unwrap();
+    let out = dir.join("run");
+    let status = mgail()
+        .args(["expert", "train", "--env", "Pendulum-v1", "--iterations", "2", "--samples-per-iteration", "200", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let resolved = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(resolved.contains("max_kl = 0.02") && resolved.contains("gamma = 0.995"), "{resolved}");
+    assert!(out.join("checkpoints/policy-000001.safetensors").exists());
+    let index = std::fs::read_to_string(out.join("checkpoints.csv")).unwrap();
+    assert_eq!(index.lines().count(), 3, "{index}");
+
+    let eval = mgail().args(["policy", "eval", "--episodes", "3", "--checkpoint"]).arg(out.join("checkpoints/policy-000002.safetensors")).output().unwrap();
+    assert!(eval.status.success());
+    let text = String::from_utf8_lossy(&eval.stdout);
+    assert!(text.contains("Pendulum-v1") && text.contains("over 3 episodes"), "{text}");
+
+    std::fs::write(&cfg, "[trpo]\nmax_kl = 0.02\ncg_dampning = 0.1\n").unwrap();
+    let bad = mgail().args(["expert", "train", "--env", "Pendulum-v1", "--config"]).arg(&cfg).arg("--out").arg(dir.join("run2")).output().unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("cg_dampning") && err.contains("c.toml"), "{err}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
