@@ -38,6 +38,9 @@ enum BenchCommand {
     /// End-to-end training samples/s with one and two rollout workers,
     /// next to the raw physics rate.
     Train(train::BenchTrainArgs),
+    /// Microseconds per network operation (forward, backward, Adam,
+    /// Fisher-vector product) on the paper's MLP shapes.
+    Nn,
 }
 
 /// Parses the command line and runs the command.
@@ -49,6 +52,12 @@ pub fn run() -> Result<()> {
         Command::Expert(cmd) => train::expert(cmd),
         Command::Policy(cmd) => train::policy(cmd),
         Command::Bench(BenchCommand::Train(args)) => train::bench_train(args),
+        Command::Bench(BenchCommand::Nn) => {
+            for row in mgail::nn::bench::bench_all() {
+                println!("{:<72} {:>10.1} µs", row.op, row.micros);
+            }
+            Ok(())
+        }
         Command::Demo(args) => env::demo(args),
     }
 }

@@ -14,6 +14,7 @@
 //! rounding; sums over a batch (losses, KL, surrogate) accumulate in `f64`.
 
 pub mod adam;
+pub mod bench;
 pub mod mlp;
 mod scalar;
 

@@ -46,9 +46,37 @@ pub trait Scalar:
     fn tanh_in_place(xs: &mut [Self]);
 }
 
+/// Rows of `A` up to which [`small_gemm`] beats packing for the GEMM kernel
+/// (acting on one observation is the hot case).
+const SMALL_M: usize = 4;
+
+/// `C ← α·A·B + β·C` for a few rows of `A`, `B` not transposed: each row of
+/// C is a sum of rows of B (contiguous, so it vectorises).
+fn small_gemm<T: Scalar>(m: usize, k: usize, n: usize, alpha: T, a: &[T], a_t: bool, b: &[T], beta: T, c: &mut [T]) {
+    for r in 0..m {
+        let row = &mut c[r * n..(r + 1) * n];
+        if beta == T::ZERO {
+            row.fill(T::ZERO);
+        } else if beta != T::ONE {
+            for x in row.iter_mut() {
+                *x *= beta;
+            }
+        }
+        for i in 0..k {
+            let coef = alpha * if a_t { a[i * m + r] } else { a[r * k + i] };
+            for (x, &bv) in row.iter_mut().zip(&b[i * n..(i + 1) * n]) {
+                *x += coef * bv;
+            }
+        }
+    }
+}
+
 macro_rules! gemm_impl {
     ($f:path, $m:ident, $k:ident, $n:ident, $alpha:ident, $a:ident, $a_t:ident, $b:ident, $b_t:ident, $beta:ident, $c:ident) => {{
         assert!($a.len() >= $m * $k && $b.len() >= $k * $n && $c.len() >= $m * $n, "gemm: buffers too small");
+        if $m <= SMALL_M && !$b_t {
+            return small_gemm($m, $k, $n, $alpha, $a, $a_t, $b, $beta, $c);
+        }
         // Row-major strides: A is m×k (or stored k×m when transposed).
         let (rsa, csa) = if $a_t { (1, $m as isize) } else { ($k as isize, 1) };
         let (rsb, csb) = if $b_t { (1, $k as isize) } else { ($n as isize, 1) };
@@ -209,5 +237,21 @@ mod tests {
         let mut c2 = [1.0; 4];
         f64::gemm(2, 3, 2, 1.0, &at, true, &bt, true, 1.0, &mut c2);
         assert_eq!(c2, [5.0, 6.0, 11.0, 12.0]);
+        // The small-row path (m ≤ 4, B not transposed) with and without Aᵀ.
+        let mut c3 = [1.0; 4];
+        f64::gemm(2, 3, 2, 2.0, &at, true, &b, false, 0.5, &mut c3);
+        assert_eq!(c3, [8.5, 10.5, 20.5, 22.5]);
+        // A large case through the kernel agrees with the naive product.
+        let (m, k, n) = (9, 7, 5);
+        let a: Vec<f64> = (0..m * k).map(|i| (i as f64 * 0.37).sin()).collect();
+        let b: Vec<f64> = (0..k * n).map(|i| (i as f64 * 0.11).cos()).collect();
+        let mut c = vec![0.0; m * n];
+        f64::gemm(m, k, n, 1.0, &a, false, &b, false, 0.0, &mut c);
+        for r in 0..m {
+            for j in 0..n {
+                let e: f64 = (0..k).map(|i| a[r * k + i] * b[i * n + j]).sum();
+                assert!((c[r * n + j] - e).abs() < 1e-12);
+            }
+        }
     }
 }

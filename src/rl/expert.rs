@@ -42,6 +42,10 @@ pub struct ExpertConfig {
     /// Rollout workers (parallel environments); the results depend on it,
     /// so it is part of the run, not read from the machine.
     pub workers: usize,
+    /// Threads the update splits the batch over (the gradient, Fisher-vector
+    /// products and line search). Sums over parts round differently for
+    /// different counts, so it is part of the run as well.
+    pub update_threads: usize,
     /// Evaluate with the mean action every this many iterations (0: never;
     /// the last iteration is always evaluated).
     pub eval_every: u64,
@@ -81,6 +85,7 @@ impl ExpertConfig {
             iterations: 500,
             samples_per_iteration: 2000,
             workers: 2,
+            update_threads: 2,
             eval_every: 10,
             eval_episodes: 10,
             checkpoint_every: 25,
@@ -101,6 +106,7 @@ impl ExpertConfig {
         let checks = [
             (self.samples_per_iteration == 0, "samples_per_iteration must be at least 1"),
             (self.workers == 0, "workers must be at least 1"),
+            (self.update_threads == 0, "update_threads must be at least 1"),
             (self.samples_per_iteration < self.workers, "samples_per_iteration must be at least workers"),
             (self.checkpoint_every == 0, "checkpoint_every must be at least 1"),
             (self.eval_episodes == 0, "eval_episodes must be at least 1"),
@@ -202,7 +208,7 @@ impl ExpertTrainer {
     pub fn iterate(&mut self) -> Result<IterationStats, EnvError> {
         let batch = collect(&mut self.workers, &self.learner.policy, self.config.samples_per_iteration)?;
         let learner_config = self.config.learner();
-        let update = self.learner.update(&batch, &batch.rewards, &learner_config, self.config.workers);
+        let update = self.learner.update(&batch, &batch.rewards, &learner_config, self.config.update_threads);
         self.iteration += 1;
         self.total_samples += batch.len() as u64;
         for &r in &batch.episode_returns {
