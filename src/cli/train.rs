@@ -180,12 +180,23 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
         let mut trainer = ExpertTrainer::new(config)?;
         trainer.iterate()?; // warm-up
         let start = Instant::now();
+        let (mut collect, mut update) = (0.0, 0.0);
         for _ in 0..args.iterations {
-            trainer.iterate()?;
+            let s = trainer.iterate()?;
+            collect += s.seconds.0;
+            update += s.seconds.1;
         }
         let rate = (args.iterations as usize * args.samples_per_iteration) as f64 / start.elapsed().as_secs_f64();
-        let vs_one = one.map(|o: f64| format!(" ({:.2}× one worker)", rate / o)).unwrap_or_default();
-        println!("{:<28} {:>12.0} {:>16.2}{vs_one}", format!("training, {workers} worker(s)"), rate, rate / raw.env_steps_per_sec);
+        let vs_one = one.map(|o: f64| format!(", {:.2}× one worker", rate / o)).unwrap_or_default();
+        let n = args.iterations as f64;
+        println!(
+            "{:<28} {:>12.0} {:>16.2}   (per iteration: collect {:.1} ms, update {:.1} ms{vs_one})",
+            format!("training, {workers} worker(s)"),
+            rate,
+            rate / raw.env_steps_per_sec,
+            collect / n * 1e3,
+            update / n * 1e3
+        );
         one.get_or_insert(rate);
     }
     Ok(())

@@ -154,6 +154,10 @@ pub struct IterationStats {
     pub mean_return: Option<f64>,
     /// The update.
     pub update: UpdateStats,
+    /// Wall seconds spent collecting, then updating (timing, not part of
+    /// the run's deterministic output).
+    #[serde(skip)]
+    pub seconds: (f64, f64),
 }
 
 /// The trainer's state between iterations.
@@ -206,9 +210,12 @@ impl ExpertTrainer {
 
     /// One iteration: collect K transitions, update value and policy.
     pub fn iterate(&mut self) -> Result<IterationStats, EnvError> {
+        let t0 = Instant::now();
         let batch = collect(&mut self.workers, &self.learner.policy, self.config.samples_per_iteration)?;
+        let t1 = Instant::now();
         let learner_config = self.config.learner();
         let update = self.learner.update(&batch, &batch.rewards, &learner_config, self.config.update_threads);
+        let seconds = ((t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64());
         self.iteration += 1;
         self.total_samples += batch.len() as u64;
         for &r in &batch.episode_returns {
@@ -218,7 +225,7 @@ impl ExpertTrainer {
             self.recent_returns.push_back(r);
         }
         let mean_return = (!self.recent_returns.is_empty()).then(|| self.recent_returns.iter().sum::<f64>() / self.recent_returns.len() as f64);
-        Ok(IterationStats { iteration: self.iteration, total_samples: self.total_samples, episodes: batch.episode_returns.len(), mean_return, update })
+        Ok(IterationStats { iteration: self.iteration, total_samples: self.total_samples, episodes: batch.episode_returns.len(), mean_return, update, seconds })
     }
 
     /// Deterministic evaluation of the current policy: `eval_episodes`

@@ -230,7 +230,8 @@ pub fn update(policy: &mut GaussianPolicy, obs: &[f32], actions: &[f32], advanta
     }
     // Scale to the boundary of the quadratic model: ½ sᵀF s = δ.
     let full_step: Vec<f64> = step_dir.iter().map(|x| x * (2.0 * config.max_kl / shs).sqrt()).collect();
-    let (surrogate_old, _) = lin.evaluate(policy, config.entropy_coef);
+    // At θ_old every ratio is exactly 1.
+    let surrogate_old = advantages.iter().sum::<f64>() / advantages.len() as f64 + config.entropy_coef * entropy_old;
     let theta_old: Vec<f64> = policy.params.iter().map(|&p| f64::from(p)).collect();
     let mut candidate = policy.clone();
     for trial in 0..config.line_search_steps {
