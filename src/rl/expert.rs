@@ -20,7 +20,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::checkpoint::{CheckpointError, PolicyFile, TensorFile, save_tensors};
-use super::learner::{GaeConfig, Learner, LearnerConfig, PolicyConfig, UpdateStats, ValueConfig};
+use super::learner::{GaeConfig, Learner, LearnerConfig, PendingFit, PolicyConfig, UpdateStats, ValueConfig};
 use super::rollout::{Worker, WorkerState, collect};
 use super::{EvalStats, TrpoConfig, evaluate};
 use crate::env::{self, EnvError};
@@ -168,6 +168,8 @@ pub struct ExpertTrainer {
     iteration: u64,
     total_samples: u64,
     recent_returns: VecDeque<f64>,
+    /// The last update's value fit, run during the next collection.
+    pending_fit: Option<PendingFit>,
 }
 
 /// The non-tensor part of a saved trainer state.
@@ -190,7 +192,7 @@ impl ExpertTrainer {
         let workers = (0..config.workers).map(|i| Worker::new(&config.env_id, config.seed, i)).collect::<Result<Vec<_>, _>>()?;
         let spec = workers[0].spec().clone();
         let learner = Learner::new(spec.obs_dim, spec.action_dim(), &config.learner(), config.seed);
-        Ok(Self { config, learner, workers, iteration: 0, total_samples: 0, recent_returns: VecDeque::new() })
+        Ok(Self { config, learner, workers, iteration: 0, total_samples: 0, recent_returns: VecDeque::new(), pending_fit: None })
     }
 
     /// The run's config.
@@ -203,18 +205,44 @@ impl ExpertTrainer {
         self.iteration
     }
 
-    /// The current policy and value function.
-    pub fn learner(&self) -> &Learner {
+    /// The current policy and value function (with the value fit of the
+    /// last iteration done).
+    pub fn learner(&mut self) -> &Learner {
+        self.finish_value_fit();
         &self.learner
     }
 
-    /// One iteration: collect K transitions, update value and policy.
+    /// The current policy.
+    pub fn policy(&self) -> &super::GaussianPolicy {
+        &self.learner.policy
+    }
+
+    fn finish_value_fit(&mut self) {
+        if let Some(fit) = self.pending_fit.take() {
+            fit.run(&mut self.learner.value, &mut self.learner.rng, &self.config.value);
+        }
+    }
+
+    /// One iteration: collect K transitions (while the previous
+    /// iteration's value fit runs on another thread), then update the
+    /// policy and schedule the value fit.
     pub fn iterate(&mut self) -> Result<IterationStats, EnvError> {
         let t0 = Instant::now();
-        let batch = collect(&mut self.workers, &self.learner.policy, self.config.samples_per_iteration)?;
+        let pending = self.pending_fit.take();
+        let Learner { policy, value, rng } = &mut self.learner;
+        let (workers, k, value_config) = (&mut self.workers, self.config.samples_per_iteration, &self.config.value);
+        let batch = std::thread::scope(|scope| {
+            let fit = pending.map(|fit| scope.spawn(move || fit.run(value, rng, value_config)));
+            let batch = collect(workers, policy, k);
+            if let Some(handle) = fit {
+                handle.join().expect("value fit thread panicked");
+            }
+            batch
+        })?;
         let t1 = Instant::now();
         let learner_config = self.config.learner();
-        let update = self.learner.update(&batch, &batch.rewards, &learner_config, self.config.update_threads);
+        let (update, fit) = self.learner.update_policy(&batch, &batch.rewards, &learner_config, self.config.update_threads);
+        self.pending_fit = Some(fit);
         let seconds = ((t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64());
         self.iteration += 1;
         self.total_samples += batch.len() as u64;
@@ -236,8 +264,10 @@ impl ExpertTrainer {
         evaluate(&self.learner.policy, &self.config.env_id, self.config.eval_episodes, false, seed, self.config.workers)
     }
 
-    /// Writes the full state to `path`.
-    pub fn save(&self, path: &Path) -> Result<(), CheckpointError> {
+    /// Writes the full state to `path` (completing the pending value fit
+    /// first, which changes no number).
+    pub fn save(&mut self, path: &Path) -> Result<(), CheckpointError> {
+        self.finish_value_fit();
         let saved = SavedState {
             iteration: self.iteration,
             total_samples: self.total_samples,
@@ -405,7 +435,7 @@ pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress
             info.insert("eval_episodes".to_string(), serde_json::json!(config.eval_episodes));
             info.insert("seed".to_string(), serde_json::json!(config.seed));
             info.insert("total_samples".to_string(), serde_json::json!(stats.total_samples));
-            let file = PolicyFile { env_id: config.env_id.clone(), policy: trainer.learner().policy.clone(), iteration: it, info };
+            let file = PolicyFile { env_id: config.env_id.clone(), policy: trainer.policy().clone(), iteration: it, info };
             file.save(&out.join(&rel))?;
             trainer.save(&state_path)?;
             append(&index_path, &format!("{it},{rel},{}\n", opt(eval_return)))?;

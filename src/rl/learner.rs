@@ -93,6 +93,24 @@ pub struct UpdateStats {
     pub trpo: TrpoStats,
 }
 
+/// A value fit that is due: the batch's observations and λ-returns. It
+/// only has to be done before the next update's advantages, so a trainer
+/// may run it while the next batch is collected (the collection reads only
+/// the policy), which changes no number.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PendingFit {
+    obs: Vec<f32>,
+    returns: Vec<f64>,
+}
+
+impl PendingFit {
+    /// Fits `value` (epochs and minibatches of `config`, shuffles from
+    /// `rng`).
+    pub fn run(self, value: &mut ValueFunction, rng: &mut SeededRng, config: &ValueConfig) {
+        value.fit(&self.obs, &self.returns, config.epochs, config.minibatch, rng);
+    }
+}
+
 /// Policy, value function and the generator of the value fit's shuffles.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Learner {
@@ -114,9 +132,17 @@ impl Learner {
     }
 
     /// One iteration of learning on `batch` with per-step `rewards`:
-    /// GAE from the current value function, the value fit, the TRPO step.
+    /// GAE from the current value function, the TRPO step, the value fit.
     /// The batch is split over `threads` inside the TRPO step.
     pub fn update(&mut self, batch: &Batch, rewards: &[f64], config: &LearnerConfig, threads: usize) -> UpdateStats {
+        let (stats, fit) = self.update_policy(batch, rewards, config, threads);
+        fit.run(&mut self.value, &mut self.rng, &config.value);
+        stats
+    }
+
+    /// [`Learner::update`] without the value fit, which is returned to be
+    /// run before the next update.
+    pub fn update_policy(&mut self, batch: &Batch, rewards: &[f64], config: &LearnerConfig, threads: usize) -> (UpdateStats, PendingFit) {
         assert_eq!(rewards.len(), batch.len(), "one reward per transition");
         let values = self.value.predict(&batch.obs, batch.len());
         let bootstrap = self.value.predict(&batch.bootstrap_obs, batch.bootstrap_index.len());
@@ -127,7 +153,6 @@ impl Learner {
             standardize(&mut adv);
         }
         let trpo = trpo::update(&mut self.policy, &batch.obs, &batch.actions, &adv, &config.trpo, threads);
-        self.value.fit(&batch.obs, &returns, config.value.epochs, config.value.minibatch, &mut self.rng);
-        UpdateStats { value_loss, trpo }
+        (UpdateStats { value_loss, trpo }, PendingFit { obs: batch.obs.clone(), returns })
     }
 }
