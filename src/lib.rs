@@ -9,6 +9,7 @@
 //!   versions, and Pendulum-v1), with seeded resets and exact state get/set.
 //! - [`rl`]: Gaussian policy, value function, GAE, TRPO, rollouts.
 //! - [`nn`]: small MLPs (forward, backward, R-op) and Adam.
+//! - [`data`]: demonstration datasets and their .npz files.
 //! - [`io`]: atomic file writes.
 //! - [`rng`]: the seeded generators every random draw comes from.
 //!
@@ -24,6 +25,7 @@
 
 #![deny(missing_docs)]
 
+pub mod data;
 pub mod env;
 pub mod io;
 pub mod nn;

@@ -1,0 +1,79 @@
+//! Collecting transitions by rolling out a policy.
+
+use serde::{Deserialize, Serialize};
+
+use super::Arrays;
+use crate::env::{self, EnvError};
+use crate::nn::Tape;
+use crate::rl::GaussianPolicy;
+use crate::rng;
+
+/// How much to collect.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Budget {
+    /// Exactly this many transitions; the last episode is cut.
+    Transitions(usize),
+    /// This many complete episodes (each to termination or the time limit).
+    Episodes(usize),
+}
+
+/// Rolls out `policy` on `env_id` (with its exploration noise when
+/// `stochastic`) and records every transition. Episode i resets and samples
+/// from a generator derived from `(seed, i)`.
+pub fn collect(policy: &GaussianPolicy, env_id: &str, budget: Budget, stochastic: bool, seed: u64) -> Result<Arrays, EnvError> {
+    let mut env = env::make(env_id)?;
+    let spec = env.spec().clone();
+    let (d, k) = (spec.obs_dim, spec.action_dim());
+    let mut a = Arrays { obs_dim: d, act_dim: k, ..Arrays::default() };
+    let mut tape = Tape::default();
+    let done = |a: &Arrays, episode: usize| match budget {
+        Budget::Transitions(n) => a.rewards.len() >= n,
+        Budget::Episodes(n) => episode >= n,
+    };
+    let mut episode = 0usize;
+    while !done(&a, episode) {
+        let mut r = rng::derive(seed, episode as u64);
+        let mut obs = env.reset(&mut r);
+        loop {
+            let o32: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
+            let action: Vec<f64> = policy.act(&o32, 1, stochastic, &mut r, &mut tape).into_iter().map(f64::from).collect();
+            let step = env.step(&action)?;
+            a.observations.extend_from_slice(&obs);
+            a.actions.extend_from_slice(&action);
+            a.rewards.push(step.reward);
+            a.next_observations.extend_from_slice(&step.obs);
+            a.terminated.push(step.terminated);
+            a.truncated.push(step.truncated);
+            a.episode_id.push(episode as i64);
+            if step.terminated || step.truncated {
+                break;
+            }
+            if matches!(budget, Budget::Transitions(n) if a.rewards.len() >= n) {
+                break;
+            }
+            obs = step.obs;
+        }
+        episode += 1;
+    }
+    Ok(a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::{Dataset, dataset::tests::meta};
+
+    #[test]
+    fn budgets_are_exact_and_the_data_is_consistent() {
+        let p = GaussianPolicy::new(3, &[8], 1, 0.0, &mut rng::from_seed(0));
+        let a = collect(&p, "Pendulum-v1", Budget::Transitions(450), true, 1).unwrap();
+        assert_eq!(a.rewards.len(), 450);
+        let d = Dataset::new(meta("Pendulum-v1"), a.clone()).unwrap();
+        assert_eq!(d.episodes().iter().map(|(_, r)| r.len()).collect::<Vec<_>>(), vec![200, 200, 50]);
+        assert_eq!(d.complete_episode_returns().len(), 2);
+        let e = collect(&p, "Pendulum-v1", Budget::Episodes(2), true, 1).unwrap();
+        assert_eq!(e.rewards.len(), 400);
+        assert_eq!(e.observations[..], a.observations[..400 * 3], "same seed, same episodes");
+    }
+}

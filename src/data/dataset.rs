@@ -1,0 +1,297 @@
+//! The transition dataset: validated on construction, so that every
+//! dataset in memory is consistent.
+
+use serde::{Deserialize, Serialize};
+
+use super::DataError;
+
+/// What a dataset is and where it came from (stored in the file as JSON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetMeta {
+    /// Format tag, [`FORMAT`].
+    pub format: String,
+    /// Environment id, e.g. `Hopper-v5`.
+    pub env_id: String,
+    /// Version of the environment definitions (Gymnasium's, which ours match).
+    pub env_version: String,
+    /// MuJoCo version of the physics.
+    pub mujoco_version: String,
+    /// mgail's version that wrote it.
+    pub mgail_version: String,
+    /// Role: `expert`, `non-expert`, `imported`, ...
+    pub role: String,
+    /// The policy that produced the transitions, if known.
+    pub source: Option<PolicySource>,
+    /// Returns of the source policy as measured when the data was made.
+    pub policy_returns: Option<ReturnStats>,
+    /// Seed of the collection or sampling.
+    pub seed: u64,
+    /// How the transitions were produced (free-form JSON: collection
+    /// settings, sub-trajectory positions, the parent dataset...).
+    pub sampling: serde_json::Value,
+}
+
+/// The current format tag of dataset files.
+pub const FORMAT: &str = "mgail-dataset/1";
+
+/// A policy checkpoint, identified by content.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PolicySource {
+    /// Path of the checkpoint when the data was made.
+    pub checkpoint: String,
+    /// SHA-256 of the checkpoint file, hex.
+    pub sha256: String,
+    /// Training iteration of the checkpoint.
+    pub iteration: u64,
+}
+
+/// Mean and spread of a set of episode returns.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReturnStats {
+    /// Mean return.
+    pub mean: f64,
+    /// Standard deviation.
+    pub std: f64,
+    /// Episodes measured.
+    pub episodes: usize,
+    /// Whether actions were sampled (exploration noise) or the mean.
+    pub stochastic: bool,
+}
+
+/// Transitions `(s, a, r, s', terminated, truncated, episode)`; row t of
+/// each array is transition t. Episodes are contiguous runs of equal
+/// `episode_id` (non-decreasing), consecutive within an episode (s'_t =
+/// s_{t+1}); `terminated` or `truncated` may only be set on an episode's
+/// last row. An episode may also end with neither (cut by the budget or
+/// by sub-sampling).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    /// Provenance.
+    pub meta: DatasetMeta,
+    obs_dim: usize,
+    act_dim: usize,
+    /// Observations, `len × obs_dim`.
+    pub observations: Vec<f64>,
+    /// Actions, `len × act_dim`.
+    pub actions: Vec<f64>,
+    /// Environment rewards.
+    pub rewards: Vec<f64>,
+    /// Next observations, `len × obs_dim`.
+    pub next_observations: Vec<f64>,
+    /// Episode ended by termination after this transition.
+    pub terminated: Vec<bool>,
+    /// Episode ended by the time limit after this transition.
+    pub truncated: Vec<bool>,
+    /// Episode of each transition.
+    pub episode_id: Vec<i64>,
+}
+
+/// The arrays of a dataset, before validation.
+#[derive(Debug, Clone, Default, PartialEq)]
+#[allow(missing_docs)]
+pub struct Arrays {
+    pub obs_dim: usize,
+    pub act_dim: usize,
+    pub observations: Vec<f64>,
+    pub actions: Vec<f64>,
+    pub rewards: Vec<f64>,
+    pub next_observations: Vec<f64>,
+    pub terminated: Vec<bool>,
+    pub truncated: Vec<bool>,
+    pub episode_id: Vec<i64>,
+}
+
+impl Dataset {
+    /// Validates and wraps the arrays. Errors name the field (the file is
+    /// added by the loader).
+    pub fn new(meta: DatasetMeta, a: Arrays) -> Result<Self, DataError> {
+        let n = a.rewards.len();
+        let bad = |field: &str, message: String| DataError::Invalid { field: field.to_owned(), message };
+        if meta.format != FORMAT {
+            return Err(bad("metadata.format", format!("`{}`, expected `{FORMAT}`", meta.format)));
+        }
+        if a.obs_dim == 0 || a.act_dim == 0 {
+            return Err(bad("observations", format!("dimensions {} × {} must be positive", a.obs_dim, a.act_dim)));
+        }
+        for (field, len, expect) in [
+            ("observations", a.observations.len(), n * a.obs_dim),
+            ("next_observations", a.next_observations.len(), n * a.obs_dim),
+            ("actions", a.actions.len(), n * a.act_dim),
+            ("terminated", a.terminated.len(), n),
+            ("truncated", a.truncated.len(), n),
+            ("episode_id", a.episode_id.len(), n),
+        ] {
+            if len != expect {
+                return Err(bad(field, format!("{len} values, expected {expect} ({n} transitions)")));
+            }
+        }
+        for (field, values) in [
+            ("observations", &a.observations),
+            ("next_observations", &a.next_observations),
+            ("actions", &a.actions),
+            ("rewards", &a.rewards),
+        ] {
+            if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                return Err(bad(field, format!("value {i} is not finite ({})", values[i])));
+            }
+        }
+        let d = a.obs_dim;
+        for t in 0..n {
+            let last_of_episode = t + 1 == n || a.episode_id[t + 1] != a.episode_id[t];
+            if t + 1 < n && a.episode_id[t + 1] < a.episode_id[t] {
+                return Err(bad("episode_id", format!("decreases at transition {}", t + 1)));
+            }
+            if (a.terminated[t] || a.truncated[t]) && !last_of_episode {
+                return Err(bad("terminated", format!("transition {t} ends its episode but episode {} goes on", a.episode_id[t])));
+            }
+            if !last_of_episode && a.next_observations[t * d..(t + 1) * d] != a.observations[(t + 1) * d..(t + 2) * d] {
+                return Err(bad("next_observations", format!("transition {t}: s' is not the next transition's s within episode {}", a.episode_id[t])));
+            }
+        }
+        Ok(Self {
+            meta,
+            obs_dim: a.obs_dim,
+            act_dim: a.act_dim,
+            observations: a.observations,
+            actions: a.actions,
+            rewards: a.rewards,
+            next_observations: a.next_observations,
+            terminated: a.terminated,
+            truncated: a.truncated,
+            episode_id: a.episode_id,
+        })
+    }
+
+    /// Number of transitions.
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    /// Whether there are no transitions.
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+
+    /// Observation width.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Action width.
+    pub fn act_dim(&self) -> usize {
+        self.act_dim
+    }
+
+    /// Observation t.
+    pub fn obs(&self, t: usize) -> &[f64] {
+        &self.observations[t * self.obs_dim..(t + 1) * self.obs_dim]
+    }
+
+    /// Action t.
+    pub fn action(&self, t: usize) -> &[f64] {
+        &self.actions[t * self.act_dim..(t + 1) * self.act_dim]
+    }
+
+    /// The episodes as `(episode_id, rows)`, in order.
+    pub fn episodes(&self) -> Vec<(i64, std::ops::Range<usize>)> {
+        let mut out = Vec::new();
+        let mut start = 0;
+        for t in 0..self.len() {
+            if t + 1 == self.len() || self.episode_id[t + 1] != self.episode_id[t] {
+                out.push((self.episode_id[t], start..t + 1));
+                start = t + 1;
+            }
+        }
+        out
+    }
+
+    /// Undiscounted returns of the episodes that ended (terminated or
+    /// truncated) in the data.
+    pub fn complete_episode_returns(&self) -> Vec<f64> {
+        self.episodes()
+            .into_iter()
+            .filter(|(_, r)| self.terminated[r.end - 1] || self.truncated[r.end - 1])
+            .map(|(_, r)| self.rewards[r].iter().sum())
+            .collect()
+    }
+
+    /// The arrays (for writing).
+    pub fn arrays(&self) -> Arrays {
+        Arrays {
+            obs_dim: self.obs_dim,
+            act_dim: self.act_dim,
+            observations: self.observations.clone(),
+            actions: self.actions.clone(),
+            rewards: self.rewards.clone(),
+            next_observations: self.next_observations.clone(),
+            terminated: self.terminated.clone(),
+            truncated: self.truncated.clone(),
+            episode_id: self.episode_id.clone(),
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    pub(crate) fn meta(env_id: &str) -> DatasetMeta {
+        DatasetMeta {
+            format: FORMAT.into(),
+            env_id: env_id.into(),
+            env_version: "gymnasium-1.4.0".into(),
+            mujoco_version: "3.17.0".into(),
+            mgail_version: crate::VERSION.into(),
+            role: "test".into(),
+            source: None,
+            policy_returns: None,
+            seed: 0,
+            sampling: serde_json::json!({}),
+        }
+    }
+
+    /// Two episodes of a 1-d "environment" whose state is the step count.
+    pub(crate) fn arrays() -> Arrays {
+        let obs = vec![0.0, 1.0, 2.0, 10.0, 11.0];
+        let next = vec![1.0, 2.0, 3.0, 11.0, 12.0];
+        Arrays {
+            obs_dim: 1,
+            act_dim: 1,
+            observations: obs,
+            actions: vec![0.5; 5],
+            rewards: vec![1.0; 5],
+            next_observations: next,
+            terminated: vec![false, false, true, false, false],
+            truncated: vec![false; 5],
+            episode_id: vec![0, 0, 0, 1, 1],
+        }
+    }
+
+    #[test]
+    fn valid_data_is_accepted_and_episodes_are_found() {
+        let d = Dataset::new(meta("X"), arrays()).unwrap();
+        assert_eq!(d.episodes(), vec![(0, 0..3), (1, 3..5)]);
+        assert_eq!(d.complete_episode_returns(), vec![3.0]);
+    }
+
+    #[test]
+    fn inconsistent_data_names_the_field() {
+        let cases: Vec<(&str, Box<dyn Fn(&mut Arrays)>)> = vec![
+            ("actions", Box::new(|a| { a.actions.pop(); })),
+            ("rewards", Box::new(|a| a.rewards[2] = f64::NAN)),
+            ("terminated", Box::new(|a| a.terminated[1] = true)),
+            ("episode_id", Box::new(|a| a.episode_id[4] = 0)),
+            ("next_observations", Box::new(|a| a.next_observations[0] = 5.0)),
+            ("observations", Box::new(|a| a.observations[3] = f64::INFINITY)),
+        ];
+        for (field, corrupt) in cases {
+            let mut a = arrays();
+            corrupt(&mut a);
+            let err = Dataset::new(meta("X"), a).unwrap_err().to_string();
+            assert!(err.starts_with(field), "`{err}` should name `{field}`");
+        }
+    }
+}
