@@ -165,39 +165,48 @@ pub fn policy(cmd: PolicyCommand) -> Result<()> {
 }
 
 pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
-    let raw = bench::bench(&args.env, 10_000, 0)?;
-    println!("{}: K = {}, {} timed iterations (evaluation excluded)", args.env, args.samples_per_iteration, args.iterations);
-    println!("{:<28} {:>12} {:>16}", "", "samples/s", "vs raw physics");
-    println!("{:<28} {:>12.0} {:>16}", "environment steps, 1 core", raw.env_steps_per_sec, "1.00");
-    let mut one = None;
+    // Three rounds, each timing the physics and both worker counts in turn;
+    // the best of each kind counts, so that a noisy neighbour or frequency
+    // drift during one measurement biases no ratio.
+    const ROUNDS: usize = 3;
+    let k = args.samples_per_iteration;
+    let mut trainers = Vec::new();
     for workers in [1, 2] {
-        let config = ExpertConfig {
-            env_id: args.env.clone(),
-            samples_per_iteration: args.samples_per_iteration,
-            workers,
-            ..ExpertConfig::paper(&args.env)
-        };
+        let config = ExpertConfig { env_id: args.env.clone(), samples_per_iteration: k, workers, ..ExpertConfig::paper(&args.env) };
         let mut trainer = ExpertTrainer::new(config)?;
         trainer.iterate()?; // warm-up
-        let start = Instant::now();
-        let (mut collect, mut update) = (0.0, 0.0);
-        for _ in 0..args.iterations {
-            let s = trainer.iterate()?;
-            collect += s.seconds.0;
-            update += s.seconds.1;
+        trainers.push(trainer);
+    }
+    let mut best_raw: f64 = 0.0;
+    let mut best: Vec<(f64, f64, f64)> = vec![(0.0, 0.0, 0.0); trainers.len()];
+    for _ in 0..ROUNDS {
+        best_raw = best_raw.max(bench::bench(&args.env, 5_000, 0)?.env_steps_per_sec);
+        for (trainer, b) in trainers.iter_mut().zip(&mut best) {
+            let start = Instant::now();
+            let (mut collect, mut update) = (0.0, 0.0);
+            for _ in 0..args.iterations {
+                let s = trainer.iterate()?;
+                collect += s.seconds.0;
+                update += s.seconds.1;
+            }
+            let rate = (args.iterations as usize * k) as f64 / start.elapsed().as_secs_f64();
+            if rate > b.0 {
+                let n = args.iterations as f64;
+                *b = (rate, collect / n * 1e3, update / n * 1e3);
+            }
         }
-        let rate = (args.iterations as usize * args.samples_per_iteration) as f64 / start.elapsed().as_secs_f64();
-        let vs_one = one.map(|o: f64| format!(", {:.2}× one worker", rate / o)).unwrap_or_default();
-        let n = args.iterations as f64;
+    }
+    println!("{}: K = {k}, best of {ROUNDS} rounds of {} iterations (evaluation excluded)", args.env, args.iterations);
+    println!("{:<28} {:>12} {:>16}", "", "samples/s", "vs raw physics");
+    println!("{:<28} {:>12.0} {:>16}", "environment steps, 1 core", best_raw, "1.00");
+    for (i, (rate, collect, update)) in best.iter().enumerate() {
+        let vs_one = if i > 0 { format!(", {:.2}× one worker", rate / best[0].0) } else { String::new() };
         println!(
-            "{:<28} {:>12.0} {:>16.2}   (per iteration: collect {:.1} ms, update {:.1} ms{vs_one})",
-            format!("training, {workers} worker(s)"),
+            "{:<28} {:>12.0} {:>16.2}   (per iteration: collect {collect:.1} ms, update {update:.1} ms{vs_one})",
+            format!("training, {} worker(s)", i + 1),
             rate,
-            rate / raw.env_steps_per_sec,
-            collect / n * 1e3,
-            update / n * 1e3
+            rate / best_raw
         );
-        one.get_or_insert(rate);
     }
     Ok(())
 }
