@@ -133,7 +133,7 @@ fn cli_trains_evaluates_and_rejects_bad_configs() {
     assert!(resolved.contains("max_kl = 0.02") && resolved.contains("gamma = 0.995"), "{resolved}");
     assert!(out.join("checkpoints/policy-000001.safetensors").exists());
     let index = std::fs::read_to_string(out.join("checkpoints.csv")).unwrap();
-    assert_eq!(index.lines().count(), 3, "{index}");
+    assert_eq!(index.lines().count(), 4, "{index}"); // header, iterations 0, 1, 2
 
     let eval = mgail().args(["policy", "eval", "--episodes", "3", "--checkpoint"]).arg(out.join("checkpoints/policy-000002.safetensors")).output().unwrap();
     assert!(eval.status.success());

@@ -1,5 +1,6 @@
 //! Command-line interface: parses arguments into one [`Cli`] and dispatches.
 
+mod data;
 mod env;
 mod train;
 
@@ -25,6 +26,9 @@ enum Command {
     /// Policy checkpoints: evaluate.
     #[command(subcommand)]
     Policy(train::PolicyCommand),
+    /// Demonstration datasets: build, collect, subsample, inspect.
+    #[command(subcommand)]
+    Data(data::DataCommand),
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -50,6 +54,7 @@ pub fn run() -> Result<()> {
     match cli.command {
         Command::Env(cmd) => env::run(cmd),
         Command::Expert(cmd) => train::expert(cmd),
+        Command::Data(cmd) => data::run(cmd),
         Command::Policy(cmd) => train::policy(cmd),
         Command::Bench(BenchCommand::Train(args)) => train::bench_train(args),
         Command::Bench(BenchCommand::Nn) => {

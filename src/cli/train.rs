@@ -103,7 +103,7 @@ fn resolve(args: &TrainArgs) -> Result<ExpertConfig> {
 }
 
 /// Overlays `top` on `base`, table by table.
-fn merge(base: &mut toml::Table, top: toml::Table) {
+pub(crate) fn merge(base: &mut toml::Table, top: toml::Table) {
     for (k, v) in top {
         match (base.get_mut(&k), v) {
             (Some(toml::Value::Table(b)), toml::Value::Table(t)) => merge(b, t),

@@ -2,6 +2,7 @@
 //! the pipeline that makes them (collection from a policy, sub-trajectory
 //! sampling).
 
+pub mod build;
 pub mod collect;
 pub mod dataset;
 pub mod npz;

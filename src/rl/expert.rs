@@ -398,6 +398,13 @@ pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress
         write_atomic(&index_path, b"iteration,path,eval_return\n").map_err(io_err(&index_path))?;
     }
 
+    if trainer.iteration() == 0 {
+        // The initial policy is checkpointed too: it is the paper's
+        // "random" policy, the zero of the non-expert percentages.
+        let e = trainer.evaluate()?.mean();
+        save_policy(&trainer, config, out, 0, Some(e), 0)?;
+        append(&index_path, &format!("0,checkpoints/policy-000000.safetensors,{e}\n"))?;
+    }
     let started = Instant::now();
     let mut last_eval = f64::NAN;
     while trainer.iteration() < config.iterations {
@@ -429,14 +436,7 @@ pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress
         );
         append(&progress_path, &row)?;
         if checkpoint {
-            let rel = format!("checkpoints/policy-{it:06}.safetensors");
-            let mut info = BTreeMap::new();
-            info.insert("eval_return".to_string(), serde_json::json!(eval_return));
-            info.insert("eval_episodes".to_string(), serde_json::json!(config.eval_episodes));
-            info.insert("seed".to_string(), serde_json::json!(config.seed));
-            info.insert("total_samples".to_string(), serde_json::json!(stats.total_samples));
-            let file = PolicyFile { env_id: config.env_id.clone(), policy: trainer.policy().clone(), iteration: it, info };
-            file.save(&out.join(&rel))?;
+            let rel = save_policy(&trainer, config, out, it, eval_return, stats.total_samples)?;
             trainer.save(&state_path)?;
             append(&index_path, &format!("{it},{rel},{}\n", opt(eval_return)))?;
         }
@@ -446,6 +446,20 @@ pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress
         last_eval = trainer.evaluate()?.mean();
     }
     Ok(RunSummary { iterations: trainer.iteration(), final_eval_return: last_eval, resumed_from })
+}
+
+/// Writes the current policy as `checkpoints/policy-NNNNNN.safetensors`;
+/// returns that relative path.
+fn save_policy(trainer: &ExpertTrainer, config: &ExpertConfig, out: &Path, it: u64, eval_return: Option<f64>, total_samples: u64) -> Result<String, TrainError> {
+    let rel = format!("checkpoints/policy-{it:06}.safetensors");
+    let mut info = BTreeMap::new();
+    info.insert("eval_return".to_string(), serde_json::json!(eval_return));
+    info.insert("eval_episodes".to_string(), serde_json::json!(config.eval_episodes));
+    info.insert("seed".to_string(), serde_json::json!(config.seed));
+    info.insert("total_samples".to_string(), serde_json::json!(total_samples));
+    let file = PolicyFile { env_id: config.env_id.clone(), policy: trainer.policy().clone(), iteration: it, info };
+    file.save(&out.join(&rel))?;
+    Ok(rel)
 }
 
 fn append(path: &Path, line: &str) -> Result<(), TrainError> {

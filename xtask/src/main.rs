@@ -49,6 +49,10 @@ fn run() -> Result<ExitCode> {
         "test" => {
             ensure_system_packages(TEST_SYSTEM_PACKAGES)?;
             provision(&root)?;
+            let python_path = provision_numpy(&root)?;
+            // SAFETY: single-threaded here; the variable is read by the child
+            // processes only (the tests check files with numpy).
+            unsafe { std::env::set_var("PYTHONPATH", python_path) };
             cargo(&root, &["test", "--release", "--workspace"], &rest)
         }
         "demo" => {
@@ -177,6 +181,36 @@ fn provision(root: &Path) -> Result<()> {
     fs::rename(tmp, stamp)?;
     eprintln!("xtask: MuJoCo {MUJOCO_VERSION} ready in {}", deps.display());
     Ok(())
+}
+
+/// numpy for the tests that check our files with numpy alone, installed
+/// with pip into `.deps/python` (no virtual environment needed); returns
+/// the PYTHONPATH that finds it.
+fn provision_numpy(root: &Path) -> Result<OsString> {
+    const NUMPY: &str = "numpy==2.4.6";
+    let dir = root.join(".deps/python");
+    let stamp = dir.join(format!("READY-{NUMPY}"));
+    if !stamp.exists() {
+        eprintln!("xtask: installing {NUMPY} into {} for the tests", dir.display());
+        let _ = fs::remove_dir_all(&dir);
+        let python = std::env::var_os("PYTHON").unwrap_or_else(|| "python3".into());
+        let status = Command::new(&python)
+            .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--only-binary=:all:", "--target"])
+            .arg(&dir)
+            .arg(NUMPY)
+            .env("PIP_ROOT_USER_ACTION", "ignore")
+            .status()
+            .context("running pip to install numpy")?;
+        if !status.success() {
+            bail!("pip could not install {NUMPY}");
+        }
+        fs::write(&stamp, "")?;
+    }
+    let mut paths = vec![dir];
+    if let Some(existing) = std::env::var_os("PYTHONPATH") {
+        paths.extend(std::env::split_paths(&existing));
+    }
+    Ok(std::env::join_paths(paths)?)
 }
 
 fn pip_download(root: &Path, dest: &Path) -> Result<()> {

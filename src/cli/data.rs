@@ -1,0 +1,153 @@
+//! `mgail data ...`: build, collect, subsample, info.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use mgail::data::build::{self, BuildEvent, DataBuildConfig};
+use mgail::data::collect::Budget;
+use mgail::data::subsample::SubsampleConfig;
+use mgail::data::npz;
+
+#[derive(Debug, Subcommand)]
+pub enum DataCommand {
+    /// The paper's data build: experts, the best one, 50 % / 70 %
+    /// non-experts, expert trajectories and demonstrations of each N.
+    Build(BuildArgs),
+    /// Rolls out a policy checkpoint (with exploration noise) into a dataset.
+    Collect {
+        /// Policy file written by `mgail expert train`.
+        #[arg(long)]
+        checkpoint: PathBuf,
+        /// Exactly this many transitions (the last episode is cut).
+        #[arg(long, conflicts_with = "episodes")]
+        transitions: Option<usize>,
+        /// This many complete episodes.
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// Role recorded in the metadata.
+        #[arg(long, default_value = "non-expert")]
+        role: String,
+        /// Seed of the resets and action noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output file (.npz).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Cuts N expert demonstrations from a dataset of full trajectories.
+    Subsample {
+        /// Source dataset (.npz).
+        #[arg(long)]
+        input: PathBuf,
+        /// Number of transitions N.
+        #[arg(long)]
+        n: usize,
+        /// Seed of the sampling.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output file (.npz).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Shapes, return statistics and metadata of a dataset file.
+    Info {
+        /// Dataset file (.npz).
+        file: PathBuf,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct BuildArgs {
+    /// Environment id.
+    #[arg(long)]
+    env: String,
+    /// TOML file with a DataBuildConfig (missing fields: the paper's).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(cmd: DataCommand) -> Result<()> {
+    match cmd {
+        DataCommand::Build(args) => build_cmd(args),
+        DataCommand::Collect { checkpoint, transitions, episodes, role, seed, out } => {
+            let budget = match (transitions, episodes) {
+                (Some(n), None) => Budget::Transitions(n),
+                (None, Some(e)) => Budget::Episodes(e),
+                _ => bail!("give one of --transitions or --episodes"),
+            };
+            let d = build::collect_file(&checkpoint, budget, seed, &role, None, &out)?;
+            println!("{}: {} transitions, {} episodes", out.display(), d.len(), d.episodes().len());
+            Ok(())
+        }
+        DataCommand::Subsample { input, n, seed, out } => {
+            let source = npz::load(&input)?;
+            let d = build::subsample_file(&source, &input, n, &SubsampleConfig::default(), seed, &out)?;
+            println!("{}: {} transitions in {} pieces", out.display(), d.len(), d.episodes().len());
+            Ok(())
+        }
+        DataCommand::Info { file } => info(&file),
+    }
+}
+
+fn info(file: &std::path::Path) -> Result<()> {
+    let d = npz::load(file)?;
+    let m = &d.meta;
+    println!("{}", file.display());
+    println!("  env {} ({}, MuJoCo {}), role {}, seed {}, written by mgail {}", m.env_id, m.env_version, m.mujoco_version, m.role, m.seed, m.mgail_version);
+    println!("  {} transitions × (obs {}, action {}), {} episodes", d.len(), d.obs_dim(), d.act_dim(), d.episodes().len());
+    let returns = d.complete_episode_returns();
+    if !returns.is_empty() {
+        let mean = returns.iter().sum::<f64>() / returns.len() as f64;
+        let sd = (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / returns.len() as f64).sqrt();
+        println!("  complete episodes: {}, return {mean:.1} ± {sd:.1}", returns.len());
+    }
+    if let Some(s) = &m.source {
+        println!("  source policy: {} (iteration {}, sha256 {})", s.checkpoint, s.iteration, &s.sha256[..16.min(s.sha256.len())]);
+    }
+    if let Some(r) = &m.policy_returns {
+        println!("  policy return: {:.1} ± {:.1} over {} episodes ({})", r.mean, r.std, r.episodes, if r.stochastic { "with exploration noise" } else { "mean action" });
+    }
+    println!("  sampling: {}", m.sampling);
+    Ok(())
+}
+
+fn build_cmd(args: BuildArgs) -> Result<()> {
+    let mut config = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            let mut base: toml::Table = toml::to_string(&DataBuildConfig::paper(&args.env))?.parse()?;
+            let file: toml::Table = text.parse().with_context(|| format!("{}", path.display()))?;
+            super::train::merge(&mut base, file);
+            toml::Value::Table(base).try_into::<DataBuildConfig>().with_context(|| format!("{}", path.display()))?
+        }
+        None => DataBuildConfig::paper(&args.env),
+    };
+    config.env_id.clone_from(&args.env);
+    let bar = ProgressBar::new(0);
+    bar.set_style(ProgressStyle::with_template("{prefix:>22} {bar:30} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"));
+    let summary = build::build(&config, &args.out, &mut |event| match event {
+        BuildEvent::Stage { name, steps } => {
+            bar.reset();
+            bar.set_length(steps);
+            bar.set_prefix(name);
+            bar.set_message("");
+        }
+        BuildEvent::Step => bar.inc(1),
+        BuildEvent::Expert { progress, .. } => {
+            bar.set_position(progress.stats.iteration);
+            if let Some(e) = progress.eval_return {
+                bar.set_message(format!("eval {e:.1}"));
+            }
+        }
+    })?;
+    bar.finish_and_clear();
+    println!("{}", std::fs::read_to_string(args.out.join("summary.md"))?);
+    println!("expert seed {} chosen; files in {}", summary.expert_seed, args.out.display());
+    Ok(())
+}

@@ -1,0 +1,364 @@
+//! The data build of the paper (Appendix D): train S experts, keep the best,
+//! pick its checkpoints at about 50 % and 70 % of its return as non-expert
+//! policies, collect expert trajectories and non-expert transitions, and
+//! cut expert demonstrations of each size N.
+//!
+//! Output folder:
+//! - `experts/seed-S/`: each expert's run directory (resumable);
+//! - `checkpoint-returns.csv`: every checkpoint of the chosen expert with
+//!   its return under exploration noise (the paper's Figure 3);
+//! - `expert-trajectories.npz`, `expert-N{n}.npz`, `non-expert-{p}.npz`;
+//! - `summary.json` and `summary.md`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use super::collect::{Budget, collect};
+use super::subsample::{SubsampleConfig, choose_pieces, extract};
+use super::{DataError, Dataset, DatasetMeta, FORMAT, PolicySource, ReturnStats, npz};
+use crate::env::{self, EnvError};
+use crate::io::write_atomic;
+use crate::rl::checkpoint::{CheckpointError, PolicyFile};
+use crate::rl::evaluate;
+use crate::rl::expert::{self, ExpertConfig, TrainError};
+
+/// Everything that defines a data build.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DataBuildConfig {
+    /// Environment id.
+    pub env_id: String,
+    /// Seeds of the expert candidates.
+    pub expert_seeds: Vec<u64>,
+    /// How each candidate is trained (its `env_id` and `seed` are set per
+    /// candidate).
+    pub expert: ExpertConfig,
+    /// Episodes of the fresh evaluation (mean action) that picks the best
+    /// candidate.
+    pub selection_episodes: usize,
+    /// Episodes (with exploration noise) measuring each checkpoint's return.
+    pub checkpoint_episodes: usize,
+    /// Target fractions of the expert's return for the non-expert policies.
+    pub non_expert_fractions: Vec<f64>,
+    /// Transitions in each non-expert set (M).
+    pub non_expert_transitions: usize,
+    /// Full expert trajectories collected.
+    pub expert_episodes: usize,
+    /// Sizes N of the expert demonstration sets.
+    pub demo_sizes: Vec<usize>,
+    /// How demonstrations are cut.
+    pub subsample: SubsampleConfig,
+    /// Seed of the collections and the sub-sampling.
+    pub seed: u64,
+}
+
+impl Default for DataBuildConfig {
+    fn default() -> Self {
+        Self::paper("Hopper-v5")
+    }
+}
+
+impl DataBuildConfig {
+    /// The paper's build for `env_id`: 5 experts with the paper's TRPO
+    /// settings, non-experts at 50 % and 70 %, M = 100 000, N ∈ {100, 300,
+    /// 500, 1000, 10000} from 10 expert trajectories.
+    pub fn paper(env_id: &str) -> Self {
+        Self {
+            env_id: env_id.to_owned(),
+            expert_seeds: (0..5).collect(),
+            expert: ExpertConfig::paper(env_id),
+            selection_episodes: 10,
+            checkpoint_episodes: 10,
+            non_expert_fractions: vec![0.5, 0.7],
+            non_expert_transitions: 100_000,
+            expert_episodes: 10,
+            demo_sizes: vec![100, 300, 500, 1000, 10_000],
+            subsample: SubsampleConfig::default(),
+            seed: 0,
+        }
+    }
+}
+
+/// Errors of a build.
+#[derive(Debug, thiserror::Error)]
+#[allow(missing_docs)]
+pub enum BuildError {
+    #[error(transparent)]
+    Train(#[from] TrainError),
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error(transparent)]
+    Data(#[from] DataError),
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error("{0}")]
+    Config(String),
+}
+
+/// What the observer of [`build`] is told.
+#[derive(Debug, Clone)]
+#[allow(missing_docs)]
+pub enum BuildEvent<'a> {
+    /// A new stage starts, with its number of steps.
+    Stage { name: String, steps: u64 },
+    /// One step of the current stage is done.
+    Step,
+    /// An expert candidate's training progress.
+    Expert { seed: u64, progress: &'a expert::Progress },
+}
+
+/// A measured checkpoint of the chosen expert.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CheckpointReturn {
+    /// Training iteration.
+    pub iteration: u64,
+    /// File, relative to the build folder.
+    pub path: String,
+    /// Mean return with exploration noise.
+    pub mean: f64,
+    /// Its standard deviation.
+    pub std: f64,
+}
+
+/// A chosen non-expert policy.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NonExpertChoice {
+    /// Target fraction.
+    pub target: f64,
+    /// The checkpoint.
+    pub checkpoint: CheckpointReturn,
+    /// (R − R_random) / (R_expert − R_random).
+    pub fraction_above_random: f64,
+    /// R / R_expert, the paper's plain ratio.
+    pub plain_fraction: f64,
+    /// Dataset file.
+    pub file: String,
+}
+
+/// The result of a build.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BuildSummary {
+    /// Environment id.
+    pub env_id: String,
+    /// Fresh evaluation (mean action) of each candidate, by seed.
+    pub candidates: BTreeMap<u64, f64>,
+    /// Seed of the chosen expert.
+    pub expert_seed: u64,
+    /// The expert's final checkpoint with its return under exploration noise.
+    pub expert: CheckpointReturn,
+    /// Its deterministic return in the selection evaluation.
+    pub expert_deterministic_return: f64,
+    /// The initial (random) policy's return under exploration noise.
+    pub random: CheckpointReturn,
+    /// The non-expert policies.
+    pub non_experts: Vec<NonExpertChoice>,
+    /// Episodes behind each checkpoint return.
+    pub checkpoint_episodes: usize,
+    /// Expert trajectories file.
+    pub expert_trajectories: String,
+    /// Expert demonstration files by N.
+    pub demos: BTreeMap<usize, String>,
+}
+
+fn sha256_hex(path: &Path) -> Result<String, DataError> {
+    let bytes = std::fs::read(path).map_err(|source| DataError::Io { path: path.to_owned(), source })?;
+    Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+}
+
+fn meta(env_id: &str, role: &str, source: Option<PolicySource>, returns: Option<ReturnStats>, seed: u64, sampling: serde_json::Value) -> DatasetMeta {
+    DatasetMeta {
+        format: FORMAT.into(),
+        env_id: env_id.into(),
+        env_version: "gymnasium-1.4.0/v5 (Pendulum-v1: classic control)".into(),
+        mujoco_version: env::MUJOCO_VERSION.into(),
+        mgail_version: crate::VERSION.into(),
+        role: role.into(),
+        source,
+        policy_returns: returns,
+        seed,
+        sampling,
+    }
+}
+
+/// Collects a dataset from the policy in `checkpoint` and writes it.
+pub fn collect_file(checkpoint: &Path, budget: Budget, seed: u64, role: &str, returns: Option<ReturnStats>, out: &Path) -> Result<Dataset, BuildError> {
+    let file = PolicyFile::load(checkpoint)?;
+    let arrays = collect(&file.policy, &file.env_id, budget, true, seed)?;
+    let source = PolicySource { checkpoint: checkpoint.display().to_string(), sha256: sha256_hex(checkpoint)?, iteration: file.iteration };
+    let sampling = serde_json::json!({ "kind": "rollout", "budget": budget, "stochastic": true });
+    let dataset = Dataset::new(meta(&file.env_id, role, Some(source), returns, seed, sampling), arrays)?;
+    npz::save(&dataset, out)?;
+    Ok(dataset)
+}
+
+/// Cuts `n` demonstrations from `source` (read from `source_path`) and writes them.
+pub fn subsample_file(source: &Dataset, source_path: &Path, n: usize, config: &SubsampleConfig, seed: u64, out: &Path) -> Result<Dataset, BuildError> {
+    let pieces = choose_pieces(source, n, config, seed).map_err(|e| e.in_file(source_path))?;
+    let sampling = serde_json::json!({
+        "kind": if n < config.whole_trajectories_from { "subtrajectories" } else { "trajectories" },
+        "n": n,
+        "config": config,
+        "parent": source_path.display().to_string(),
+        "parent_sha256": sha256_hex(source_path)?,
+        "pieces": pieces,
+    });
+    let m = &source.meta;
+    let meta = meta(&m.env_id, "expert-demonstrations", m.source.clone(), m.policy_returns.clone(), seed, sampling);
+    let dataset = Dataset::new(meta, extract(source, &pieces))?;
+    npz::save(&dataset, out)?;
+    Ok(dataset)
+}
+
+/// Runs the whole build into `out` (see the module doc). Expert training
+/// resumes where a previous build left off.
+pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(BuildEvent<'_>)) -> Result<BuildSummary, BuildError> {
+    if config.expert_seeds.is_empty() {
+        return Err(BuildError::Config("expert_seeds is empty".into()));
+    }
+    if config.non_expert_fractions.iter().any(|f| !(0.0..=1.0).contains(f)) {
+        return Err(BuildError::Config("non_expert_fractions must lie in [0, 1]".into()));
+    }
+    let env_id = &config.env_id;
+    let threads = config.expert.workers.max(1);
+    std::fs::create_dir_all(out).map_err(|source| DataError::Io { path: out.to_owned(), source })?;
+    let config_path = out.join("config.toml");
+    write_atomic(&config_path, toml::to_string(config).expect("config serialises").as_bytes()).map_err(|source| DataError::Io { path: config_path, source })?;
+
+    // 1. Candidates, and a fresh deterministic evaluation of each.
+    let mut candidates = BTreeMap::new();
+    for &seed in &config.expert_seeds {
+        let run_dir = out.join(format!("experts/seed-{seed}"));
+        let c = ExpertConfig { env_id: env_id.clone(), seed, ..config.expert.clone() };
+        observer(BuildEvent::Stage { name: format!("expert seed {seed}"), steps: c.iterations });
+        expert::run(&c, &run_dir, &mut |p| observer(BuildEvent::Expert { seed, progress: p }))?;
+        let last = PolicyFile::load(&run_dir.join(format!("checkpoints/policy-{:06}.safetensors", c.iterations)))?;
+        let eval_seed = 1_000_000 + seed;
+        let r = evaluate(&last.policy, env_id, config.selection_episodes, false, eval_seed, threads)?;
+        candidates.insert(seed, r.mean());
+    }
+    let (&expert_seed, &expert_deterministic_return) =
+        candidates.iter().max_by(|a, b| a.1.total_cmp(b.1)).expect("at least one candidate");
+    let expert_dir = out.join(format!("experts/seed-{expert_seed}"));
+
+    // 2. Every checkpoint of the chosen expert, under exploration noise.
+    let index = std::fs::read_to_string(expert_dir.join("checkpoints.csv")).map_err(|source| DataError::Io { path: expert_dir.join("checkpoints.csv"), source })?;
+    let rows: Vec<(u64, String)> = index
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let mut f = l.split(',');
+            Some((f.next()?.parse().ok()?, f.next()?.to_owned()))
+        })
+        .collect();
+    observer(BuildEvent::Stage { name: "checkpoint returns".into(), steps: rows.len() as u64 });
+    let mut measured = Vec::new();
+    for (iteration, rel) in &rows {
+        let path = expert_dir.join(rel);
+        let file = PolicyFile::load(&path)?;
+        let r = evaluate(&file.policy, env_id, config.checkpoint_episodes, true, 2_000_000 + config.seed, threads)?;
+        measured.push(CheckpointReturn {
+            iteration: *iteration,
+            path: format!("experts/seed-{expert_seed}/{rel}"),
+            mean: r.mean(),
+            std: r.std(),
+        });
+        observer(BuildEvent::Step);
+    }
+    let mut csv = String::from("iteration,path,stochastic_return_mean,stochastic_return_std\n");
+    for m in &measured {
+        csv.push_str(&format!("{},{},{},{}\n", m.iteration, m.path, m.mean, m.std));
+    }
+    let csv_path = out.join("checkpoint-returns.csv");
+    write_atomic(&csv_path, csv.as_bytes()).map_err(|source| DataError::Io { path: csv_path, source })?;
+    let random = measured.first().cloned().ok_or_else(|| BuildError::Config("the expert has no checkpoint".into()))?;
+    let expert = measured.last().cloned().expect("non-empty");
+    if random.iteration != 0 {
+        return Err(BuildError::Config(format!("{}: no iteration-0 checkpoint for the random policy", expert_dir.display())));
+    }
+    let span = expert.mean - random.mean;
+
+    // 3. Expert trajectories.
+    let traj_path = out.join("expert-trajectories.npz");
+    observer(BuildEvent::Stage { name: "expert trajectories".into(), steps: 1 });
+    let expert_stats = ReturnStats { mean: expert.mean, std: expert.std, episodes: config.checkpoint_episodes, stochastic: true };
+    let trajectories = collect_file(&out.join(&expert.path), Budget::Episodes(config.expert_episodes), config.seed, "expert", Some(expert_stats), &traj_path)?;
+    observer(BuildEvent::Step);
+
+    // 4. Non-expert sets.
+    let mut non_experts = Vec::new();
+    observer(BuildEvent::Stage { name: "non-expert sets".into(), steps: config.non_expert_fractions.len() as u64 });
+    for (j, &target) in config.non_expert_fractions.iter().enumerate() {
+        let above = |c: &CheckpointReturn| if span != 0.0 { (c.mean - random.mean) / span } else { 0.0 };
+        let chosen = measured.iter().min_by(|a, b| (above(a) - target).abs().total_cmp(&(above(b) - target).abs())).expect("non-empty").clone();
+        let file = format!("non-expert-{:.0}.npz", target * 100.0);
+        let r = ReturnStats { mean: chosen.mean, std: chosen.std, episodes: config.checkpoint_episodes, stochastic: true };
+        collect_file(&out.join(&chosen.path), Budget::Transitions(config.non_expert_transitions), config.seed + 1 + j as u64, "non-expert", Some(r), &out.join(&file))?;
+        non_experts.push(NonExpertChoice {
+            target,
+            fraction_above_random: above(&chosen),
+            plain_fraction: if expert.mean != 0.0 { chosen.mean / expert.mean } else { f64::NAN },
+            checkpoint: chosen,
+            file,
+        });
+        observer(BuildEvent::Step);
+    }
+
+    // 5. Expert demonstrations of each size.
+    let mut demos = BTreeMap::new();
+    observer(BuildEvent::Stage { name: "expert demonstrations".into(), steps: config.demo_sizes.len() as u64 });
+    for &n in &config.demo_sizes {
+        let file = format!("expert-N{n}.npz");
+        subsample_file(&trajectories, &traj_path, n, &config.subsample, config.seed, &out.join(&file))?;
+        demos.insert(n, file);
+        observer(BuildEvent::Step);
+    }
+
+    let summary = BuildSummary {
+        env_id: env_id.clone(),
+        candidates,
+        expert_seed,
+        expert,
+        expert_deterministic_return,
+        random,
+        non_experts,
+        checkpoint_episodes: config.checkpoint_episodes,
+        expert_trajectories: "expert-trajectories.npz".into(),
+        demos,
+    };
+    write_summary(out, &summary)?;
+    Ok(summary)
+}
+
+fn write_summary(out: &Path, s: &BuildSummary) -> Result<(), DataError> {
+    let json_path = out.join("summary.json");
+    write_atomic(&json_path, serde_json::to_string_pretty(s).expect("serialises").as_bytes()).map_err(|source| DataError::Io { path: json_path, source })?;
+    let mut md = format!("# Data build: {}\n\n", s.env_id);
+    md.push_str("| expert candidate (seed) | deterministic return |\n|---|---|\n");
+    for (seed, r) in &s.candidates {
+        md.push_str(&format!("| {seed}{} | {r:.1} |\n", if *seed == s.expert_seed { " (chosen)" } else { "" }));
+    }
+    md.push_str(&format!("\nReturns under exploration noise, {} episodes each:\n\n", s.checkpoint_episodes));
+    md.push_str("| policy | iteration | return | % of expert above random | plain % of expert | file |\n|---|---|---|---|---|---|\n");
+    md.push_str(&format!("| random (initial) | 0 | {:.1} ± {:.1} | 0 | - | - |\n", s.random.mean, s.random.std));
+    for n in &s.non_experts {
+        md.push_str(&format!(
+            "| non-expert (target {:.0} %) | {} | {:.1} ± {:.1} | {:.1} | {:.1} | {} |\n",
+            n.target * 100.0,
+            n.checkpoint.iteration,
+            n.checkpoint.mean,
+            n.checkpoint.std,
+            n.fraction_above_random * 100.0,
+            n.plain_fraction * 100.0,
+            n.file
+        ));
+    }
+    md.push_str(&format!("| expert | {} | {:.1} ± {:.1} | 100 | 100 | {} |\n", s.expert.iteration, s.expert.mean, s.expert.std, s.expert_trajectories));
+    md.push_str("\nExpert demonstrations: ");
+    md.push_str(&s.demos.iter().map(|(n, f)| format!("N = {n} → {f}")).collect::<Vec<_>>().join(", "));
+    md.push('\n');
+    let md_path: PathBuf = out.join("summary.md");
+    write_atomic(&md_path, md.as_bytes()).map_err(|source| DataError::Io { path: md_path, source })
+}

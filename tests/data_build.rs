@@ -1,0 +1,105 @@
+//! The whole data build on Pendulum-v1 at a small budget, and the
+//! invariants of what it writes.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use mgail::data::build::{DataBuildConfig, build};
+use mgail::data::npz;
+use mgail::data::subsample::Piece;
+
+fn config() -> DataBuildConfig {
+    let mut c = DataBuildConfig::paper("Pendulum-v1");
+    c.expert_seeds = vec![0, 1];
+    c.checkpoint_episodes = 5;
+    c.non_expert_transitions = 3000;
+    c.expert_episodes = 4;
+    c.demo_sizes = vec![100, 300, 500, 600];
+    c.subsample.whole_trajectories_from = 600;
+    let e = &mut c.expert;
+    e.iterations = 30;
+    e.samples_per_iteration = 1000;
+    e.checkpoint_every = 2;
+    e.eval_every = 0;
+    e.eval_episodes = 3;
+    e.gae.gamma = 0.95;
+    e.gae.lambda = 0.95;
+    e.value.epochs = 10;
+    e.value.adam.lr = 1e-3;
+    c
+}
+
+fn python() -> String {
+    std::env::var("MGAIL_PYTHON").unwrap_or_else(|_| "python3".into())
+}
+
+#[test]
+fn pendulum_build_has_the_papers_invariants() {
+    let out = std::env::temp_dir().join(format!("mgail-build-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let s = build(&config(), &out, &mut |_| {}).unwrap();
+
+    // The best candidate was chosen.
+    let best = s.candidates.values().cloned().fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(s.candidates[&s.expert_seed], best);
+    // Non-experts lie between the random policy and the expert, near
+    // their targets.
+    assert!(s.random.mean < s.expert.mean, "{s:?}");
+    for n in &s.non_experts {
+        assert!(n.checkpoint.mean > s.random.mean && n.checkpoint.mean < s.expert.mean, "{n:?}");
+        assert!((n.fraction_above_random - n.target).abs() < 0.25, "{n:?}");
+    }
+    assert!(s.non_experts[0].checkpoint.mean < s.non_experts[1].checkpoint.mean, "50 % below 70 %");
+
+    let trajectories = npz::load(&out.join(&s.expert_trajectories)).unwrap();
+    assert_eq!(trajectories.episodes().len(), 4);
+    assert!(trajectories.episodes().iter().all(|(_, r)| r.len() == 200), "full-length episodes");
+    for ne in &s.non_experts {
+        let d = npz::load(&out.join(&ne.file)).unwrap();
+        assert_eq!(d.len(), 3000);
+        assert_eq!(d.meta.role, "non-expert");
+    }
+    for (&n, file) in &s.demos {
+        let path = out.join(file);
+        let demo = npz::load(&path).unwrap();
+        assert_eq!(demo.len(), n, "N is exact");
+        let pieces: Vec<Piece> = serde_json::from_value(demo.meta.sampling["pieces"].clone()).unwrap();
+        let episodes = trajectories.episodes();
+        for ((_, rows), p) in demo.episodes().iter().zip(&pieces) {
+            if n < 600 {
+                assert_eq!(p.length, 50);
+            }
+            let src = &episodes.iter().find(|(e, _)| *e == p.episode).unwrap().1;
+            let s0 = src.start + p.start;
+            assert!(s0 + p.length <= src.end, "inside its trajectory");
+            assert_eq!(demo.observations[rows.start * 3..rows.end * 3], trajectories.observations[s0 * 3..(s0 + p.length) * 3]);
+            assert_eq!(demo.actions[rows.clone()], trajectories.actions[s0..s0 + p.length]);
+        }
+        // Bit-for-bit round trip: saving what was loaded gives the same bytes.
+        let copy = out.join(format!("copy-{file}"));
+        npz::save(&demo, &copy).unwrap();
+        assert_eq!(std::fs::read(&copy).unwrap(), std::fs::read(&path).unwrap());
+        // numpy alone reads it and finds the invariants.
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/read_dataset.py");
+        let py = Command::new(python()).arg(&script).arg(&path).arg("--check").output().unwrap_or_else(|e| {
+            panic!("cannot run {} ({e}); `cargo xtask test` provides a Python with numpy", python())
+        });
+        assert!(py.status.success(), "{}", String::from_utf8_lossy(&py.stderr));
+        assert!(String::from_utf8_lossy(&py.stdout).contains(&format!("ok: {n} transitions")));
+    }
+    std::fs::remove_dir_all(out).unwrap();
+}
+
+#[test]
+fn mismatched_files_are_rejected_with_the_file_named() {
+    let dir: PathBuf = std::env::temp_dir().join(format!("mgail-mismatch-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["data", "info"]).arg(dir.join("nope.npz")).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nope.npz"));
+    std::fs::write(dir.join("junk.npz"), b"PK\x03\x04 not really").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["data", "info"]).arg(dir.join("junk.npz")).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("junk.npz"), "{err}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
