@@ -75,19 +75,27 @@ pub struct BenchTrainArgs {
     /// Transitions per iteration.
     #[arg(long, default_value_t = 1000)]
     samples_per_iteration: usize,
+    /// TOML file overriding the paper's ExpertConfig (e.g. trpo.fisher_fraction).
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
-fn resolve(args: &TrainArgs) -> Result<ExpertConfig> {
-    let mut config = match &args.config {
+/// The paper's config for `env`, overlaid with the TOML file at `path`.
+fn load_config(env: &str, path: Option<&std::path::Path>) -> Result<ExpertConfig> {
+    Ok(match path {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            let mut base: toml::Table = toml::to_string(&ExpertConfig::paper(&args.env))?.parse()?;
+            let mut base: toml::Table = toml::to_string(&ExpertConfig::paper(env))?.parse()?;
             let file: toml::Table = text.parse().with_context(|| format!("{}", path.display()))?;
             merge(&mut base, file);
             toml::Value::Table(base).try_into::<ExpertConfig>().with_context(|| format!("{}", path.display()))?
         }
-        None => ExpertConfig::paper(&args.env),
-    };
+        None => ExpertConfig::paper(env),
+    })
+}
+
+fn resolve(args: &TrainArgs) -> Result<ExpertConfig> {
+    let mut config = load_config(&args.env, args.config.as_deref())?;
     config.env_id.clone_from(&args.env);
     config.seed = args.seed;
     if let Some(n) = args.iterations {
@@ -172,7 +180,8 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
     let k = args.samples_per_iteration;
     let mut trainers = Vec::new();
     for workers in [1, 2] {
-        let config = ExpertConfig { env_id: args.env.clone(), samples_per_iteration: k, workers, ..ExpertConfig::paper(&args.env) };
+        let base = load_config(&args.env, args.config.as_deref())?;
+        let config = ExpertConfig { env_id: args.env.clone(), samples_per_iteration: k, workers, ..base };
         let mut trainer = ExpertTrainer::new(config)?;
         trainer.iterate()?; // warm-up
         trainers.push(trainer);
