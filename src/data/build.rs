@@ -221,6 +221,10 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     if config.non_expert_fractions.iter().any(|f| !(0.0..=1.0).contains(f)) {
         return Err(BuildError::Config("non_expert_fractions must lie in [0, 1]".into()));
     }
+    let names: std::collections::BTreeSet<String> = config.non_expert_fractions.iter().map(|t| non_expert_file(*t)).collect();
+    if names.len() != config.non_expert_fractions.len() {
+        return Err(BuildError::Config("non_expert_fractions must differ by at least 0.1 percentage point (they name the files)".into()));
+    }
     let env_id = &config.env_id;
     let threads = config.expert.workers.max(1);
     std::fs::create_dir_all(out).map_err(|source| DataError::Io { path: out.to_owned(), source })?;
@@ -284,7 +288,9 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     let traj_path = out.join("expert-trajectories.npz");
     observer(BuildEvent::Stage { name: "expert trajectories".into(), steps: 1 });
     let expert_stats = ReturnStats { mean: expert.mean, std: expert.std, episodes: config.checkpoint_episodes, stochastic: true };
-    let trajectories = collect_file(&out.join(&expert.path), Budget::Episodes(config.expert_episodes), config.seed, "expert", Some(expert_stats), &traj_path)?;
+    let largest = config.demo_sizes.iter().copied().max().unwrap_or(0);
+    let budget = Budget::AtLeast { episodes: config.expert_episodes, transitions: largest };
+    let trajectories = collect_file(&out.join(&expert.path), budget, config.seed, "expert", Some(expert_stats), &traj_path)?;
     observer(BuildEvent::Step);
 
     // 4. Non-expert sets.
@@ -293,7 +299,7 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     for (j, &target) in config.non_expert_fractions.iter().enumerate() {
         let above = |c: &CheckpointReturn| if span != 0.0 { (c.mean - random.mean) / span } else { 0.0 };
         let chosen = measured.iter().min_by(|a, b| (above(a) - target).abs().total_cmp(&(above(b) - target).abs())).expect("non-empty").clone();
-        let file = format!("non-expert-{:.0}.npz", target * 100.0);
+        let file = non_expert_file(target);
         let r = ReturnStats { mean: chosen.mean, std: chosen.std, episodes: config.checkpoint_episodes, stochastic: true };
         collect_file(&out.join(&chosen.path), Budget::Transitions(config.non_expert_transitions), config.seed + 1 + j as u64, "non-expert", Some(r), &out.join(&file))?;
         non_experts.push(NonExpertChoice {
@@ -330,6 +336,12 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     };
     write_summary(out, &summary)?;
     Ok(summary)
+}
+
+/// `non-expert-50.npz` for 0.5, `non-expert-72.5.npz` for 0.725.
+fn non_expert_file(target: f64) -> String {
+    let pct = format!("{:.1}", target * 100.0);
+    format!("non-expert-{}.npz", pct.trim_end_matches(".0"))
 }
 
 fn write_summary(out: &Path, s: &BuildSummary) -> Result<(), DataError> {

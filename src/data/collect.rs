@@ -16,7 +16,21 @@ pub enum Budget {
     Transitions(usize),
     /// This many complete episodes (each to termination or the time limit).
     Episodes(usize),
+    /// Complete episodes until there are at least `episodes` of them and at
+    /// least `transitions` transitions in all (so that N demonstrations can
+    /// be cut however short some episodes are).
+    AtLeast {
+        /// Minimum number of episodes.
+        episodes: usize,
+        /// Minimum number of transitions.
+        transitions: usize,
+    },
 }
+
+/// Tag of the collection's generators: episode i draws from
+/// `derive(derive(seed, COLLECT_STREAM), i)`, a family of streams no
+/// trainer uses.
+const COLLECT_STREAM: u64 = 0x636f_6c6c_6563_7400;
 
 /// Rolls out `policy` on `env_id` (with its exploration noise when
 /// `stochastic`) and records every transition. Episode i resets and samples
@@ -30,10 +44,12 @@ pub fn collect(policy: &GaussianPolicy, env_id: &str, budget: Budget, stochastic
     let done = |a: &Arrays, episode: usize| match budget {
         Budget::Transitions(n) => a.rewards.len() >= n,
         Budget::Episodes(n) => episode >= n,
+        Budget::AtLeast { episodes, transitions } => episode >= episodes && a.rewards.len() >= transitions,
     };
+    let base = rand::Rng::next_u64(&mut rng::derive(seed, COLLECT_STREAM));
     let mut episode = 0usize;
     while !done(&a, episode) {
-        let mut r = rng::derive(seed, episode as u64);
+        let mut r = rng::derive(base, episode as u64);
         let mut obs = env.reset(&mut r);
         loop {
             let o32: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
@@ -75,5 +91,7 @@ mod tests {
         let e = collect(&p, "Pendulum-v1", Budget::Episodes(2), true, 1).unwrap();
         assert_eq!(e.rewards.len(), 400);
         assert_eq!(e.observations[..], a.observations[..400 * 3], "same seed, same episodes");
+        let l = collect(&p, "Pendulum-v1", Budget::AtLeast { episodes: 1, transitions: 401 }, true, 1).unwrap();
+        assert_eq!(l.rewards.len(), 600, "whole episodes until 401 transitions");
     }
 }

@@ -32,6 +32,9 @@ pub struct DatasetMeta {
     pub sampling: serde_json::Value,
 }
 
+/// Widest observation or action a dataset may have.
+pub const MAX_WIDTH: usize = 1 << 16;
+
 /// The current format tag of dataset files.
 pub const FORMAT: &str = "mgail-dataset/1";
 
@@ -113,8 +116,20 @@ impl Dataset {
         if meta.format != FORMAT {
             return Err(bad("metadata.format", format!("`{}`, expected `{FORMAT}`", meta.format)));
         }
-        if a.obs_dim == 0 || a.act_dim == 0 {
-            return Err(bad("observations", format!("dimensions {} × {} must be positive", a.obs_dim, a.act_dim)));
+        if n == 0 {
+            return Err(bad("rewards", "the dataset is empty".into()));
+        }
+        if a.obs_dim == 0 || a.act_dim == 0 || a.obs_dim > MAX_WIDTH || a.act_dim > MAX_WIDTH {
+            return Err(bad("observations", format!("widths {} (observation) and {} (action) must lie in 1..={MAX_WIDTH}", a.obs_dim, a.act_dim)));
+        }
+        if let Ok(env) = crate::env::make(&meta.env_id) {
+            let spec = env.spec();
+            if (a.obs_dim, a.act_dim) != (spec.obs_dim, spec.action_dim()) {
+                return Err(bad(
+                    "observations",
+                    format!("widths {} × {} do not match {} ({} × {})", a.obs_dim, a.act_dim, spec.id, spec.obs_dim, spec.action_dim()),
+                ));
+            }
         }
         for (field, len, expect) in [
             ("observations", a.observations.len(), n * a.obs_dim),
@@ -278,6 +293,12 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn widths_must_match_a_known_environment() {
+        let err = Dataset::new(meta("Pendulum-v1"), arrays()).unwrap_err().to_string();
+        assert!(err.contains("Pendulum-v1") && err.contains("3 × 1"), "{err}");
+    }
+
+    #[test]
     fn inconsistent_data_names_the_field() {
         let cases: Vec<(&str, Box<dyn Fn(&mut Arrays)>)> = vec![
             ("actions", Box::new(|a| { a.actions.pop(); })),
@@ -286,6 +307,7 @@ pub(crate) mod tests {
             ("episode_id", Box::new(|a| a.episode_id[4] = 0)),
             ("next_observations", Box::new(|a| a.next_observations[0] = 5.0)),
             ("observations", Box::new(|a| a.observations[3] = f64::INFINITY)),
+            ("rewards", Box::new(|a| *a = Arrays { obs_dim: 1, act_dim: 1, ..Arrays::default() })),
         ];
         for (field, corrupt) in cases {
             let mut a = arrays();

@@ -15,6 +15,9 @@ use super::dataset::{Arrays, Dataset, DatasetMeta};
 use super::DataError;
 use crate::io::write_atomic;
 
+/// Largest expansion of a compressed array we accept.
+const MAX_RATIO: u64 = 200;
+
 fn npy_bytes<T: npyz::AutoSerialize + Copy>(data: &[T], shape: &[u64]) -> std::io::Result<Vec<u8>> {
     let mut buf = Vec::new();
     let mut w = npyz::WriteOptions::new().default_dtype().shape(shape).writer(&mut buf).begin_nd()?;
@@ -61,10 +64,15 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Dataset, DataError> {
     let bad = |field: &str, message: String| DataError::Invalid { field: field.to_owned(), message };
     let mut zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| bad("file", format!("not an .npz (zip) archive: {e}")))?;
     let mut entry = |name: &str| -> Result<NpyFile<Cursor<Vec<u8>>>, DataError> {
-        let mut f = zip.by_name(&format!("{name}.npy")).map_err(|_| bad(name, "missing array".into()))?;
-        // Bound what a corrupt size field can make us allocate.
-        let mut data = Vec::with_capacity((f.size() as usize).min(1 << 28));
-        f.read_to_end(&mut data).map_err(|e| bad(name, format!("unreadable: {e}")))?;
+        let f = zip.by_name(&format!("{name}.npy")).map_err(|_| bad(name, "missing array".into()))?;
+        // Our arrays compress by far less than MAX_RATIO; a larger claim is
+        // corruption or a decompression bomb, refused before allocating.
+        let (size, packed) = (f.size(), f.compressed_size());
+        if size > packed.saturating_mul(MAX_RATIO).saturating_add(1 << 20) {
+            return Err(bad(name, format!("claims {size} bytes from {packed} compressed")));
+        }
+        let mut data = Vec::with_capacity(size as usize);
+        f.take(size).read_to_end(&mut data).map_err(|e| bad(name, format!("unreadable: {e}")))?;
         NpyFile::new(Cursor::new(data)).map_err(|e| bad(name, format!("not a .npy array: {e}")))
     };
     fn shaped<T: npyz::Deserialize>(name: &str, npy: NpyFile<Cursor<Vec<u8>>>, dims: usize) -> Result<(Vec<u64>, Vec<T>), DataError> {
@@ -120,7 +128,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let mut a = arrays();
         a.rewards[1] = 0.1 + 0.2; // not exactly representable in decimal
-        let d = Dataset::new(meta("Pendulum-v1"), a).unwrap();
+        let d = Dataset::new(meta("Toy-v0"), a).unwrap();
         let path = dir.join("d.npz");
         save(&d, &path).unwrap();
         let back = load(&path).unwrap();
@@ -131,7 +139,7 @@ mod tests {
 
     #[test]
     fn corrupt_and_truncated_files_are_errors_not_panics() {
-        let d = Dataset::new(meta("Pendulum-v1"), arrays()).unwrap();
+        let d = Dataset::new(meta("Toy-v0"), arrays()).unwrap();
         let dir = std::env::temp_dir().join(format!("mgail-npz-bad-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("d.npz");

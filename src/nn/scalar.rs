@@ -135,14 +135,17 @@ impl Scalar for f64 {
 /// where tanh rounds to ±1 anyway.
 #[inline(always)]
 fn tanh_f32(x: f32) -> f32 {
-    let ax = x.abs().min(9.0);
+    // A comparison, not `min`: NaN must propagate (min would return 9).
+    let ax = x.abs();
+    let ax = if ax > 9.0 { 9.0 } else { ax };
     let e = exp_neg_f32(-2.0 * ax);
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }
 
 #[inline(always)]
 fn tanh_f64(x: f64) -> f64 {
-    let ax = x.abs().min(19.5);
+    let ax = x.abs();
+    let ax = if ax > 19.5 { 19.5 } else { ax };
     let e = exp_neg_f64(-2.0 * ax);
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }
@@ -216,6 +219,12 @@ mod tests {
         }
         assert!(worst32 < 3e-7, "f32 tanh error {worst32:e}");
         assert!(worst64 < 1e-15, "f64 tanh error {worst64:e}");
+        let mut nan = [f32::NAN];
+        f32::tanh_in_place(&mut nan);
+        assert!(nan[0].is_nan(), "NaN propagates");
+        let mut nan64 = [f64::NAN];
+        f64::tanh_in_place(&mut nan64);
+        assert!(nan64[0].is_nan(), "NaN propagates");
         let mut big = [1e30_f32, -1e30, 0.0, -0.0];
         f32::tanh_in_place(&mut big);
         assert_eq!(big[..2], [1.0, -1.0]);

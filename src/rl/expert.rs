@@ -361,23 +361,35 @@ pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress
     let progress_path = out.join("progress.csv");
     let index_path = out.join("checkpoints.csv");
 
-    let mut trainer = if state_path.exists() {
-        let text = std::fs::read_to_string(&config_path).map_err(io_err(&config_path))?;
+    // A config.toml already there must be this run's (only `iterations`
+    // may change), whether or not a state was saved yet.
+    if let Ok(text) = std::fs::read_to_string(&config_path) {
         let existing: ExpertConfig = toml::from_str(&text).map_err(|e| TrainError::Config { path: config_path.clone(), message: e.to_string() })?;
-        let same = ExpertConfig { iterations: config.iterations, ..existing.clone() } == *config;
-        if !same {
+        if (ExpertConfig { iterations: config.iterations, ..existing }) != *config {
             return Err(TrainError::Config {
                 path: config_path,
                 message: "this directory holds a run with a different config; choose another --out (only `iterations` may change on resume)".into(),
             });
         }
+    }
+    let mut trainer = if state_path.exists() {
         let t = ExpertTrainer::load(config.clone(), &state_path)?;
+        if t.iteration() > config.iterations {
+            return Err(TrainError::Config {
+                path: state_path,
+                message: format!("the saved run is at iteration {}, beyond the {} asked for", t.iteration(), config.iterations),
+            });
+        }
         // Drop progress and checkpoint-index rows past the saved state.
         for path in [&progress_path, &index_path] {
             truncate_rows(path, t.iteration())?;
         }
         t
     } else {
+        // Nothing saved yet: rows from an earlier start are stale.
+        for path in [&progress_path, &index_path] {
+            let _ = std::fs::remove_file(path);
+        }
         ExpertTrainer::new(config.clone())?
     };
     let resumed_from = (trainer.iteration() > 0).then_some(trainer.iteration());
@@ -437,8 +449,10 @@ pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress
         append(&progress_path, &row)?;
         if checkpoint {
             let rel = save_policy(&trainer, config, out, it, eval_return, stats.total_samples)?;
-            trainer.save(&state_path)?;
+            // The index row first: a crash before the state is saved leaves
+            // a row past the saved state, which the resume drops and redoes.
             append(&index_path, &format!("{it},{rel},{}\n", opt(eval_return)))?;
+            trainer.save(&state_path)?;
         }
         observer(&Progress { stats, eval_return, samples_per_sec, iterations: config.iterations });
     }
