@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use mgail::data::build::{self, BuildEvent, DataBuildConfig};
 use mgail::data::collect::Budget;
 use mgail::data::subsample::SubsampleConfig;
-use mgail::data::npz;
+use mgail::data::{minari, npz};
 
 #[derive(Debug, Subcommand)]
 pub enum DataCommand {
@@ -52,6 +52,25 @@ pub enum DataCommand {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Imports a Minari dataset directory (HDF5) into a dataset file.
+    ImportMinari {
+        /// Minari dataset directory (holding data/main_data.hdf5).
+        dir: PathBuf,
+        /// Output file (.npz).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Exports a dataset file as a Minari dataset directory.
+    ExportMinari {
+        /// Dataset file (.npz).
+        file: PathBuf,
+        /// Output directory (must not exist).
+        #[arg(long)]
+        out: PathBuf,
+        /// Minari dataset id, e.g. `hopper/mgail-expert-v0`.
+        #[arg(long)]
+        dataset_id: Option<String>,
+    },
     /// Shapes, return statistics and metadata of a dataset file.
     Info {
         /// Dataset file (.npz).
@@ -92,6 +111,22 @@ pub fn run(cmd: DataCommand) -> Result<()> {
             Ok(())
         }
         DataCommand::Info { file } => info(&file),
+        DataCommand::ImportMinari { dir, out } => {
+            let d = minari::import(&dir)?;
+            npz::save(&d, &out)?;
+            println!("{}: {} transitions, {} episodes of {}", out.display(), d.len(), d.episodes().len(), d.meta.env_id);
+            Ok(())
+        }
+        DataCommand::ExportMinari { file, out, dataset_id } => {
+            let d = npz::load(&file)?;
+            let id = dataset_id.unwrap_or_else(|| {
+                let env = d.meta.env_id.split('-').next().unwrap_or("env").to_lowercase();
+                format!("{env}/mgail-{}-v0", d.meta.role)
+            });
+            minari::export(&d, &out, &id)?;
+            println!("{}: Minari dataset {id}, {} episodes", out.display(), d.episodes().len());
+            Ok(())
+        }
     }
 }
 

@@ -172,7 +172,7 @@ fn meta(env_id: &str, role: &str, source: Option<PolicySource>, returns: Option<
     DatasetMeta {
         format: FORMAT.into(),
         env_id: env_id.into(),
-        env_version: "gymnasium-1.4.0/v5 (Pendulum-v1: classic control)".into(),
+        env_version: if env_id.starts_with("Pendulum") { "gymnasium-1.4.0 classic_control" } else { "gymnasium-1.4.0 mujoco v5" }.into(),
         mujoco_version: env::MUJOCO_VERSION.into(),
         mgail_version: crate::VERSION.into(),
         role: role.into(),

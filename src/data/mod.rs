@@ -5,6 +5,7 @@
 pub mod build;
 pub mod collect;
 pub mod dataset;
+pub mod minari;
 pub mod npz;
 pub mod subsample;
 

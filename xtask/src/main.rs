@@ -22,8 +22,9 @@ use anyhow::{Context, Result, bail};
 
 const MUJOCO_VERSION: &str = "3.17.0";
 const GYMNASIUM_VERSION: &str = "1.4.0";
-/// Debian packages the test suite needs beyond the toolchain.
-const TEST_SYSTEM_PACKAGES: &[(&str, &str)] = &[("pkg-config", "pkg-config")];
+/// Debian packages the build needs beyond the toolchain, by a command each
+/// provides: pkg-config (how mujoco-rs finds MuJoCo), HDF5 (Minari files).
+const TEST_SYSTEM_PACKAGES: &[(&str, &str)] = &[("pkg-config", "pkg-config"), ("h5cc", "libhdf5-dev")];
 
 fn main() -> ExitCode {
     match run() {

@@ -1,0 +1,256 @@
+//! Minari datasets (today's standard for offline RL data) in and out.
+//!
+//! A Minari dataset directory holds `data/metadata.json` (dataset id,
+//! Minari version, environment spec, observation and action spaces as
+//! JSON strings, totals) and `data/main_data.hdf5`, with one group
+//! `episode_{i}` per episode: `observations` (T + 1 rows: the initial and
+//! the final observation included), `actions`, `rewards`, `terminations`,
+//! `truncations` (T rows each) and an `infos` group. This is the layout
+//! Minari 0.5 writes and reads; only Box observation and action spaces map
+//! to our datasets.
+
+use std::path::{Path, PathBuf};
+
+use hdf5_metno as hdf5;
+use serde_json::{Value, json};
+
+use super::{Arrays, DataError, Dataset, DatasetMeta, FORMAT};
+use crate::env;
+use crate::io::write_atomic;
+
+/// The Minari version whose layout we write.
+pub const MINARI_VERSION: &str = "0.5.4";
+
+fn hdf5_err(path: &Path, field: &str) -> impl Fn(hdf5::Error) -> DataError {
+    let (path, field) = (path.to_owned(), field.to_owned());
+    move |e| DataError::InFile { path: path.clone(), field: field.clone(), message: e.to_string() }
+}
+
+fn bad(path: &Path, field: &str, message: impl Into<String>) -> DataError {
+    DataError::InFile { path: path.to_owned(), field: field.into(), message: message.into() }
+}
+
+/// Parses JSON as Python's `json` writes it (which allows `Infinity`,
+/// `-Infinity` and `NaN` for non-finite bounds of a Box space).
+fn python_json(text: &str) -> Result<Value, serde_json::Error> {
+    // The bounds are not used, so a non-finite one may become null.
+    let fixed = text.replace("-Infinity", "null").replace("Infinity", "null").replace("NaN", "null");
+    serde_json::from_str(&fixed)
+}
+
+/// A Box space's shape (its single dimension) from Minari's JSON string.
+fn box_width(meta: &Value, key: &str, path: &Path) -> Result<usize, DataError> {
+    let text = meta.get(key).and_then(Value::as_str).ok_or_else(|| bad(path, key, "missing"))?;
+    let space = python_json(text).map_err(|e| bad(path, key, e.to_string()))?;
+    if space.get("type").and_then(Value::as_str) != Some("Box") {
+        return Err(bad(path, key, format!("only Box spaces are supported, found {}", space.get("type").unwrap_or(&Value::Null))));
+    }
+    match space.get("shape").and_then(Value::as_array).map(Vec::as_slice) {
+        Some([w]) => w.as_u64().map(|w| w as usize).ok_or_else(|| bad(path, key, "shape is not a number")),
+        other => Err(bad(path, key, format!("only 1-d Box spaces are supported, shape {other:?}"))),
+    }
+}
+
+/// Reads the Minari dataset in `dir` into our format.
+pub fn import(dir: &Path) -> Result<Dataset, DataError> {
+    let meta_path = dir.join("data/metadata.json");
+    let text = std::fs::read_to_string(&meta_path).map_err(|source| DataError::Io { path: meta_path.clone(), source })?;
+    let meta = python_json(&text).map_err(|e| bad(&meta_path, "metadata", e.to_string()))?;
+    let spec_text = meta.get("env_spec").and_then(Value::as_str).ok_or_else(|| bad(&meta_path, "env_spec", "missing"))?;
+    let spec = python_json(spec_text).map_err(|e| bad(&meta_path, "env_spec", e.to_string()))?;
+    let env_id = spec.get("id").and_then(Value::as_str).ok_or_else(|| bad(&meta_path, "env_spec.id", "missing"))?.to_owned();
+    let obs_dim = box_width(&meta, "observation_space", &meta_path)?;
+    let act_dim = box_width(&meta, "action_space", &meta_path)?;
+
+    let h5_path = dir.join("data/main_data.hdf5");
+    let file = hdf5::File::open(&h5_path).map_err(hdf5_err(&h5_path, "file"))?;
+    let mut groups: Vec<(u64, String)> = file
+        .member_names()
+        .map_err(hdf5_err(&h5_path, "file"))?
+        .into_iter()
+        .filter_map(|n| n.strip_prefix("episode_").and_then(|i| i.parse().ok()).map(|i| (i, n.clone())))
+        .collect();
+    groups.sort();
+    if groups.is_empty() {
+        return Err(bad(&h5_path, "episodes", "no episode_* group"));
+    }
+    let mut a = Arrays { obs_dim, act_dim, ..Arrays::default() };
+    for (id, name) in &groups {
+        let g = file.group(name).map_err(hdf5_err(&h5_path, name))?;
+        let field = |f: &str| format!("{name}/{f}");
+        let read2 = |f: &str| -> Result<(Vec<usize>, Vec<f64>), DataError> {
+            let ds = g.dataset(f).map_err(hdf5_err(&h5_path, &field(f)))?;
+            let v: Vec<f64> = ds.read_raw().map_err(hdf5_err(&h5_path, &field(f)))?;
+            Ok((ds.shape(), v))
+        };
+        let (obs_shape, obs) = read2("observations")?;
+        let (act_shape, actions) = read2("actions")?;
+        let rewards: Vec<f64> = g.dataset("rewards").and_then(|d| d.read_raw()).map_err(hdf5_err(&h5_path, &field("rewards")))?;
+        let term: Vec<bool> = g.dataset("terminations").and_then(|d| d.read_raw()).map_err(hdf5_err(&h5_path, &field("terminations")))?;
+        let trunc: Vec<bool> = g.dataset("truncations").and_then(|d| d.read_raw()).map_err(hdf5_err(&h5_path, &field("truncations")))?;
+        let t = rewards.len();
+        if obs_shape != [t + 1, obs_dim] {
+            return Err(bad(&h5_path, &field("observations"), format!("shape {obs_shape:?}, expected [{}, {obs_dim}]", t + 1)));
+        }
+        if act_shape != [t, act_dim] || term.len() != t || trunc.len() != t {
+            return Err(bad(&h5_path, name, format!("actions {act_shape:?}, {} terminations, {} truncations for {t} rewards", term.len(), trunc.len())));
+        }
+        a.observations.extend_from_slice(&obs[..t * obs_dim]);
+        a.next_observations.extend_from_slice(&obs[obs_dim..]);
+        a.actions.extend(actions);
+        a.rewards.extend(rewards);
+        a.terminated.extend(term);
+        a.truncated.extend(trunc);
+        a.episode_id.extend(std::iter::repeat_n(*id as i64, t));
+    }
+    // Our own metadata survives a round trip through Minari.
+    let ours: Option<DatasetMeta> = meta.get("mgail_metadata").and_then(|m| serde_json::from_value(m.clone()).ok());
+    let dataset_meta = ours.unwrap_or_else(|| DatasetMeta {
+        format: FORMAT.into(),
+        env_id: env_id.clone(),
+        env_version: "unknown (imported from Minari)".into(),
+        mujoco_version: "unknown".into(),
+        mgail_version: crate::VERSION.into(),
+        role: "imported".into(),
+        source: None,
+        policy_returns: None,
+        seed: 0,
+        sampling: json!({
+            "kind": "minari",
+            "directory": dir.display().to_string(),
+            "dataset_id": meta.get("dataset_id"),
+            "minari_version": meta.get("minari_version"),
+            "algorithm_name": meta.get("algorithm_name"),
+        }),
+    });
+    Dataset::new(dataset_meta, a).map_err(|e| e.in_file(&h5_path))
+}
+
+/// Gymnasium's registration of our environments, as Minari stores it.
+fn env_spec_json(env_id: &str, max_episode_steps: usize) -> Value {
+    let (entry, threshold) = match env_id {
+        "Pendulum-v1" => ("gymnasium.envs.classic_control.pendulum:PendulumEnv", Value::Null),
+        "HalfCheetah-v5" => ("gymnasium.envs.mujoco.half_cheetah_v5:HalfCheetahEnv", json!(4800.0)),
+        "Hopper-v5" => ("gymnasium.envs.mujoco.hopper_v5:HopperEnv", json!(3800.0)),
+        "Walker2d-v5" => ("gymnasium.envs.mujoco.walker2d_v5:Walker2dEnv", Value::Null),
+        "Ant-v5" => ("gymnasium.envs.mujoco.ant_v5:AntEnv", json!(6000.0)),
+        _ => ("", Value::Null),
+    };
+    json!({
+        "id": env_id, "entry_point": entry, "reward_threshold": threshold, "nondeterministic": false,
+        "max_episode_steps": max_episode_steps, "order_enforce": true, "disable_env_checker": false,
+        "kwargs": {}, "additional_wrappers": [], "vector_entry_point": null,
+    })
+}
+
+/// A Box space in Minari's JSON, infinite bounds written as Python does.
+fn box_json(dtype: &str, low: &[f64], high: &[f64]) -> String {
+    let list = |v: &[f64]| -> String {
+        let items: Vec<String> = v
+            .iter()
+            .map(|x| if x.is_infinite() { if *x > 0.0 { "Infinity".into() } else { "-Infinity".into() } } else { format!("{x:?}") })
+            .collect();
+        format!("[{}]", items.join(", "))
+    };
+    format!(r#"{{"type": "Box", "dtype": "{dtype}", "shape": [{}], "low": {}, "high": {}}}"#, low.len(), list(low), list(high))
+}
+
+/// Writes `dataset` as the Minari dataset `dataset_id` in `dir` (which
+/// must not exist yet; it is assembled beside it and renamed into place).
+pub fn export(dataset: &Dataset, dir: &Path, dataset_id: &str) -> Result<(), DataError> {
+    if dir.exists() {
+        return Err(bad(dir, "directory", "exists already; choose a new one"));
+    }
+    let env = env::make(&dataset.meta.env_id).map_err(|e| bad(dir, "env_id", e.to_string()))?;
+    let spec = env.spec();
+    // Gymnasium's observation dtype: float64 for the MuJoCo tasks, float32
+    // for Pendulum; actions are float32 Boxes in every task.
+    let obs_f32 = spec.id == "Pendulum-v1";
+    let staging: PathBuf = dir.with_extension(format!("partial-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&staging);
+    let data_dir = staging.join("data");
+    std::fs::create_dir_all(&data_dir).map_err(|source| DataError::Io { path: data_dir.clone(), source })?;
+    let h5_path = data_dir.join("main_data.hdf5");
+    {
+        let file = hdf5::File::create(&h5_path).map_err(hdf5_err(&h5_path, "file"))?;
+        let (d, k) = (dataset.obs_dim(), dataset.act_dim());
+        for (j, (_, rows)) in dataset.episodes().iter().enumerate() {
+            let name = format!("episode_{j}");
+            let err = hdf5_err(&h5_path, &name);
+            let g = file.create_group(&name).map_err(&err)?;
+            let t = rows.len();
+            let mut obs: Vec<f64> = dataset.observations[rows.start * d..rows.end * d].to_vec();
+            obs.extend_from_slice(&dataset.next_observations[(rows.end - 1) * d..rows.end * d]);
+            if obs_f32 {
+                let o: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
+                g.new_dataset_builder().with_data(&ndarray_2d(&o, t + 1, d)).create("observations").map_err(&err)?;
+            } else {
+                g.new_dataset_builder().with_data(&ndarray_2d(&obs, t + 1, d)).create("observations").map_err(&err)?;
+            }
+            let acts: Vec<f32> = dataset.actions[rows.start * k..rows.end * k].iter().map(|&x| x as f32).collect();
+            g.new_dataset_builder().with_data(&ndarray_2d(&acts, t, k)).create("actions").map_err(&err)?;
+            g.new_dataset_builder().with_data(&dataset.rewards[rows.clone()]).create("rewards").map_err(&err)?;
+            g.new_dataset_builder().with_data(&dataset.terminated[rows.clone()]).create("terminations").map_err(&err)?;
+            g.new_dataset_builder().with_data(&dataset.truncated[rows.clone()]).create("truncations").map_err(&err)?;
+            g.create_group("infos").map_err(&err)?;
+            g.new_attr::<i64>().create("id").and_then(|a| a.write_scalar(&(j as i64))).map_err(&err)?;
+            g.new_attr::<i64>().create("total_steps").and_then(|a| a.write_scalar(&(t as i64))).map_err(&err)?;
+        }
+    }
+    let (obs_low, obs_high) = if obs_f32 { (vec![-1.0, -1.0, -8.0], vec![1.0, 1.0, 8.0]) } else { (vec![f64::NEG_INFINITY; spec.obs_dim], vec![f64::INFINITY; spec.obs_dim]) };
+    let act_low: Vec<f64> = spec.action_low.iter().map(|&x| f64::from(x as f32)).collect();
+    let act_high: Vec<f64> = spec.action_high.iter().map(|&x| f64::from(x as f32)).collect();
+    let meta = json!({
+        "total_episodes": dataset.episodes().len(),
+        "total_steps": dataset.len(),
+        "data_format": "hdf5",
+        "observation_space": box_json(if obs_f32 { "float32" } else { "float64" }, &obs_low, &obs_high),
+        "action_space": box_json("float32", &act_low, &act_high),
+        "env_spec": env_spec_json(spec.id, spec.max_episode_steps).to_string(),
+        "dataset_id": dataset_id,
+        "algorithm_name": format!("mgail {}", dataset.meta.role),
+        "author": ["mgail"],
+        "author_email": [""],
+        "code_permalink": "",
+        "minari_version": MINARI_VERSION,
+        "mgail_metadata": dataset.meta,
+    });
+    let meta_path = data_dir.join("metadata.json");
+    write_atomic(&meta_path, serde_json::to_string(&meta).expect("serialises").as_bytes()).map_err(|source| DataError::Io { path: meta_path, source })?;
+    std::fs::rename(&staging, dir).map_err(|source| DataError::Io { path: dir.to_owned(), source })
+}
+
+fn ndarray_2d<T: Clone>(v: &[T], rows: usize, cols: usize) -> ndarray::Array2<T> {
+    ndarray::Array2::from_shape_vec((rows, cols), v.to_vec()).expect("shape agrees")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::collect::{Budget, collect};
+    use crate::data::dataset::tests::meta;
+    use crate::rl::GaussianPolicy;
+    use crate::rng;
+
+    #[test]
+    fn export_then_import_round_trips() {
+        let dir = std::env::temp_dir().join(format!("mgail-minari-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = GaussianPolicy::new(11, &[8], 3, 0.0, &mut rng::from_seed(0));
+        let d = Dataset::new(meta("Hopper-v5"), collect(&p, "Hopper-v5", Budget::Transitions(300), true, 3).unwrap()).unwrap();
+        let target = dir.join("hopper-test-v0");
+        export(&d, &target, "hopper/test-v0").unwrap();
+        let back = import(&target).unwrap();
+        assert_eq!(back.observations, d.observations, "float64 observations are exact");
+        assert_eq!(back.meta, d.meta, "our metadata rides along");
+        assert_eq!(back.rewards, d.rewards);
+        assert_eq!(back.terminated, d.terminated);
+        assert_eq!(back.episode_id, d.episode_id);
+        // Actions pass through float32 (Gymnasium's action dtype); the
+        // policy's actions are f32 already, so nothing is lost.
+        assert_eq!(back.actions, d.actions);
+        assert!(export(&d, &target, "again").is_err(), "never overwrites");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
