@@ -25,7 +25,9 @@ macro_rules! gym_asset {
     };
 }
 
-/// The rules that make a MuJoCo model a task.
+/// The rules that make a MuJoCo model a task. The defaults are those of
+/// the planar runners (HalfCheetah, Hopper, Walker2d); Ant overrides the
+/// observation and the position.
 pub trait Task: Send + 'static {
     /// Gymnasium id.
     const ID: &'static str;
@@ -39,15 +41,47 @@ pub trait Task: Send + 'static {
     /// `cfrc_ext`) that no later physics step reads, so skipping it where
     /// they are not observed changes no number.
     const CONTACT_FORCES: bool = false;
-    /// Length of the observation of `sim`'s model.
-    fn obs_dim(sim: &Sim) -> usize;
-    /// Draws the initial `(qpos, qvel)` around the model's default pose.
-    fn reset_state(sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>);
-    /// The observation of the current state.
-    fn observe(sim: &Sim) -> Vec<f64>;
+    /// Reset noise scale s: qpos ← qpos0 + U(±s).
+    const RESET_NOISE: f64;
+    /// qvel ← s·N(0, 1) if true, U(±s) if false.
+    const QVEL_NOISE_NORMAL: bool;
+    /// Velocities in the observation are clipped to ±this, if set.
+    const QVEL_CLIP: Option<f64> = None;
+
+    /// Length of the observation of `sim`'s model: `qpos[1:] ++ qvel`.
+    fn obs_dim(sim: &Sim) -> usize {
+        sim.init_qpos.len() + sim.init_qvel.len() - 1
+    }
+
+    /// Draws the initial `(qpos, qvel)` around the model's default pose,
+    /// qpos first (numpy's draw order in Gymnasium).
+    fn reset_state(sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
+        let qpos = add_uniform(&sim.init_qpos, Self::RESET_NOISE, rng);
+        let qvel = if Self::QVEL_NOISE_NORMAL {
+            add_normal(&sim.init_qvel, Self::RESET_NOISE, rng)
+        } else {
+            add_uniform(&sim.init_qvel, Self::RESET_NOISE, rng)
+        };
+        (qpos, qvel)
+    }
+
+    /// The observation of the current state: `qpos[1:] ++ qvel`, velocities
+    /// clipped to ±[`Task::QVEL_CLIP`] if set.
+    fn observe(sim: &Sim) -> Vec<f64> {
+        let mut obs: Vec<f64> = sim.qpos()[1..].to_vec();
+        match Self::QVEL_CLIP {
+            Some(c) => obs.extend(sim.qvel().iter().map(|v| v.clamp(-c, c))),
+            None => obs.extend_from_slice(sim.qvel()),
+        }
+        obs
+    }
+
     /// The position the forward velocity is measured from, read before the
-    /// physics steps.
-    fn position(sim: &Sim) -> [f64; 2];
+    /// physics steps: the root's x.
+    fn position(sim: &Sim) -> [f64; 2] {
+        [sim.qpos()[0], 0.0]
+    }
+
     /// Reward, its terms, and `terminated`, after the physics steps.
     fn outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool);
 }
@@ -162,16 +196,6 @@ fn add_normal(init: &[f64], scale: f64, rng: &mut SeededRng) -> Vec<f64> {
     init.iter().map(|&x| x + scale * rng.sample::<f64, _>(StandardNormal)).collect()
 }
 
-/// `qpos[skip..] ++ clip(qvel, ±clip)`: the planar walkers' observation.
-fn planar_observation(sim: &Sim, qvel_clip: Option<f64>) -> Vec<f64> {
-    let mut obs: Vec<f64> = sim.qpos()[1..].to_vec();
-    match qvel_clip {
-        Some(c) => obs.extend(sim.qvel().iter().map(|v| v.clamp(-c, c))),
-        None => obs.extend_from_slice(sim.qvel()),
-    }
-    obs
-}
-
 /// Hopper and Walker2d: forward velocity of the root's x, healthy reward,
 /// control cost 1e-3, termination when unhealthy.
 fn walker_outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64, healthy: bool) -> (f64, StepInfo, bool) {
@@ -203,24 +227,9 @@ impl Task for HopperTask {
     const ID: &'static str = "Hopper-v5";
     const XML: &'static str = gym_asset!("hopper.xml");
     const FRAME_SKIP: usize = 4;
-
-    fn obs_dim(sim: &Sim) -> usize {
-        sim.init_qpos.len() + sim.init_qvel.len() - 1
-    }
-
-    fn reset_state(sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
-        let qpos = add_uniform(&sim.init_qpos, 0.005, rng);
-        let qvel = add_uniform(&sim.init_qvel, 0.005, rng);
-        (qpos, qvel)
-    }
-
-    fn observe(sim: &Sim) -> Vec<f64> {
-        planar_observation(sim, Some(10.0))
-    }
-
-    fn position(sim: &Sim) -> [f64; 2] {
-        [sim.qpos()[0], 0.0]
-    }
+    const RESET_NOISE: f64 = 0.005;
+    const QVEL_NOISE_NORMAL: bool = false;
+    const QVEL_CLIP: Option<f64> = Some(10.0);
 
     fn outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
         let (qpos, qvel) = (sim.qpos(), sim.qvel());
@@ -240,24 +249,9 @@ impl Task for Walker2dTask {
     const ID: &'static str = "Walker2d-v5";
     const XML: &'static str = gym_asset!("walker2d_v5.xml");
     const FRAME_SKIP: usize = 4;
-
-    fn obs_dim(sim: &Sim) -> usize {
-        sim.init_qpos.len() + sim.init_qvel.len() - 1
-    }
-
-    fn reset_state(sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
-        let qpos = add_uniform(&sim.init_qpos, 0.005, rng);
-        let qvel = add_uniform(&sim.init_qvel, 0.005, rng);
-        (qpos, qvel)
-    }
-
-    fn observe(sim: &Sim) -> Vec<f64> {
-        planar_observation(sim, Some(10.0))
-    }
-
-    fn position(sim: &Sim) -> [f64; 2] {
-        [sim.qpos()[0], 0.0]
-    }
+    const RESET_NOISE: f64 = 0.005;
+    const QVEL_NOISE_NORMAL: bool = false;
+    const QVEL_CLIP: Option<f64> = Some(10.0);
 
     fn outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
         let (z, angle) = (sim.qpos()[1], sim.qpos()[2]);
@@ -275,24 +269,8 @@ impl Task for HalfCheetahTask {
     const ID: &'static str = "HalfCheetah-v5";
     const XML: &'static str = gym_asset!("half_cheetah.xml");
     const FRAME_SKIP: usize = 5;
-
-    fn obs_dim(sim: &Sim) -> usize {
-        sim.init_qpos.len() + sim.init_qvel.len() - 1
-    }
-
-    fn reset_state(sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
-        let qpos = add_uniform(&sim.init_qpos, 0.1, rng);
-        let qvel = add_normal(&sim.init_qvel, 0.1, rng);
-        (qpos, qvel)
-    }
-
-    fn observe(sim: &Sim) -> Vec<f64> {
-        planar_observation(sim, None)
-    }
-
-    fn position(sim: &Sim) -> [f64; 2] {
-        [sim.qpos()[0], 0.0]
-    }
+    const RESET_NOISE: f64 = 0.1;
+    const QVEL_NOISE_NORMAL: bool = true;
 
     fn outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
         let x_after = sim.qpos()[0];
@@ -331,15 +309,11 @@ impl Task for AntTask {
     const XML: &'static str = gym_asset!("ant.xml");
     const FRAME_SKIP: usize = 5;
     const CONTACT_FORCES: bool = true;
+    const RESET_NOISE: f64 = 0.1;
+    const QVEL_NOISE_NORMAL: bool = true;
 
     fn obs_dim(sim: &Sim) -> usize {
         sim.init_qpos.len() - 2 + sim.init_qvel.len() + (sim.cfrc_ext().len() - 1) * 6
-    }
-
-    fn reset_state(sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
-        let qpos = add_uniform(&sim.init_qpos, 0.1, rng);
-        let qvel = add_normal(&sim.init_qvel, 0.1, rng);
-        (qpos, qvel)
     }
 
     fn observe(sim: &Sim) -> Vec<f64> {
