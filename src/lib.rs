@@ -10,6 +10,7 @@
 //! - [`rl`]: Gaussian policy, value function, GAE, TRPO, rollouts.
 //! - [`nn`]: small MLPs (forward, backward, R-op) and Adam.
 //! - [`data`]: demonstration datasets and their .npz files.
+//! - [`il`]: the GAIL family: discriminator, methods, adversarial loop.
 //! - [`io`]: atomic file writes.
 //! - [`rng`]: the seeded generators every random draw comes from.
 //!
@@ -27,6 +28,7 @@
 
 pub mod data;
 pub mod env;
+pub mod il;
 pub mod io;
 pub mod nn;
 pub mod rl;

@@ -1,0 +1,262 @@
+//! The discriminator: an MLP on the concatenated state-action pair whose
+//! outputs (g_1, …, g_m, h) enter the softmax of [`super::classes`], and
+//! its Adam update on minibatches from every data source.
+
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+use super::classes::{self, Class};
+use crate::nn::{self, Adam, AdamConfig, MlpShape, Scratch, Tape};
+use crate::rng::SeededRng;
+
+/// The discriminator's network and training.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DiscriminatorConfig {
+    /// Hidden layer widths (tanh units).
+    pub hidden: Vec<usize>,
+    /// Adam's settings.
+    pub adam: AdamConfig,
+    /// Minibatch size drawn from each data source per step.
+    pub minibatch: usize,
+    /// Adam steps per iteration (the paper does not say; see docs).
+    pub steps: usize,
+}
+
+impl Default for DiscriminatorConfig {
+    /// The paper's: 2×100 tanh, Adam 3e-4 with β = (0.9, 0.999),
+    /// minibatches of 64.
+    fn default() -> Self {
+        Self { hidden: vec![100, 100], adam: AdamConfig::default(), minibatch: 64, steps: 10 }
+    }
+}
+
+/// A data source: state-action rows (`n × (obs_dim + act_dim)`), in f32.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Inputs {
+    /// The rows.
+    pub rows: Vec<f32>,
+    /// Row width.
+    pub width: usize,
+}
+
+impl Inputs {
+    /// Rows built from observations and actions (`n × d`, `n × k`).
+    pub fn from_pairs<T: Copy + Into<f64>>(obs: &[T], actions: &[T], obs_dim: usize, act_dim: usize) -> Self {
+        let n = obs.len() / obs_dim;
+        let mut rows = Vec::with_capacity(n * (obs_dim + act_dim));
+        for i in 0..n {
+            rows.extend(obs[i * obs_dim..(i + 1) * obs_dim].iter().map(|&x| x.into() as f32));
+            rows.extend(actions[i * act_dim..(i + 1) * act_dim].iter().map(|&x| x.into() as f32));
+        }
+        Self { rows, width: obs_dim + act_dim }
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.rows.len() / self.width
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// `count` rows drawn uniformly with replacement from `rng`.
+    pub fn sample(&self, count: usize, rng: &mut SeededRng) -> Vec<f32> {
+        let n = self.len();
+        let mut out = Vec::with_capacity(count * self.width);
+        for _ in 0..count {
+            let i = rng.random_range(0..n);
+            out.extend_from_slice(&self.rows[i * self.width..(i + 1) * self.width]);
+        }
+        out
+    }
+}
+
+/// One source's share of an update step: rows, their class, the weight of
+/// the source's term in the loss.
+pub struct Minibatch<'a> {
+    /// `rows × width` inputs.
+    pub rows: &'a [f32],
+    /// The class the rows are labelled with.
+    pub class: Class,
+    /// Weight of the term (1 for expert and agent, λ for non-experts).
+    pub weight: f64,
+}
+
+/// The discriminator network with its optimiser.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Discriminator {
+    /// `[obs_dim + act_dim, hidden..., m + 1]`.
+    pub shape: MlpShape,
+    /// Flat parameters.
+    pub params: Vec<f32>,
+    /// Adam state.
+    pub adam: Adam<f32>,
+}
+
+impl Discriminator {
+    /// A fresh network with `g_outputs` non-expert logits (at least 1, so
+    /// that every method, GAIL included, starts from the same weights).
+    pub fn new(input: usize, g_outputs: usize, config: &DiscriminatorConfig, rng: &mut SeededRng) -> Self {
+        let mut sizes = vec![input];
+        sizes.extend_from_slice(&config.hidden);
+        sizes.push(g_outputs.max(1) + 1);
+        let shape = MlpShape::new(&sizes);
+        let params: Vec<f32> = shape.init(0.1, rng);
+        let adam = Adam::new(config.adam, params.len());
+        Self { shape, params, adam }
+    }
+
+    /// Number of non-expert logits g_j.
+    pub fn g_outputs(&self) -> usize {
+        self.shape.n_out() - 1
+    }
+
+    fn outputs(&self, rows: &[f32]) -> Vec<f64> {
+        let mut tape = Tape::default();
+        let n = rows.len() / self.shape.n_in();
+        let mut out = Vec::with_capacity(n * self.shape.n_out());
+        for chunk in rows.chunks(512 * self.shape.n_in()) {
+            nn::forward(&self.shape, &self.params, chunk, chunk.len() / self.shape.n_in(), &mut tape);
+            out.extend(tape.output().iter().map(|&x| f64::from(x)));
+        }
+        out
+    }
+
+    /// One Adam step descending Σ_s weight_s · mean_s(−log P(class_s | x))
+    /// (the negated L_λ, U_λ or V_λ); sources of weight 0 are left out
+    /// entirely. `class_weights` are the non-expert classes' weights in the
+    /// softmax. Returns the loss before the step.
+    pub fn step(&mut self, batches: &[Minibatch<'_>], class_weights: &[f64]) -> f64 {
+        let used: Vec<&Minibatch<'_>> = batches.iter().filter(|b| b.weight > 0.0 && !b.rows.is_empty()).collect();
+        let d = self.shape.n_in();
+        let mut x = Vec::new();
+        for b in &used {
+            x.extend_from_slice(b.rows);
+        }
+        let n = x.len() / d;
+        if n == 0 {
+            return 0.0;
+        }
+        let mut tape = Tape::default();
+        nn::forward(&self.shape, &self.params, &x, n, &mut tape);
+        let k = self.shape.n_out();
+        let out: Vec<f64> = tape.output().iter().map(|&v| f64::from(v)).collect();
+        let mut dy = vec![0.0f64; n * k];
+        let mut loss = 0.0;
+        let mut row = 0;
+        for b in &used {
+            let rows = b.rows.len() / d;
+            let scale = b.weight / rows as f64;
+            for _ in 0..rows {
+                loss += scale * classes::nll_and_grad(&out[row * k..(row + 1) * k], class_weights, b.class, scale, &mut dy[row * k..(row + 1) * k]);
+                row += 1;
+            }
+        }
+        let dy32: Vec<f32> = dy.iter().map(|&g| g as f32).collect();
+        let mut grad = vec![0.0f32; self.params.len()];
+        nn::backward(&self.shape, &self.params, &tape, &dy32, &mut grad, None, &mut Scratch::default());
+        self.adam.step(&mut self.params, &grad);
+        loss
+    }
+
+    /// The policy reward of every row (`reward_weights`: the ω_j kept in
+    /// the denominator; all 0 except for MM-GAIL).
+    pub fn rewards(&self, inputs: &Inputs, reward_weights: &[f64]) -> Vec<f64> {
+        let k = self.shape.n_out();
+        self.outputs(&inputs.rows).chunks_exact(k).map(|o| classes::reward(o, reward_weights)).collect()
+    }
+
+    /// Mean posteriors `[P_E, P_{N_1}, …, P_{N_m}, P_A]` over the rows.
+    pub fn mean_posteriors(&self, rows: &[f32], class_weights: &[f64]) -> Vec<f64> {
+        let k = self.shape.n_out();
+        let outs = self.outputs(rows);
+        let n = (outs.len() / k).max(1) as f64;
+        let mut mean = vec![0.0; k + 1];
+        for o in outs.chunks_exact(k) {
+            for (m, p) in mean.iter_mut().zip(classes::posteriors(o, class_weights)) {
+                *m += p / n;
+            }
+        }
+        mean
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng;
+    use rand_distr::StandardNormal;
+
+    /// Draws `n` 1-d points from N(mean, 1), with a zero "action" column.
+    fn gaussian(mean: f64, n: usize, r: &mut SeededRng) -> Inputs {
+        let rows: Vec<f32> = (0..n).flat_map(|_| [(mean + r.sample::<f64, _>(StandardNormal)) as f32, 0.0]).collect();
+        Inputs { rows, width: 2 }
+    }
+
+    fn density(x: f64, mean: f64) -> f64 {
+        (-(x - mean) * (x - mean) / 2.0).exp()
+    }
+
+    /// Trained on overlapping Gaussians for expert (−1), non-expert (0) and
+    /// agent (+1), the posteriors approach Appendix A's closed forms, e.g.
+    /// F* = ρ_E / (ρ_E + λρ_N + ρ_A).
+    #[test]
+    fn posteriors_approach_the_optimal_discriminator() {
+        let mut r = rng::from_seed(0);
+        let (e, ne, a) = (gaussian(-1.0, 4000, &mut r), gaussian(0.0, 4000, &mut r), gaussian(1.0, 4000, &mut r));
+        let config = DiscriminatorConfig { hidden: vec![32, 32], adam: AdamConfig { lr: 3e-3, ..AdamConfig::default() }, minibatch: 128, steps: 0 };
+        let cases: [(&str, f64, Class); 3] = [("M", 0.5, Class::NonExpert(0)), ("U", 0.5, Class::Expert), ("V", 0.5, Class::Agent)];
+        for (name, lambda, ne_class) in cases {
+            let mut disc = Discriminator::new(2, 1, &config, &mut rng::from_seed(1));
+            let class_weights = if name == "M" { vec![lambda] } else { vec![0.0] };
+            for _ in 0..3000 {
+                let (be, bn, ba) = (e.sample(128, &mut r), ne.sample(128, &mut r), a.sample(128, &mut r));
+                let batches = [
+                    Minibatch { rows: &be, class: Class::Expert, weight: 1.0 },
+                    Minibatch { rows: &bn, class: ne_class, weight: lambda },
+                    Minibatch { rows: &ba, class: Class::Agent, weight: 1.0 },
+                ];
+                disc.step(&batches, &class_weights);
+            }
+            let mut worst: f64 = 0.0;
+            for i in -15..=15 {
+                let x = f64::from(i) * 0.1;
+                let p = disc.mean_posteriors(&[x as f32, 0.0], &class_weights);
+                let (re, rn, ra) = (density(x, -1.0), density(x, 0.0), density(x, 1.0));
+                let (pe, pa) = match name {
+                    // F* = ρ_E/(ρ_E + λρ_N + ρ_A), H* = ρ_A/(…).
+                    "M" => (re / (re + lambda * rn + ra), ra / (re + lambda * rn + ra)),
+                    // U: F* = (ρ_E + λρ_N)/(ρ_E + λρ_N + ρ_A).
+                    "U" => ((re + lambda * rn) / (re + lambda * rn + ra), ra / (re + lambda * rn + ra)),
+                    // V: F* = ρ_E/(ρ_E + ρ_A + λρ_N).
+                    _ => (re / (re + ra + lambda * rn), (ra + lambda * rn) / (re + ra + lambda * rn)),
+                };
+                worst = worst.max((p[0] - pe).abs()).max((p[2] - pa).abs());
+            }
+            assert!(worst < 0.05, "{name}-GAIL posteriors off by {worst}");
+        }
+    }
+
+    #[test]
+    fn weight_zero_sources_change_nothing() {
+        let mut r = rng::from_seed(3);
+        let (e, ne, a) = (gaussian(-1.0, 200, &mut r), gaussian(0.0, 200, &mut r), gaussian(1.0, 200, &mut r));
+        let config = DiscriminatorConfig::default();
+        let mut d1 = Discriminator::new(2, 1, &config, &mut rng::from_seed(4));
+        let mut d2 = d1.clone();
+        let (be, bn, ba) = (e.sample(64, &mut r), ne.sample(64, &mut r), a.sample(64, &mut r));
+        let gail = [Minibatch { rows: &be, class: Class::Expert, weight: 1.0 }, Minibatch { rows: &ba, class: Class::Agent, weight: 1.0 }];
+        let m0 = [
+            Minibatch { rows: &be, class: Class::Expert, weight: 1.0 },
+            Minibatch { rows: &bn, class: Class::NonExpert(0), weight: 0.0 },
+            Minibatch { rows: &ba, class: Class::Agent, weight: 1.0 },
+        ];
+        let l1 = d1.step(&gail, &[0.0]);
+        let l2 = d2.step(&m0, &[0.0]);
+        assert_eq!(l1.to_bits(), l2.to_bits());
+        assert_eq!(d1, d2, "bit-identical parameters and optimiser state");
+    }
+}

@@ -1,0 +1,110 @@
+//! The methods of the paper as data: which class each data source is
+//! labelled with, with which weight, and which classes the reward's
+//! denominator keeps. One discriminator and one training loop serve them
+//! all.
+
+use serde::{Deserialize, Serialize};
+
+use super::classes::Class;
+
+/// An imitation method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// GAIL: expert vs agent; non-expert data, if given, is only logged.
+    Gail,
+    /// U-GAIL (eq. 10): non-expert samples count as expert, weight λ.
+    UGail,
+    /// V-GAIL (eq. 11): non-expert samples count as agent, weight λ.
+    VGail,
+    /// M-GAIL (eq. 5, 8): a class per non-expert set with weight λ in the
+    /// softmax and the loss; reward from F vs H only.
+    MGail,
+    /// MM-GAIL (eq. 9): as M-GAIL, with ω·e^g kept in the reward.
+    MmGail,
+}
+
+/// A method with its weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MethodConfig {
+    /// The method.
+    pub method: Method,
+    /// λ of every non-expert set (unless `lambdas` is given).
+    pub lambda: f64,
+    /// λ per non-expert set, in the order the sets are given.
+    pub lambdas: Option<Vec<f64>>,
+    /// ω of MM-GAIL's reward (ignored by the other methods).
+    pub omega: f64,
+}
+
+impl Default for MethodConfig {
+    fn default() -> Self {
+        Self::paper(Method::MGail)
+    }
+}
+
+impl MethodConfig {
+    /// The paper's chosen settings (section 6): U- and V-GAIL λ = 0.01,
+    /// M-GAIL λ = 0.5, MM-GAIL λ = 0.5 and ω = 0.01.
+    pub fn paper(method: Method) -> Self {
+        let lambda = match method {
+            Method::Gail => 0.0,
+            Method::UGail | Method::VGail => 0.01,
+            Method::MGail | Method::MmGail => 0.5,
+        };
+        Self { method, lambda, lambdas: None, omega: 0.01 }
+    }
+
+    /// λ of non-expert set j.
+    pub fn lambda_of(&self, j: usize) -> f64 {
+        self.lambdas.as_ref().and_then(|l| l.get(j)).copied().unwrap_or(self.lambda)
+    }
+
+    /// Checks the weights for `sets` non-expert sets.
+    pub fn validate(&self, sets: usize) -> Result<(), String> {
+        if let Some(l) = &self.lambdas {
+            if l.len() != sets {
+                return Err(format!("lambdas has {} values for {sets} non-expert sets", l.len()));
+            }
+        }
+        for j in 0..sets {
+            let l = self.lambda_of(j);
+            if !(l >= 0.0 && l.is_finite()) {
+                return Err(format!("λ of non-expert set {j} must be finite and ≥ 0, got {l}"));
+            }
+        }
+        if self.method == Method::MmGail && !(self.omega > 0.0 && self.omega < 1.0) {
+            return Err(format!("MM-GAIL needs 0 < ω < 1, got {}", self.omega));
+        }
+        Ok(())
+    }
+
+    /// Weights of the non-expert classes in the discriminator's softmax
+    /// (λ_j for M- and MM-GAIL, 0 = absent otherwise), one per output g_j.
+    pub fn class_weights(&self, outputs_g: usize) -> Vec<f64> {
+        (0..outputs_g)
+            .map(|j| match self.method {
+                Method::MGail | Method::MmGail => self.lambda_of(j),
+                _ => 0.0,
+            })
+            .collect()
+    }
+
+    /// Weights of the non-expert classes in the reward's denominator.
+    pub fn reward_weights(&self, outputs_g: usize) -> Vec<f64> {
+        (0..outputs_g).map(|_| if self.method == Method::MmGail { self.omega } else { 0.0 }).collect()
+    }
+
+    /// The class non-expert set j is labelled with and the weight of its
+    /// term in the loss (0: not trained on, only logged).
+    pub fn non_expert_target(&self, j: usize) -> (Class, f64) {
+        let l = self.lambda_of(j);
+        match self.method {
+            Method::Gail => (Class::Expert, 0.0),
+            Method::UGail => (Class::Expert, l),
+            Method::VGail => (Class::Agent, l),
+            Method::MGail | Method::MmGail => (Class::NonExpert(j), l),
+        }
+    }
+}

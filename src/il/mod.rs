@@ -1,0 +1,12 @@
+//! Imitation: the discriminator of the GAIL family, the methods as
+//! configurations of one softmax over (expert, non-expert sets, agent), and
+//! the adversarial training loop of Algorithm 1, which learns the policy
+//! with [`crate::rl`]'s TRPO learner from the discriminator's rewards only.
+
+pub mod classes;
+pub mod discriminator;
+pub mod method;
+
+pub use classes::Class;
+pub use discriminator::{Discriminator, DiscriminatorConfig, Inputs, Minibatch};
+pub use method::{Method, MethodConfig};
