@@ -6,7 +6,9 @@
 pub mod classes;
 pub mod discriminator;
 pub mod method;
+pub mod trainer;
 
 pub use classes::Class;
 pub use discriminator::{Discriminator, DiscriminatorConfig, Inputs, Minibatch};
 pub use method::{Method, MethodConfig};
+pub use trainer::{GailConfig, GailStats, GailTrainer};

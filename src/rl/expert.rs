@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use super::checkpoint::{CheckpointError, PolicyFile, TensorFile, save_tensors};
 use super::learner::{GaeConfig, Learner, LearnerConfig, PendingFit, PolicyConfig, UpdateStats, ValueConfig};
-use super::rollout::{Worker, WorkerState, collect};
+use super::rollout::{Worker, WorkerState};
 use super::{EvalStats, TrpoConfig, evaluate};
 use crate::env::{self, EnvError};
 use crate::io::write_atomic;
@@ -229,16 +229,7 @@ impl ExpertTrainer {
     pub fn iterate(&mut self) -> Result<IterationStats, EnvError> {
         let t0 = Instant::now();
         let pending = self.pending_fit.take();
-        let Learner { policy, value, rng } = &mut self.learner;
-        let (workers, k, value_config) = (&mut self.workers, self.config.samples_per_iteration, &self.config.value);
-        let batch = std::thread::scope(|scope| {
-            let fit = pending.map(|fit| scope.spawn(move || fit.run(value, rng, value_config)));
-            let batch = collect(workers, policy, k);
-            if let Some(handle) = fit {
-                handle.join().expect("value fit thread panicked");
-            }
-            batch
-        })?;
+        let batch = self.learner.collect_while_fitting(&mut self.workers, self.config.samples_per_iteration, pending, &self.config.value)?;
         let t1 = Instant::now();
         let learner_config = self.config.learner();
         let (update, fit) = self.learner.update_policy(&batch, &batch.rewards, &learner_config, self.config.update_threads);

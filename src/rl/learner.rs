@@ -6,7 +6,9 @@
 use serde::{Deserialize, Serialize};
 
 use super::gae::{gae, standardize};
+use super::rollout::{Worker, collect};
 use super::{Batch, GaussianPolicy, TrpoConfig, TrpoStats, ValueFunction, trpo};
+use crate::env::EnvError;
 use crate::nn::AdamConfig;
 use crate::rng::{self, SeededRng};
 
@@ -129,6 +131,21 @@ impl Learner {
         let policy = GaussianPolicy::new(obs_dim, &config.policy.hidden, act_dim, config.policy.init_log_std, &mut rng::derive(seed, 3));
         let value = ValueFunction::new(obs_dim, &config.value.hidden, config.value.adam, &mut rng::derive(seed, 4));
         Self { policy, value, rng: rng::derive(seed, 5) }
+    }
+
+    /// Collects `k` transitions with the policy on `workers` while the
+    /// previous iteration's value fit, if any, runs on another thread (the
+    /// collection reads only the policy, so this changes no number).
+    pub fn collect_while_fitting(&mut self, workers: &mut [Worker], k: usize, pending: Option<PendingFit>, value_config: &ValueConfig) -> Result<Batch, EnvError> {
+        let Learner { policy, value, rng } = self;
+        std::thread::scope(|scope| {
+            let fit = pending.map(|fit| scope.spawn(move || fit.run(value, rng, value_config)));
+            let batch = collect(workers, policy, k);
+            if let Some(handle) = fit {
+                handle.join().expect("value fit thread panicked");
+            }
+            batch
+        })
     }
 
     /// One iteration of learning on `batch` with per-step `rewards`:

@@ -1,0 +1,231 @@
+//! The adversarial loop of Algorithm 1 (Appendix C): collect K agent
+//! samples, update the discriminator, relabel the samples with the
+//! method's reward, one TRPO iteration. The learner never sees the
+//! environment's reward; only evaluation does.
+
+use serde::{Deserialize, Serialize};
+
+use super::classes::Class;
+use super::discriminator::{Discriminator, DiscriminatorConfig, Inputs, Minibatch};
+use super::method::{Method, MethodConfig};
+use crate::data::Dataset;
+use crate::env::EnvError;
+use crate::rl::learner::{GaeConfig, Learner, LearnerConfig, PendingFit, PolicyConfig, UpdateStats, ValueConfig};
+use crate::rl::{EvalStats, TrpoConfig, Worker, evaluate};
+use crate::rng::{self, SeededRng};
+
+/// Everything that defines an imitation run (the data files aside).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GailConfig {
+    /// Environment id.
+    pub env_id: String,
+    /// Seed of every generator of the run.
+    pub seed: u64,
+    /// Iterations of Algorithm 1.
+    pub iterations: u64,
+    /// Agent transitions per iteration (K).
+    pub samples_per_iteration: usize,
+    /// Rollout workers (part of the run: results depend on it).
+    pub workers: usize,
+    /// Threads of the TRPO update (part of the run as well).
+    pub update_threads: usize,
+    /// Evaluate every this many iterations (paper: 1; 0: only at the end).
+    pub eval_every: u64,
+    /// Episodes per evaluation (mean action, true reward).
+    pub eval_episodes: usize,
+    /// The method and its weights.
+    pub method: MethodConfig,
+    /// The discriminator.
+    pub discriminator: DiscriminatorConfig,
+    /// Rows of each data source on which the logged posteriors are averaged
+    /// (a fixed sample drawn at the start).
+    pub posterior_rows: usize,
+    /// Policy network.
+    pub policy: PolicyConfig,
+    /// Value function.
+    pub value: ValueConfig,
+    /// Advantage estimation.
+    pub gae: GaeConfig,
+    /// Policy step (no entropy bonus for imitation, as in the paper).
+    pub trpo: TrpoConfig,
+}
+
+impl Default for GailConfig {
+    fn default() -> Self {
+        Self::paper("Hopper-v5", Method::MGail)
+    }
+}
+
+impl GailConfig {
+    /// The paper's settings (Appendix D) for `method` on `env_id`, K = 1000.
+    pub fn paper(env_id: &str, method: Method) -> Self {
+        Self {
+            env_id: env_id.to_owned(),
+            seed: 0,
+            iterations: 1000,
+            samples_per_iteration: 1000,
+            workers: 2,
+            update_threads: 2,
+            eval_every: 10,
+            eval_episodes: 10,
+            method: MethodConfig::paper(method),
+            discriminator: DiscriminatorConfig::default(),
+            posterior_rows: 1000,
+            policy: PolicyConfig::default(),
+            value: ValueConfig::default(),
+            gae: GaeConfig::default(),
+            trpo: TrpoConfig::default(),
+        }
+    }
+
+    fn learner(&self) -> LearnerConfig {
+        LearnerConfig { policy: self.policy.clone(), value: self.value.clone(), gae: self.gae, trpo: self.trpo }
+    }
+}
+
+/// Errors of the adversarial loop's setup.
+#[derive(Debug, thiserror::Error)]
+#[allow(missing_docs)]
+pub enum GailError {
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error("{0}")]
+    Config(String),
+}
+
+/// One iteration's statistics.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GailStats {
+    /// Iterations completed, this one included.
+    pub iteration: u64,
+    /// Agent transitions collected so far.
+    pub total_samples: u64,
+    /// Mean discriminator loss over the iteration's steps.
+    pub disc_loss: f64,
+    /// Mean reward given to the agent's samples.
+    pub mean_reward: f64,
+    /// Mean posteriors `[P_E, P_{N_1}, …, P_A]` on each source, in the order
+    /// expert, non-expert sets, agent (its current batch).
+    pub posteriors: Vec<Vec<f64>>,
+    /// The policy update.
+    pub update: UpdateStats,
+}
+
+/// A data source with its own generator: adding a source never changes
+/// another's draws.
+struct Source {
+    inputs: Inputs,
+    rng: SeededRng,
+    logged: Vec<f32>,
+}
+
+/// The state of an imitation run.
+pub struct GailTrainer {
+    config: GailConfig,
+    learner: Learner,
+    workers: Vec<Worker>,
+    disc: Discriminator,
+    expert: Source,
+    non_experts: Vec<Source>,
+    agent_rng: SeededRng,
+    pending_fit: Option<PendingFit>,
+    iteration: u64,
+    total_samples: u64,
+}
+
+fn source(d: &Dataset, seed: u64, stream: u64, rows: usize) -> Source {
+    let inputs = Inputs::from_pairs(&d.observations, &d.actions, d.obs_dim(), d.act_dim());
+    let logged = inputs.sample(rows.min(inputs.len()).max(1), &mut rng::derive(seed, stream + 1));
+    Source { inputs, rng: rng::derive(seed, stream), logged }
+}
+
+impl GailTrainer {
+    /// A fresh run imitating `expert`, with the non-expert sets in order.
+    pub fn new(config: GailConfig, expert: &Dataset, non_experts: &[Dataset]) -> Result<Self, GailError> {
+        config.method.validate(non_experts.len()).map_err(GailError::Config)?;
+        if config.method.method != Method::Gail && non_experts.is_empty() {
+            return Err(GailError::Config(format!("{:?} needs at least one non-expert set", config.method.method)));
+        }
+        for d in std::iter::once(expert).chain(non_experts) {
+            if d.meta.env_id != config.env_id {
+                return Err(GailError::Config(format!("a dataset is of {}, the run of {}", d.meta.env_id, config.env_id)));
+            }
+        }
+        let workers = (0..config.workers).map(|i| Worker::new(&config.env_id, config.seed, i)).collect::<Result<Vec<_>, _>>()?;
+        let spec = workers[0].spec().clone();
+        let learner = Learner::new(spec.obs_dim, spec.action_dim(), &config.learner(), config.seed);
+        let disc = Discriminator::new(spec.obs_dim + spec.action_dim(), non_experts.len(), &config.discriminator, &mut rng::derive(config.seed, 7));
+        let rows = config.posterior_rows;
+        Ok(Self {
+            expert: source(expert, config.seed, 8, rows),
+            non_experts: non_experts.iter().enumerate().map(|(j, d)| source(d, config.seed, 100 + 2 * j as u64, rows)).collect(),
+            agent_rng: rng::derive(config.seed, 9),
+            config,
+            learner,
+            workers,
+            disc,
+            pending_fit: None,
+            iteration: 0,
+            total_samples: 0,
+        })
+    }
+
+    /// The run's config.
+    pub fn config(&self) -> &GailConfig {
+        &self.config
+    }
+
+    /// One iteration of Algorithm 1.
+    pub fn iterate(&mut self) -> Result<GailStats, EnvError> {
+        let c = &self.config;
+        let pending = self.pending_fit.take();
+        let batch = self.learner.collect_while_fitting(&mut self.workers, c.samples_per_iteration, pending, &c.value)?;
+        let agent = Inputs::from_pairs(&batch.obs, &batch.actions, batch.obs_dim, batch.act_dim);
+        let g = self.disc.g_outputs();
+        let class_weights = c.method.class_weights(g);
+        let mb = c.discriminator.minibatch;
+
+        let mut loss = 0.0;
+        for _ in 0..c.discriminator.steps {
+            let expert_rows = self.expert.inputs.sample(mb, &mut self.expert.rng);
+            let mut ne_rows = Vec::new();
+            for (j, s) in self.non_experts.iter_mut().enumerate() {
+                let (class, weight) = c.method.non_expert_target(j);
+                if weight > 0.0 {
+                    ne_rows.push((s.inputs.sample(mb, &mut s.rng), class, weight));
+                }
+            }
+            let agent_rows = agent.sample(mb, &mut self.agent_rng);
+            let mut batches = vec![Minibatch { rows: &expert_rows, class: Class::Expert, weight: 1.0 }];
+            batches.extend(ne_rows.iter().map(|(rows, class, weight)| Minibatch { rows, class: *class, weight: *weight }));
+            batches.push(Minibatch { rows: &agent_rows, class: Class::Agent, weight: 1.0 });
+            loss += self.disc.step(&batches, &class_weights);
+        }
+        let rewards = self.disc.rewards(&agent, &c.method.reward_weights(g));
+        let mut posteriors = vec![self.disc.mean_posteriors(&self.expert.logged, &class_weights)];
+        posteriors.extend(self.non_experts.iter().map(|s| self.disc.mean_posteriors(&s.logged, &class_weights)));
+        posteriors.push(self.disc.mean_posteriors(&agent.rows, &class_weights));
+
+        let (update, fit) = self.learner.update_policy(&batch, &rewards, &c.learner(), c.update_threads);
+        self.pending_fit = Some(fit);
+        self.iteration += 1;
+        self.total_samples += batch.len() as u64;
+        Ok(GailStats {
+            iteration: self.iteration,
+            total_samples: self.total_samples,
+            disc_loss: loss / c.discriminator.steps.max(1) as f64,
+            mean_reward: rewards.iter().sum::<f64>() / rewards.len().max(1) as f64,
+            posteriors,
+            update,
+        })
+    }
+
+    /// The current policy's return: `eval_episodes` episodes with the mean
+    /// action and the true reward, on environments of their own (the same
+    /// reset draws at every evaluation).
+    pub fn evaluate(&self) -> Result<EvalStats, EnvError> {
+        let seed = rand::Rng::next_u64(&mut rng::derive(self.config.seed, 6));
+        evaluate(&self.learner.policy, &self.config.env_id, self.config.eval_episodes, false, seed, self.config.workers)
+    }
+}

@@ -1,0 +1,123 @@
+//! The GAIL family end to end on Pendulum-v1: λ = 0 reduces U-, V- and
+//! M-GAIL to GAIL bit for bit, and imitation really happens.
+
+use std::sync::OnceLock;
+
+use mgail::data::collect::{Budget, collect};
+use mgail::data::{Dataset, DatasetMeta, FORMAT};
+use mgail::il::{GailConfig, GailTrainer, Method, MethodConfig};
+use mgail::rl::expert::{ExpertConfig, ExpertTrainer};
+use mgail::rl::{GaussianPolicy, evaluate};
+
+struct Data {
+    expert: Dataset,
+    non_expert: Dataset,
+    expert_return: f64,
+    random_return: f64,
+}
+
+fn meta(role: &str) -> DatasetMeta {
+    DatasetMeta {
+        format: FORMAT.into(),
+        env_id: "Pendulum-v1".into(),
+        env_version: "test".into(),
+        mujoco_version: "-".into(),
+        mgail_version: mgail::VERSION.into(),
+        role: role.into(),
+        source: None,
+        policy_returns: None,
+        seed: 0,
+        sampling: serde_json::json!({}),
+    }
+}
+
+/// A Pendulum expert (TRPO, 40 × 2000 samples), 1000 expert transitions
+/// (5 episodes) and 4000 non-expert ones from a policy halfway there.
+fn data() -> &'static Data {
+    static DATA: OnceLock<Data> = OnceLock::new();
+    DATA.get_or_init(|| {
+        let mut c = ExpertConfig::paper("Pendulum-v1");
+        c.samples_per_iteration = 2000;
+        c.gae.gamma = 0.95;
+        c.gae.lambda = 0.95;
+        c.value.epochs = 10;
+        c.value.adam.lr = 1e-3;
+        let mut t = ExpertTrainer::new(c).unwrap();
+        let random: GaussianPolicy = t.policy().clone();
+        let mut halfway = None;
+        for i in 0..40 {
+            t.iterate().unwrap();
+            if i == 6 {
+                halfway = Some(t.policy().clone());
+            }
+        }
+        let expert_policy = t.policy().clone();
+        let eval = |p: &GaussianPolicy| evaluate(p, "Pendulum-v1", 20, false, 77, 2).unwrap().mean();
+        let expert = Dataset::new(meta("expert"), collect(&expert_policy, "Pendulum-v1", Budget::Episodes(5), true, 1).unwrap()).unwrap();
+        let non_expert = Dataset::new(meta("non-expert"), collect(halfway.as_ref().unwrap(), "Pendulum-v1", Budget::Transitions(4000), true, 2).unwrap()).unwrap();
+        Data { expert, non_expert, expert_return: eval(&expert_policy), random_return: eval(&random) }
+    })
+}
+
+fn config(method: Method, lambda: f64, iterations: u64) -> GailConfig {
+    let mut c = GailConfig::paper("Pendulum-v1", method);
+    c.method = MethodConfig { lambda, ..MethodConfig::paper(method) };
+    c.iterations = iterations;
+    c.gae.gamma = 0.95;
+    c.gae.lambda = 0.95;
+    c.value.epochs = 10;
+    c.value.adam.lr = 1e-3;
+    c.eval_episodes = 20;
+    c
+}
+
+#[test]
+fn lambda_zero_reduces_every_variant_to_gail_bit_for_bit() {
+    let d = data();
+    let run = |method: Method| -> String {
+        let mut t = GailTrainer::new(config(method, 0.0, 4), &d.expert, std::slice::from_ref(&d.non_expert)).unwrap();
+        let mut log = String::new();
+        for _ in 0..4 {
+            log.push_str(&format!("{:?}\n", t.iterate().unwrap()));
+        }
+        log.push_str(&format!("{:?}", t.evaluate().unwrap()));
+        log
+    };
+    let gail = run(Method::Gail);
+    for m in [Method::UGail, Method::VGail, Method::MGail] {
+        assert_eq!(run(m), gail, "{m:?} with λ = 0 differs from GAIL");
+    }
+    // And λ > 0 does change M-GAIL.
+    let mut t = GailTrainer::new(config(Method::MGail, 0.5, 4), &d.expert, std::slice::from_ref(&d.non_expert)).unwrap();
+    let first = format!("{:?}", t.iterate().unwrap());
+    assert_ne!(first, gail.lines().next().unwrap());
+}
+
+fn imitate(method: Method, lambda: f64, iterations: u64) -> (f64, Vec<f64>) {
+    let d = data();
+    let mut t = GailTrainer::new(config(method, lambda, iterations), &d.expert, std::slice::from_ref(&d.non_expert)).unwrap();
+    let mut curve = Vec::new();
+    for i in 0..iterations {
+        t.iterate().unwrap();
+        if (i + 1) % 10 == 0 {
+            curve.push(t.evaluate().unwrap().mean());
+        }
+    }
+    // The mean of the last three evaluations (iterations 130–150): one
+    // evaluation of 20 episodes still swings with a single bad start.
+    let tail = &curve[curve.len() - 3..];
+    (tail.iter().sum::<f64>() / 3.0, curve)
+}
+
+#[test]
+fn gail_and_m_gail_imitate_the_pendulum_expert() {
+    let d = data();
+    let gap = d.expert_return - d.random_return;
+    eprintln!("expert {:.1}, random {:.1}", d.expert_return, d.random_return);
+    for (method, lambda) in [(Method::Gail, 0.0), (Method::MGail, 0.5)] {
+        let (final_return, curve) = imitate(method, lambda, 150);
+        let closed = (final_return - d.random_return) / gap;
+        eprintln!("{method:?}: {curve:.0?} → closes {:.0} % of the gap", closed * 100.0);
+        assert!(closed >= 0.8, "{method:?} closed {:.0} % of the gap", closed * 100.0);
+    }
+}
