@@ -10,6 +10,7 @@
 //! - [`rl`]: Gaussian policy, value function, GAE, TRPO, rollouts.
 //! - [`nn`]: small MLPs (forward, backward, R-op) and Adam.
 //! - [`data`]: demonstration datasets and their .npz files.
+//! - [`eval`]: the paper's metrics (total and final return, mean ± SE).
 //! - [`il`]: the GAIL family: discriminator, methods, adversarial loop.
 //! - [`io`]: atomic file writes.
 //! - [`rng`]: the seeded generators every random draw comes from.
@@ -28,6 +29,7 @@
 
 pub mod data;
 pub mod env;
+pub mod eval;
 pub mod il;
 pub mod io;
 pub mod nn;

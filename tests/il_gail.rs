@@ -121,3 +121,48 @@ fn gail_and_m_gail_imitate_the_pendulum_expert() {
         assert!(closed >= 0.8, "{method:?} closed {:.0} % of the gap", closed * 100.0);
     }
 }
+
+#[test]
+fn cli_train_writes_the_same_columns_for_every_method_and_summarize_reads_them() {
+    let d = data();
+    let dir = std::env::temp_dir().join(format!("mgail-train-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (e, n) = (dir.join("expert.npz"), dir.join("ne.npz"));
+    mgail::data::npz::save(&d.expert, &e).unwrap();
+    mgail::data::npz::save(&d.non_expert, &n).unwrap();
+    let mut headers = Vec::new();
+    let mut runs = Vec::new();
+    for method in ["gail", "u-gail", "v-gail", "m-gail", "mm-gail"] {
+        let out = dir.join(method);
+        let status = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))
+            .args(["train", "--method", method, "--env", "Pendulum-v1", "--iterations", "3", "--samples-per-iteration", "200", "--eval-every", "1", "--expert"])
+            .arg(&e)
+            .arg("--non-expert")
+            .arg(&n)
+            .arg("--out")
+            .arg(&out)
+            .status()
+            .unwrap();
+        assert!(status.success(), "{method}");
+        let text = std::fs::read_to_string(out.join("progress.csv")).unwrap();
+        assert_eq!(text.lines().count(), 4, "{method}: header + 3 rows");
+        headers.push(text.lines().next().unwrap().to_owned());
+        runs.push(out);
+    }
+    assert!(headers.windows(2).all(|w| w[0] == w[1]), "{headers:?}");
+    assert!(headers[0].contains("p_ne1_N1") && headers[0].contains("disc_loss"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mgail")).arg("summarize").args(&runs).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("5 runs: total return") && text.contains("(SE"), "{text}");
+    // A second run into the same directory is refused, not mixed in.
+    let again = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))
+        .args(["train", "--method", "gail", "--env", "Pendulum-v1", "--iterations", "1", "--expert"])
+        .arg(&e)
+        .arg("--out")
+        .arg(&runs[0])
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    std::fs::remove_dir_all(dir).unwrap();
+}

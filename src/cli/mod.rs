@@ -2,6 +2,7 @@
 
 mod data;
 mod env;
+mod imitate;
 mod train;
 
 use anyhow::Result;
@@ -26,6 +27,10 @@ enum Command {
     /// Policy checkpoints: evaluate.
     #[command(subcommand)]
     Policy(train::PolicyCommand),
+    /// Imitation with the GAIL family (GAIL, U-, V-, M-, MM-GAIL).
+    Train(imitate::TrainArgs),
+    /// Total and final return of imitation runs, with mean ± SE.
+    Summarize(imitate::SummarizeArgs),
     /// Demonstration datasets: build, collect, subsample, inspect.
     #[command(subcommand)]
     Data(data::DataCommand),
@@ -55,6 +60,8 @@ pub fn run() -> Result<()> {
         Command::Env(cmd) => env::run(cmd),
         Command::Expert(cmd) => train::expert(cmd),
         Command::Data(cmd) => data::run(cmd),
+        Command::Train(args) => imitate::train(args),
+        Command::Summarize(args) => imitate::summarize(args),
         Command::Policy(cmd) => train::policy(cmd),
         Command::Bench(BenchCommand::Train(args)) => train::bench_train(args),
         Command::Bench(BenchCommand::Nn) => {

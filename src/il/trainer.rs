@@ -176,6 +176,11 @@ impl GailTrainer {
         &self.config
     }
 
+    /// The current policy.
+    pub fn policy(&self) -> &crate::rl::GaussianPolicy {
+        &self.learner.policy
+    }
+
     /// One iteration of Algorithm 1.
     pub fn iterate(&mut self) -> Result<GailStats, EnvError> {
         let c = &self.config;

@@ -1,0 +1,163 @@
+//! `mgail train` (the GAIL family) and `mgail summarize`.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use mgail::eval::{final_return, mean_se, total_return};
+use mgail::il::run::{self, RunSummary};
+use mgail::il::{GailConfig, Method};
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// The method.
+    #[arg(long, value_enum)]
+    method: Method,
+    /// Environment id.
+    #[arg(long)]
+    env: String,
+    /// Expert demonstrations (.npz).
+    #[arg(long)]
+    expert: PathBuf,
+    /// Non-expert sets (.npz), one class each; GAIL only logs them.
+    #[arg(long = "non-expert")]
+    non_expert: Vec<PathBuf>,
+    /// λ of every non-expert set (default: the paper's for the method).
+    #[arg(long = "lambda")]
+    lambda: Option<f64>,
+    /// ω of MM-GAIL (default 0.01).
+    #[arg(long)]
+    omega: Option<f64>,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Iterations (default 1000).
+    #[arg(long)]
+    iterations: Option<u64>,
+    /// Agent transitions per iteration K (default 1000).
+    #[arg(long)]
+    samples_per_iteration: Option<usize>,
+    /// Evaluate every this many iterations (default 10).
+    #[arg(long)]
+    eval_every: Option<u64>,
+    /// TOML file with a GailConfig (missing fields: the paper's values).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Run directory.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn train(args: TrainArgs) -> Result<()> {
+    let mut config = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            let mut base: toml::Table = toml::to_string(&GailConfig::paper(&args.env, args.method))?.parse()?;
+            let file: toml::Table = text.parse().with_context(|| format!("{}", path.display()))?;
+            super::train::merge(&mut base, file);
+            toml::Value::Table(base).try_into::<GailConfig>().with_context(|| format!("{}", path.display()))?
+        }
+        None => GailConfig::paper(&args.env, args.method),
+    };
+    config.env_id.clone_from(&args.env);
+    config.seed = args.seed;
+    config.method.method = args.method;
+    if let Some(l) = args.lambda {
+        config.method.lambda = l;
+    }
+    if let Some(o) = args.omega {
+        config.method.omega = o;
+    }
+    if let Some(n) = args.iterations {
+        config.iterations = n;
+    }
+    if let Some(k) = args.samples_per_iteration {
+        config.samples_per_iteration = k;
+    }
+    if let Some(e) = args.eval_every {
+        config.eval_every = e;
+    }
+    let bar = ProgressBar::new(config.iterations);
+    bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} it [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"));
+    let mut last_eval = f64::NAN;
+    let summary = run::run(&config, &args.expert, &args.non_expert, &args.out, &mut |p| {
+        bar.set_position(p.stats.iteration);
+        if let Some(e) = p.eval_return {
+            last_eval = e;
+        }
+        bar.set_message(format!("eval {last_eval:.1} | reward {:.3} | disc loss {:.3}", p.stats.mean_reward, p.stats.disc_loss));
+    })?;
+    bar.finish_and_clear();
+    print_summary(&args.out, &summary);
+    Ok(())
+}
+
+fn print_summary(dir: &std::path::Path, s: &RunSummary) {
+    println!(
+        "{}: total return {:.1}, final return {:.1} ({})",
+        dir.display(),
+        s.total_return,
+        s.final_return.value,
+        s.final_return.rule
+    );
+}
+
+#[derive(Debug, Args)]
+pub struct SummarizeArgs {
+    /// Run directories (each with progress.csv and config.toml).
+    #[arg(required = true)]
+    runs: Vec<PathBuf>,
+}
+
+/// Reads `(iteration, eval_return)` and the iteration count of a run.
+fn read_curve(dir: &std::path::Path) -> Result<(Vec<(u64, f64)>, u64)> {
+    let path = dir.join("progress.csv");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = header.iter().position(|h| *h == "eval_return").with_context(|| format!("{}: no eval_return column", path.display()))?;
+    let mut curve = Vec::new();
+    let mut last = 0;
+    for (n, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        let it: u64 = f.first().and_then(|x| x.parse().ok()).with_context(|| format!("{}: line {}: bad iteration", path.display(), n + 2))?;
+        last = it;
+        if let Some(v) = f.get(col).filter(|v| !v.is_empty()) {
+            curve.push((it, v.parse::<f64>().with_context(|| format!("{}: line {}: bad eval_return", path.display(), n + 2))?));
+        }
+    }
+    // The evaluation before training, when the run recorded it.
+    if let Ok(s) = std::fs::read_to_string(dir.join("summary.json")) {
+        if let Ok(v) = serde_json::from_str::<serde_json::Value>(&s) {
+            if let Some(first) = v["curve"][0].as_array() {
+                if let (Some(0), Some(r)) = (first[0].as_u64(), first[1].as_f64()) {
+                    curve.insert(0, (0, r));
+                }
+            }
+        }
+    }
+    if curve.is_empty() {
+        bail!("{}: no evaluation yet", path.display());
+    }
+    Ok((curve, last))
+}
+
+pub fn summarize(args: SummarizeArgs) -> Result<()> {
+    let (mut totals, mut finals) = (Vec::new(), Vec::new());
+    let mut rule = "";
+    for dir in &args.runs {
+        let (curve, iterations) = read_curve(dir)?;
+        let t = total_return(&curve).expect("non-empty");
+        let f = final_return(&curve, iterations).expect("non-empty");
+        println!("{:<40} iterations {iterations:>6}  total {t:>9.1}  final {:>9.1}", dir.display(), f.value);
+        rule = f.rule;
+        totals.push(t);
+        finals.push(f.value);
+    }
+    let (tm, tse) = mean_se(&totals);
+    let (fm, fse) = mean_se(&finals);
+    println!("{} runs: total return {tm:.1} ± {tse:.1} (SE), final return {fm:.1} ± {fse:.1} (SE; {rule})", args.runs.len());
+    Ok(())
+}

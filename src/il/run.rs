@@ -1,0 +1,154 @@
+//! An imitation run on disk: `config.toml` (the resolved [`GailConfig`]),
+//! `data.json` (the data files with their SHA-256), `progress.csv` (one row
+//! per iteration), `checkpoints/policy-NNNNNN.safetensors` at every
+//! evaluation, `summary.json` (total and final return).
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+use super::trainer::{GailConfig, GailError, GailStats, GailTrainer};
+use crate::data::{DataError, npz};
+use crate::eval::{FinalReturn, final_return, total_return};
+use crate::io::write_atomic;
+use crate::rl::checkpoint::{CheckpointError, PolicyFile};
+
+/// Errors of a run.
+#[derive(Debug, thiserror::Error)]
+#[allow(missing_docs)]
+pub enum RunError {
+    #[error(transparent)]
+    Gail(#[from] GailError),
+    #[error(transparent)]
+    Data(#[from] DataError),
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error(transparent)]
+    Env(#[from] crate::env::EnvError),
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: {message}")]
+    Exists { path: PathBuf, message: String },
+}
+
+/// What a finished run reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    /// `(iteration, mean evaluation return)`.
+    pub curve: Vec<(u64, f64)>,
+    /// Area under the learning curve per iteration.
+    pub total_return: f64,
+    /// Mean of the last evaluations.
+    pub final_return: FinalReturn,
+}
+
+/// One iteration as the observer sees it.
+pub struct Progress<'a> {
+    /// The iteration's statistics.
+    pub stats: &'a GailStats,
+    /// Evaluation return, when evaluated.
+    pub eval_return: Option<f64>,
+    /// Iterations in all.
+    pub iterations: u64,
+}
+
+fn sha256(path: &Path) -> Result<String, RunError> {
+    let bytes = std::fs::read(path).map_err(|source| RunError::Io { path: path.to_owned(), source })?;
+    Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// The progress.csv header for `non_experts` sets: posterior columns
+/// `p_{source}_{class}` for every source (expert, ne1…, agent) and class
+/// (E, N1…, A), so that every method writes the same columns.
+pub fn progress_header(g_outputs: usize) -> String {
+    let mut h = String::from("iteration,total_samples,eval_return,mean_reward,disc_loss,kl,entropy,value_loss");
+    let mut sources = vec!["expert".to_string()];
+    sources.extend((1..=g_outputs).map(|j| format!("ne{j}")));
+    sources.push("agent".into());
+    let mut classes = vec!["E".to_string()];
+    classes.extend((1..=g_outputs).map(|j| format!("N{j}")));
+    classes.push("A".into());
+    for s in &sources {
+        for c in &classes {
+            h.push_str(&format!(",p_{s}_{c}"));
+        }
+    }
+    h.push_str(",samples_per_sec,wall_sec");
+    h
+}
+
+/// Runs `config` on the expert file and non-expert files into `out`, which
+/// must not hold a run yet.
+pub fn run(config: &GailConfig, expert: &Path, non_experts: &[PathBuf], out: &Path, observer: &mut dyn FnMut(Progress<'_>)) -> Result<RunSummary, RunError> {
+    let progress_path = out.join("progress.csv");
+    if progress_path.exists() {
+        return Err(RunError::Exists { path: out.to_owned(), message: "holds a run already (resuming imitation runs is not supported yet); choose another --out".into() });
+    }
+    let ckpt = out.join("checkpoints");
+    std::fs::create_dir_all(&ckpt).map_err(|source| RunError::Io { path: ckpt.clone(), source })?;
+    let expert_data = npz::load(expert)?;
+    let ne_data = non_experts.iter().map(|p| npz::load(p)).collect::<Result<Vec<_>, _>>()?;
+    let mut trainer = GailTrainer::new(config.clone(), &expert_data, &ne_data)?;
+
+    let io = |path: &Path| {
+        let path = path.to_owned();
+        move |source| RunError::Io { path, source }
+    };
+    let config_path = out.join("config.toml");
+    write_atomic(&config_path, toml::to_string(config).expect("serialises").as_bytes()).map_err(io(&config_path))?;
+    let mut files = BTreeMap::new();
+    files.insert("expert".to_string(), serde_json::json!({ "path": expert.display().to_string(), "sha256": sha256(expert)?, "transitions": expert_data.len() }));
+    for (j, (p, d)) in non_experts.iter().zip(&ne_data).enumerate() {
+        files.insert(format!("non_expert_{}", j + 1), serde_json::json!({ "path": p.display().to_string(), "sha256": sha256(p)?, "transitions": d.len() }));
+    }
+    let data_path = out.join("data.json");
+    let data_json = serde_json::json!({ "files": files, "mgail_version": crate::VERSION, "code_revision": option_env!("MGAIL_GIT_REVISION").unwrap_or("unknown") });
+    write_atomic(&data_path, serde_json::to_string_pretty(&data_json).expect("serialises").as_bytes()).map_err(io(&data_path))?;
+    let g = ne_data.len().max(1);
+    write_atomic(&progress_path, format!("{}\n", progress_header(g)).as_bytes()).map_err(io(&progress_path))?;
+    let mut csv = std::fs::OpenOptions::new().append(true).open(&progress_path).map_err(io(&progress_path))?;
+
+    let mut curve = vec![(0, trainer.evaluate()?.mean())];
+    let started = Instant::now();
+    for it in 1..=config.iterations {
+        let t0 = Instant::now();
+        let stats = trainer.iterate()?;
+        let rate = config.samples_per_iteration as f64 / t0.elapsed().as_secs_f64();
+        let evaluate = it == config.iterations || (config.eval_every > 0 && it % config.eval_every == 0);
+        let eval_return = if evaluate { Some(trainer.evaluate()?.mean()) } else { None };
+        if let Some(e) = eval_return {
+            curve.push((it, e));
+            let file = PolicyFile { env_id: config.env_id.clone(), policy: trainer.policy().clone(), iteration: it, info: BTreeMap::from([("eval_return".to_string(), serde_json::json!(e))]) };
+            file.save(&ckpt.join(format!("policy-{it:06}.safetensors")))?;
+        }
+        let u = &stats.update;
+        let mut row = format!(
+            "{it},{},{},{},{},{},{},{}",
+            stats.total_samples,
+            eval_return.map(|e| e.to_string()).unwrap_or_default(),
+            stats.mean_reward,
+            stats.disc_loss,
+            u.trpo.kl,
+            u.trpo.entropy,
+            u.value_loss
+        );
+        for p in stats.posteriors.iter().flatten() {
+            row.push_str(&format!(",{p}"));
+        }
+        row.push_str(&format!(",{rate:.1},{:.3}\n", started.elapsed().as_secs_f64()));
+        csv.write_all(row.as_bytes()).map_err(io(&progress_path))?;
+        observer(Progress { stats: &stats, eval_return, iterations: config.iterations });
+    }
+    let summary = RunSummary {
+        total_return: total_return(&curve).expect("non-empty"),
+        final_return: final_return(&curve, config.iterations).expect("non-empty"),
+        curve,
+    };
+    let summary_path = out.join("summary.json");
+    write_atomic(&summary_path, serde_json::to_string_pretty(&summary).expect("serialises").as_bytes()).map_err(io(&summary_path))?;
+    Ok(summary)
+}
