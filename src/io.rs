@@ -25,6 +25,27 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
+/// Rewrites the CSV file at `path` (atomically) keeping its header and the
+/// complete rows whose first column is an integer at most `max_first`; a
+/// missing file is left missing. Used to cut a run's logs back to its last
+/// saved state on resume.
+pub fn truncate_csv_rows(path: &Path, max_first: u64) -> std::io::Result<()> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(e),
+    };
+    let mut kept = String::new();
+    for (i, line) in text.split_inclusive('\n').enumerate() {
+        let complete = line.ends_with('\n');
+        let keep = i == 0 || (complete && line.split(',').next().and_then(|c| c.parse::<u64>().ok()).is_some_and(|it| it <= max_first));
+        if keep {
+            kept.push_str(line);
+        }
+    }
+    write_atomic(path, kept.as_bytes())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -40,6 +61,11 @@ mod tests {
         let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().filter(|e| e.as_ref().unwrap().path() != path).collect();
         assert!(leftovers.is_empty());
         assert!(write_atomic(&dir.join("missing/x"), b"y").is_err());
+        let csv = dir.join("p.csv");
+        std::fs::write(&csv, "it,x\n1,a\n2,b\n3,c\n4,torn").unwrap();
+        truncate_csv_rows(&csv, 2).unwrap();
+        assert_eq!(std::fs::read_to_string(&csv).unwrap(), "it,x\n1,a\n2,b\n");
+        std::fs::remove_file(&csv).unwrap();
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

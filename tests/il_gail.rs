@@ -146,7 +146,7 @@ fn cli_train_writes_the_same_columns_for_every_method_and_summarize_reads_them()
             .unwrap();
         assert!(status.success(), "{method}");
         let text = std::fs::read_to_string(out.join("progress.csv")).unwrap();
-        assert_eq!(text.lines().count(), 4, "{method}: header + 3 rows");
+        assert_eq!(text.lines().count(), 5, "{method}: header, the evaluation before training, 3 rows");
         headers.push(text.lines().next().unwrap().to_owned());
         runs.push(out);
     }
@@ -164,5 +164,51 @@ fn cli_train_writes_the_same_columns_for_every_method_and_summarize_reads_them()
         .output()
         .unwrap();
     assert!(!again.status.success());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn interrupted_imitation_resumes_to_the_same_numbers() {
+    let d = data();
+    let dir = std::env::temp_dir().join(format!("mgail-gail-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (e, n) = (dir.join("expert.npz"), dir.join("ne.npz"));
+    mgail::data::npz::save(&d.expert, &e).unwrap();
+    mgail::data::npz::save(&d.non_expert, &n).unwrap();
+    let mut c = config(Method::MGail, 0.5, 7);
+    c.samples_per_iteration = 300;
+    c.eval_every = 2;
+    c.eval_episodes = 3;
+    c.checkpoint_every = 3;
+    let ne = vec![n.clone()];
+    let straight = dir.join("straight");
+    mgail::il::run::run(&c, &e, &ne, &straight, &mut |_| {}).unwrap();
+    let broken = dir.join("broken");
+    // A run stopped after iteration 4 (evaluated and saved there, as the
+    // straight run evaluates there too), then killed while writing row 5.
+    mgail::il::run::run(&GailConfig { iterations: 4, ..c.clone() }, &e, &ne, &broken, &mut |_| {}).unwrap();
+    let mut f = std::fs::OpenOptions::new().append(true).open(broken.join("progress.csv")).unwrap();
+    std::io::Write::write_all(&mut f, b"5,1500,0.5").unwrap();
+    drop(f);
+    let resumed = mgail::il::run::run(&c, &e, &ne, &broken, &mut |_| {}).unwrap();
+    let deterministic = |p: &std::path::Path| -> Vec<String> {
+        let t = std::fs::read_to_string(p.join("progress.csv")).unwrap();
+        t.lines().map(|l| { let f: Vec<&str> = l.split(',').collect(); f[..f.len() - 2].join(",") }).collect()
+    };
+    assert_eq!(deterministic(&broken), deterministic(&straight));
+    assert_eq!(resumed.curve.len(), 1 + 3 + 1, "evaluations at 0, 2, 4, 6, 7");
+    // A state older than the log (saved at 3, rows up to 4 written): the
+    // rows past the state are dropped and redone.
+    let older = dir.join("older");
+    mgail::il::run::run(&GailConfig { iterations: 3, ..c.clone() }, &e, &ne, &older, &mut |_| {}).unwrap();
+    let behind = dir.join("behind");
+    mgail::il::run::run(&GailConfig { iterations: 4, ..c.clone() }, &e, &ne, &behind, &mut |_| {}).unwrap();
+    std::fs::copy(older.join("state.safetensors"), behind.join("state.safetensors")).unwrap();
+    mgail::il::run::run(&c, &e, &ne, &behind, &mut |_| {}).unwrap();
+    assert_eq!(deterministic(&behind), deterministic(&straight));
+    // Other data is refused.
+    let err = mgail::il::run::run(&c, &n, &ne, &broken, &mut |_| {}).unwrap_err().to_string();
+    assert!(err.contains("other data"), "{err}");
     std::fs::remove_dir_all(dir).unwrap();
 }

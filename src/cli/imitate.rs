@@ -111,33 +111,12 @@ pub struct SummarizeArgs {
     runs: Vec<PathBuf>,
 }
 
-/// Reads `(iteration, eval_return)` and the iteration count of a run.
+/// The learning curve and the iteration count of a run directory.
 fn read_curve(dir: &std::path::Path) -> Result<(Vec<(u64, f64)>, u64)> {
     let path = dir.join("progress.csv");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let col = header.iter().position(|h| *h == "eval_return").with_context(|| format!("{}: no eval_return column", path.display()))?;
-    let mut curve = Vec::new();
-    let mut last = 0;
-    for (n, line) in lines.enumerate() {
-        let f: Vec<&str> = line.split(',').collect();
-        let it: u64 = f.first().and_then(|x| x.parse().ok()).with_context(|| format!("{}: line {}: bad iteration", path.display(), n + 2))?;
-        last = it;
-        if let Some(v) = f.get(col).filter(|v| !v.is_empty()) {
-            curve.push((it, v.parse::<f64>().with_context(|| format!("{}: line {}: bad eval_return", path.display(), n + 2))?));
-        }
-    }
-    // The evaluation before training, when the run recorded it.
-    if let Ok(s) = std::fs::read_to_string(dir.join("summary.json")) {
-        if let Ok(v) = serde_json::from_str::<serde_json::Value>(&s) {
-            if let Some(first) = v["curve"][0].as_array() {
-                if let (Some(0), Some(r)) = (first[0].as_u64(), first[1].as_f64()) {
-                    curve.insert(0, (0, r));
-                }
-            }
-        }
-    }
+    let curve = run::read_curve(&path).with_context(|| format!("reading {}", path.display()))?;
+    let text = std::fs::read_to_string(&path)?;
+    let last = text.lines().last().and_then(|l| l.split(',').next()).and_then(|x| x.parse().ok()).unwrap_or(0);
     if curve.is_empty() {
         bail!("{}: no evaluation yet", path.display());
     }

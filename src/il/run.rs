@@ -81,47 +81,84 @@ pub fn progress_header(g_outputs: usize) -> String {
     h
 }
 
-/// Runs `config` on the expert file and non-expert files into `out`, which
-/// must not hold a run yet.
+/// Runs `config` on the expert file and non-expert files into `out`. If
+/// `out` holds a run of the same config and data (only `iterations` may
+/// grow), it resumes from the last saved state, to the numbers of an
+/// uninterrupted run; a different config or data is an error.
 pub fn run(config: &GailConfig, expert: &Path, non_experts: &[PathBuf], out: &Path, observer: &mut dyn FnMut(Progress<'_>)) -> Result<RunSummary, RunError> {
-    let progress_path = out.join("progress.csv");
-    if progress_path.exists() {
-        return Err(RunError::Exists { path: out.to_owned(), message: "holds a run already (resuming imitation runs is not supported yet); choose another --out".into() });
-    }
-    let ckpt = out.join("checkpoints");
-    std::fs::create_dir_all(&ckpt).map_err(|source| RunError::Io { path: ckpt.clone(), source })?;
-    let expert_data = npz::load(expert)?;
-    let ne_data = non_experts.iter().map(|p| npz::load(p)).collect::<Result<Vec<_>, _>>()?;
-    let mut trainer = GailTrainer::new(config.clone(), &expert_data, &ne_data)?;
-
     let io = |path: &Path| {
         let path = path.to_owned();
         move |source| RunError::Io { path, source }
     };
+    let progress_path = out.join("progress.csv");
     let config_path = out.join("config.toml");
-    write_atomic(&config_path, toml::to_string(config).expect("serialises").as_bytes()).map_err(io(&config_path))?;
-    let mut files = BTreeMap::new();
-    files.insert("expert".to_string(), serde_json::json!({ "path": expert.display().to_string(), "sha256": sha256(expert)?, "transitions": expert_data.len() }));
-    for (j, (p, d)) in non_experts.iter().zip(&ne_data).enumerate() {
-        files.insert(format!("non_expert_{}", j + 1), serde_json::json!({ "path": p.display().to_string(), "sha256": sha256(p)?, "transitions": d.len() }));
-    }
     let data_path = out.join("data.json");
-    let data_json = serde_json::json!({ "files": files, "mgail_version": crate::VERSION, "code_revision": option_env!("MGAIL_GIT_REVISION").unwrap_or("unknown") });
+    let state_path = out.join("state.safetensors");
+    let ckpt = out.join("checkpoints");
+    std::fs::create_dir_all(&ckpt).map_err(io(&ckpt))?;
+    let expert_data = npz::load(expert)?;
+    let ne_data = non_experts.iter().map(|p| npz::load(p)).collect::<Result<Vec<_>, _>>()?;
+    let mut trainer = GailTrainer::new(config.clone(), &expert_data, &ne_data)?;
+
+    let mut files = BTreeMap::new();
+    files.insert("expert".to_string(), serde_json::json!({ "sha256": sha256(expert)?, "transitions": expert_data.len() }));
+    for (j, (p, d)) in non_experts.iter().zip(&ne_data).enumerate() {
+        files.insert(format!("non_expert_{}", j + 1), serde_json::json!({ "sha256": sha256(p)?, "transitions": d.len() }));
+    }
+    // What must not change across a resume: the config (but the iteration
+    // count) and the data's content.
+    let identity = serde_json::json!({ "config": GailConfig { iterations: 0, ..config.clone() }, "files": files });
+    if state_path.exists() {
+        let previous: serde_json::Value = std::fs::read_to_string(&data_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_default();
+        if previous.get("identity") != Some(&identity) {
+            return Err(RunError::Exists {
+                path: out.to_owned(),
+                message: "holds a run with another config or other data; choose another --out (only `iterations` may change on resume)".into(),
+            });
+        }
+        trainer.restore(&state_path)?;
+        if trainer.iteration() > config.iterations {
+            return Err(RunError::Exists { path: out.to_owned(), message: format!("the saved run is at iteration {}, beyond {}", trainer.iteration(), config.iterations) });
+        }
+        crate::io::truncate_csv_rows(&progress_path, trainer.iteration()).map_err(io(&progress_path))?;
+    } else {
+        let _ = std::fs::remove_file(&progress_path);
+    }
+    write_atomic(&config_path, toml::to_string(config).expect("serialises").as_bytes()).map_err(io(&config_path))?;
+    let mut paths = BTreeMap::new();
+    paths.insert("expert".to_string(), expert.display().to_string());
+    for (j, p) in non_experts.iter().enumerate() {
+        paths.insert(format!("non_expert_{}", j + 1), p.display().to_string());
+    }
+    let data_json = serde_json::json!({
+        "identity": identity,
+        "paths": paths,
+        "mgail_version": crate::VERSION,
+        "code_revision": option_env!("MGAIL_GIT_REVISION").unwrap_or("unknown"),
+    });
     write_atomic(&data_path, serde_json::to_string_pretty(&data_json).expect("serialises").as_bytes()).map_err(io(&data_path))?;
     let g = ne_data.len().max(1);
-    write_atomic(&progress_path, format!("{}\n", progress_header(g)).as_bytes()).map_err(io(&progress_path))?;
+    if !progress_path.exists() {
+        // Row 0 is the evaluation before training.
+        let e0 = trainer.evaluate()?.mean();
+        let blanks = ",".repeat(progress_header(g).matches(',').count() - 2);
+        write_atomic(&progress_path, format!("{}\n0,0,{e0}{blanks}\n", progress_header(g)).as_bytes()).map_err(io(&progress_path))?;
+    }
     let mut csv = std::fs::OpenOptions::new().append(true).open(&progress_path).map_err(io(&progress_path))?;
 
-    let mut curve = vec![(0, trainer.evaluate()?.mean())];
     let started = Instant::now();
-    for it in 1..=config.iterations {
+    while trainer.iteration() < config.iterations {
         let t0 = Instant::now();
         let stats = trainer.iterate()?;
+        let it = stats.iteration;
         let rate = config.samples_per_iteration as f64 / t0.elapsed().as_secs_f64();
-        let evaluate = it == config.iterations || (config.eval_every > 0 && it % config.eval_every == 0);
+        let last = it == config.iterations;
+        let evaluate = last || (config.eval_every > 0 && it % config.eval_every == 0);
         let eval_return = if evaluate { Some(trainer.evaluate()?.mean()) } else { None };
         if let Some(e) = eval_return {
-            curve.push((it, e));
             let file = PolicyFile { env_id: config.env_id.clone(), policy: trainer.policy().clone(), iteration: it, info: BTreeMap::from([("eval_return".to_string(), serde_json::json!(e))]) };
             file.save(&ckpt.join(format!("policy-{it:06}.safetensors")))?;
         }
@@ -141,14 +178,40 @@ pub fn run(config: &GailConfig, expert: &Path, non_experts: &[PathBuf], out: &Pa
         }
         row.push_str(&format!(",{rate:.1},{:.3}\n", started.elapsed().as_secs_f64()));
         csv.write_all(row.as_bytes()).map_err(io(&progress_path))?;
+        if last || (config.checkpoint_every > 0 && it % config.checkpoint_every == 0) {
+            csv.flush().map_err(io(&progress_path))?;
+            trainer.save(&state_path)?;
+        }
         observer(Progress { stats: &stats, eval_return, iterations: config.iterations });
     }
+    let curve = read_curve(&progress_path).map_err(io(&progress_path))?;
     let summary = RunSummary {
-        total_return: total_return(&curve).expect("non-empty"),
-        final_return: final_return(&curve, config.iterations).expect("non-empty"),
+        total_return: total_return(&curve).expect("row 0 is there"),
+        final_return: final_return(&curve, config.iterations).expect("row 0 is there"),
         curve,
     };
     let summary_path = out.join("summary.json");
     write_atomic(&summary_path, serde_json::to_string_pretty(&summary).expect("serialises").as_bytes()).map_err(io(&summary_path))?;
     Ok(summary)
+}
+
+/// `(iteration, eval_return)` of the evaluated rows of a progress.csv.
+pub fn read_curve(path: &Path) -> std::io::Result<Vec<(u64, f64)>> {
+    let text = std::fs::read_to_string(path)?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = header
+        .iter()
+        .position(|h| *h == "eval_return")
+        .ok_or_else(|| std::io::Error::other(format!("{}: no eval_return column", path.display())))?;
+    let mut curve = Vec::new();
+    for (n, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        let bad = |what: &str| std::io::Error::other(format!("{}: line {}: bad {what}", path.display(), n + 2));
+        let it: u64 = f.first().and_then(|x| x.parse().ok()).ok_or_else(|| bad("iteration"))?;
+        if let Some(v) = f.get(col).filter(|v| !v.is_empty()) {
+            curve.push((it, v.parse::<f64>().map_err(|_| bad("eval_return"))?));
+        }
+    }
+    Ok(curve)
 }

@@ -10,7 +10,9 @@ use super::discriminator::{Discriminator, DiscriminatorConfig, Inputs, Minibatch
 use super::method::{Method, MethodConfig};
 use crate::data::Dataset;
 use crate::env::EnvError;
-use crate::rl::learner::{GaeConfig, Learner, LearnerConfig, PendingFit, PolicyConfig, UpdateStats, ValueConfig};
+use crate::rl::checkpoint::{CheckpointError, TensorFile, save_tensors};
+use crate::rl::learner::{GaeConfig, Learner, LearnerConfig, LearnerState, PendingFit, PolicyConfig, UpdateStats, ValueConfig};
+use crate::rl::rollout::WorkerState;
 use crate::rl::{EvalStats, TrpoConfig, Worker, evaluate};
 use crate::rng::{self, SeededRng};
 
@@ -32,6 +34,9 @@ pub struct GailConfig {
     pub update_threads: usize,
     /// Evaluate every this many iterations (paper: 1; 0: only at the end).
     pub eval_every: u64,
+    /// Save the full state (for resuming) every this many iterations, and
+    /// at the end.
+    pub checkpoint_every: u64,
     /// Episodes per evaluation (mean action, true reward).
     pub eval_episodes: usize,
     /// The method and its weights.
@@ -68,6 +73,7 @@ impl GailConfig {
             workers: 2,
             update_threads: 2,
             eval_every: 10,
+            checkpoint_every: 50,
             eval_episodes: 10,
             method: MethodConfig::paper(method),
             discriminator: DiscriminatorConfig::default(),
@@ -110,6 +116,20 @@ pub struct GailStats {
     pub posteriors: Vec<Vec<f64>>,
     /// The policy update.
     pub update: UpdateStats,
+}
+
+/// The non-tensor part of a saved imitation state.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SavedState {
+    iteration: u64,
+    total_samples: u64,
+    learner: LearnerState,
+    workers: Vec<WorkerState>,
+    disc_adam_t: u64,
+    expert_rng: SeededRng,
+    non_expert_rngs: Vec<SeededRng>,
+    agent_rng: SeededRng,
 }
 
 /// A data source with its own generator: adding a source never changes
@@ -174,6 +194,67 @@ impl GailTrainer {
     /// The run's config.
     pub fn config(&self) -> &GailConfig {
         &self.config
+    }
+
+    /// Iterations completed.
+    pub fn iteration(&self) -> u64 {
+        self.iteration
+    }
+
+    /// Writes the full state to `path` (the pending value fit is completed
+    /// first, which changes no number).
+    pub fn save(&mut self, path: &std::path::Path) -> Result<(), CheckpointError> {
+        if let Some(fit) = self.pending_fit.take() {
+            fit.run(&mut self.learner.value, &mut self.learner.rng, &self.config.value);
+        }
+        let saved = SavedState {
+            iteration: self.iteration,
+            total_samples: self.total_samples,
+            learner: self.learner.state(),
+            workers: self.workers.iter().map(Worker::save).collect(),
+            disc_adam_t: self.disc.adam.t,
+            expert_rng: self.expert.rng.clone(),
+            non_expert_rngs: self.non_experts.iter().map(|s| s.rng.clone()).collect(),
+            agent_rng: self.agent_rng.clone(),
+        };
+        let mut meta = std::collections::BTreeMap::new();
+        meta.insert("format".to_string(), serde_json::to_string("mgail-gail-state/1").expect("serialises"));
+        meta.insert("state".to_string(), serde_json::to_string(&saved).expect("serialises"));
+        let mut tensors: Vec<(&str, &[f32])> = self.learner.tensors().to_vec();
+        tensors.extend([("disc", &self.disc.params[..]), ("disc_adam_m", &self.disc.adam.m[..]), ("disc_adam_v", &self.disc.adam.v[..])]);
+        save_tensors(path, &tensors, meta)
+    }
+
+    /// Continues from the state at `path` (a trainer made by [`GailTrainer::new`]
+    /// with the same config and data).
+    pub fn restore(&mut self, path: &std::path::Path) -> Result<(), CheckpointError> {
+        let file = TensorFile::read(path)?;
+        let saved: SavedState = file.meta("state")?;
+        let mismatch = |what: &str| CheckpointError::Field { path: path.to_owned(), field: what.into(), message: "does not match the run's config or data".into() };
+        if saved.workers.len() != self.workers.len() {
+            return Err(mismatch("state.workers"));
+        }
+        if saved.non_expert_rngs.len() != self.non_experts.len() {
+            return Err(mismatch("state.non_expert_rngs"));
+        }
+        self.learner.restore(&file, saved.learner)?;
+        for (w, s) in self.workers.iter_mut().zip(&saved.workers) {
+            w.restore(s).map_err(|e| CheckpointError::Field { path: path.to_owned(), field: "state.workers".into(), message: e.to_string() })?;
+        }
+        let n = self.disc.params.len();
+        self.disc.params = file.tensor("disc", n)?;
+        self.disc.adam.m = file.tensor("disc_adam_m", n)?;
+        self.disc.adam.v = file.tensor("disc_adam_v", n)?;
+        self.disc.adam.t = saved.disc_adam_t;
+        self.expert.rng = saved.expert_rng;
+        for (s, r) in self.non_experts.iter_mut().zip(saved.non_expert_rngs) {
+            s.rng = r;
+        }
+        self.agent_rng = saved.agent_rng;
+        self.iteration = saved.iteration;
+        self.total_samples = saved.total_samples;
+        self.pending_fit = None;
+        Ok(())
     }
 
     /// The current policy.

@@ -472,17 +472,6 @@ fn append(path: &Path, line: &str) -> Result<(), TrainError> {
     f.write_all(line.as_bytes()).map_err(io_err(path))
 }
 
-/// Keeps the header and the complete rows whose first column is at most
-/// `iteration`.
 fn truncate_rows(path: &Path, iteration: u64) -> Result<(), TrainError> {
-    let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
-    let mut kept = String::new();
-    for (i, line) in text.split_inclusive('\n').enumerate() {
-        let complete = line.ends_with('\n');
-        let keep = i == 0 || (complete && line.split(',').next().and_then(|c| c.parse::<u64>().ok()).is_some_and(|it| it <= iteration));
-        if keep {
-            kept.push_str(line);
-        }
-    }
-    write_atomic(path, kept.as_bytes()).map_err(io_err(path))
+    crate::io::truncate_csv_rows(path, iteration).map_err(io_err(path))
 }

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::gae::{gae, standardize};
 use super::rollout::{Worker, collect};
 use super::{Batch, GaussianPolicy, TrpoConfig, TrpoStats, ValueFunction, trpo};
+use super::checkpoint::{CheckpointError, TensorFile};
 use crate::env::EnvError;
 use crate::nn::AdamConfig;
 use crate::rng::{self, SeededRng};
@@ -113,6 +114,16 @@ impl PendingFit {
     }
 }
 
+/// The non-tensor part of a learner's checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnerState {
+    /// Adam's step count of the value function.
+    pub value_adam_t: u64,
+    /// The value fit's generator.
+    pub rng: SeededRng,
+}
+
 /// Policy, value function and the generator of the value fit's shuffles.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Learner {
@@ -131,6 +142,29 @@ impl Learner {
         let policy = GaussianPolicy::new(obs_dim, &config.policy.hidden, act_dim, config.policy.init_log_std, &mut rng::derive(seed, 3));
         let value = ValueFunction::new(obs_dim, &config.value.hidden, config.value.adam, &mut rng::derive(seed, 4));
         Self { policy, value, rng: rng::derive(seed, 5) }
+    }
+
+    /// The learner's tensors for a checkpoint, by name.
+    pub fn tensors(&self) -> [(&'static str, &[f32]); 4] {
+        let v = &self.value;
+        [("policy", &self.policy.params), ("value", &v.params), ("value_adam_m", &v.adam.m), ("value_adam_v", &v.adam.v)]
+    }
+
+    /// The rest of the learner's checkpoint.
+    pub fn state(&self) -> LearnerState {
+        LearnerState { value_adam_t: self.value.adam.t, rng: self.rng.clone() }
+    }
+
+    /// Restores what [`Learner::tensors`] and [`Learner::state`] saved.
+    pub fn restore(&mut self, file: &TensorFile, state: LearnerState) -> Result<(), CheckpointError> {
+        self.policy.params = file.tensor("policy", self.policy.params.len())?;
+        let n = self.value.params.len();
+        self.value.params = file.tensor("value", n)?;
+        self.value.adam.m = file.tensor("value_adam_m", n)?;
+        self.value.adam.v = file.tensor("value_adam_v", n)?;
+        self.value.adam.t = state.value_adam_t;
+        self.rng = state.rng;
+        Ok(())
     }
 
     /// Collects `k` transitions with the policy on `workers` while the
