@@ -7,6 +7,7 @@
 //! The modules follow the pipeline, and dependencies point one way:
 //! - [`env`]: environments (MuJoCo tasks identical to Gymnasium 1.4.0's v5
 //!   versions, and Pendulum-v1), with seeded resets and exact state get/set.
+//! - [`plot`]: SVG figures.
 //! - [`rl`]: Gaussian policy, value function, GAE, TRPO, rollouts.
 //! - [`nn`]: small MLPs (forward, backward, R-op) and Adam.
 //! - [`data`]: demonstration datasets and their .npz files.
@@ -33,6 +34,7 @@ pub mod eval;
 pub mod il;
 pub mod io;
 pub mod nn;
+pub mod plot;
 pub mod rl;
 pub mod rng;
 

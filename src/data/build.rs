@@ -8,7 +8,9 @@
 //! - `checkpoint-returns.csv`: every checkpoint of the chosen expert with
 //!   its return under exploration noise (the paper's Figure 3);
 //! - `expert-trajectories.npz`, `expert-N{n}.npz`, `non-expert-{p}.npz`;
-//! - `summary.json` and `summary.md`.
+//! - `summary.json` and `summary.md`;
+//! - `figure3.svg`: the experts' curves with the chosen policies marked
+//!   (the paper's Figure 3).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -322,6 +324,8 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
         observer(BuildEvent::Step);
     }
 
+    draw_figure(config, out, &measured, &summary_markers(&random, &non_experts, &expert))?;
+
     let summary = BuildSummary {
         env_id: env_id.clone(),
         candidates,
@@ -336,6 +340,46 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     };
     write_summary(out, &summary)?;
     Ok(summary)
+}
+
+fn summary_markers(random: &CheckpointReturn, non_experts: &[NonExpertChoice], expert: &CheckpointReturn) -> Vec<crate::plot::Marker> {
+    let mut m = vec![crate::plot::Marker { label: "random".into(), at: (0.0, random.mean) }];
+    for n in non_experts {
+        m.push(crate::plot::Marker {
+            label: format!("non-expert {:.0} % (target {:.0} %)", n.fraction_above_random * 100.0, n.target * 100.0),
+            at: (n.checkpoint.iteration as f64, n.checkpoint.mean),
+        });
+    }
+    m.push(crate::plot::Marker { label: "expert".into(), at: (expert.iteration as f64, expert.mean) });
+    m
+}
+
+/// `figure3.svg`, like the paper's Figure 3: every candidate's return under
+/// exploration noise per iteration (the mean of its last ten training
+/// episodes), the chosen expert's checkpoints as measured here, and the
+/// chosen policies marked.
+fn draw_figure(config: &DataBuildConfig, out: &Path, measured: &[CheckpointReturn], markers: &[crate::plot::Marker]) -> Result<(), BuildError> {
+    use crate::plot::{Series, line_chart};
+    let mut series = Vec::new();
+    for &seed in &config.expert_seeds {
+        let path = out.join(format!("experts/seed-{seed}/progress.csv"));
+        let text = std::fs::read_to_string(&path).map_err(|source| DataError::Io { path: path.clone(), source })?;
+        let points: Vec<(f64, f64)> = text
+            .lines()
+            .skip(1)
+            .filter_map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                Some((f.first()?.parse().ok()?, f.get(3)?.parse().ok()?))
+            })
+            .collect();
+        series.push(Series { name: format!("seed {seed} (training episodes)"), points });
+    }
+    series.push(Series {
+        name: format!("chosen expert's checkpoints ({} episodes)", config.checkpoint_episodes),
+        points: measured.iter().map(|m| (m.iteration as f64, m.mean)).collect(),
+    });
+    let title = format!("{}: TRPO experts, returns with exploration noise", config.env_id);
+    line_chart(&out.join("figure3.svg"), &title, "iteration", "return", &series, markers).map_err(BuildError::Config)
 }
 
 /// `non-expert-50.npz` for 0.5, `non-expert-72.5.npz` for 0.725.

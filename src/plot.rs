@@ -1,0 +1,92 @@
+//! Figures as SVG, drawn with plotters (text is left to the viewer's
+//! fonts, so no font files are needed to draw).
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+/// A named line.
+pub struct Series {
+    /// Legend label.
+    pub name: String,
+    /// Points in x order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A labelled point drawn over the lines.
+pub struct Marker {
+    /// Label written beside it.
+    pub label: String,
+    /// Position.
+    pub at: (f64, f64),
+}
+
+/// Draws `series` as lines and `markers` as labelled dots into an SVG file.
+pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series], markers: &[Marker]) -> Result<(), String> {
+    let all = series.iter().flat_map(|s| s.points.iter()).chain(markers.iter().map(|m| &m.at));
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in all {
+        if x.is_finite() && y.is_finite() {
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+        }
+    }
+    if !(x0 < x1) {
+        (x0, x1) = (x0.min(0.0), x0.max(0.0) + 1.0);
+    }
+    if !(y0 < y1) {
+        (y0, y1) = (y0.min(0.0) - 1.0, y1.max(0.0) + 1.0);
+    }
+    let pad = (y1 - y0) * 0.05;
+    // Room on the right for the labels of markers at the last x.
+    let x1 = x1 + (x1 - x0) * 0.12;
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let root = SVGBackend::new(path, (800, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+        .map_err(|e| err(&e))?;
+    chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| err(&e))?;
+    for (i, s) in series.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(2)))
+            .map_err(|e| err(&e))?
+            .label(s.name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    for m in markers {
+        chart
+            .draw_series(std::iter::once(Circle::new(m.at, 5, BLACK.filled())))
+            .map_err(|e| err(&e))?;
+        chart
+            .draw_series(std::iter::once(Text::new(format!(" {}", m.label), m.at, ("sans-serif", 14))))
+            .map_err(|e| err(&e))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn writes_an_svg_with_the_labels() {
+        let path = std::env::temp_dir().join(format!("mgail-plot-{}.svg", std::process::id()));
+        let series = [Series { name: "seed 0".into(), points: vec![(0.0, 1.0), (1.0, 3.0)] }];
+        line_chart(&path, "Title", "x", "y", &series, &[Marker { label: "50 %".into(), at: (0.5, 2.0) }]).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert!(svg.starts_with("<svg") && svg.contains("Title") && svg.contains("seed 0") && svg.contains("50 %"));
+        std::fs::remove_file(path).unwrap();
+    }
+}
