@@ -47,6 +47,9 @@ enum BenchCommand {
     /// End-to-end training samples/s with one and two rollout workers,
     /// next to the raw physics rate.
     Train(train::BenchTrainArgs),
+    /// The imitation loop's overhead over plain TRPO (discriminator steps,
+    /// reward relabelling).
+    Gail(train::BenchGailArgs),
     /// Microseconds per network operation (forward, backward, Adam,
     /// Fisher-vector product) on the paper's MLP shapes.
     Nn,
@@ -64,6 +67,7 @@ pub fn run() -> Result<()> {
         Command::Summarize(args) => imitate::summarize(args),
         Command::Policy(cmd) => train::policy(cmd),
         Command::Bench(BenchCommand::Train(args)) => train::bench_train(args),
+        Command::Bench(BenchCommand::Gail(args)) => train::bench_gail(args),
         Command::Bench(BenchCommand::Nn) => {
             for row in mgail::nn::bench::bench_all() {
                 println!("{:<72} {:>10.1} µs", row.op, row.micros);

@@ -219,3 +219,71 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
     }
     Ok(())
 }
+
+#[derive(Debug, Args)]
+pub struct BenchGailArgs {
+    /// Environment id.
+    #[arg(long, default_value = "Hopper-v5")]
+    env: String,
+    /// Timed iterations per trainer and round.
+    #[arg(long, default_value_t = 10)]
+    iterations: u64,
+    /// Agent transitions per iteration.
+    #[arg(long, default_value_t = 1000)]
+    samples_per_iteration: usize,
+}
+
+/// The imitation loop's own cost (discriminator steps, reward relabelling,
+/// posteriors) on top of the TRPO learner: M-GAIL with one non-expert set
+/// against the expert trainer, same K and workers, interleaved rounds.
+pub fn bench_gail(args: BenchGailArgs) -> Result<()> {
+    use mgail::data::collect::{Budget, collect};
+    use mgail::data::{Dataset, DatasetMeta, FORMAT};
+    use mgail::il::{GailConfig, GailTrainer, Method};
+    use mgail::rl::GaussianPolicy;
+    const ROUNDS: usize = 3;
+    let k = args.samples_per_iteration;
+    let expert_cfg = ExpertConfig { env_id: args.env.clone(), samples_per_iteration: k, ..ExpertConfig::paper(&args.env) };
+    let mut expert = ExpertTrainer::new(expert_cfg)?;
+    // Demonstrations from an untrained policy: their content does not
+    // matter for timing, only their shapes.
+    let spec = mgail::env::make(&args.env)?.spec().clone();
+    let policy = GaussianPolicy::new(spec.obs_dim, &[100, 100], spec.action_dim(), 0.0, &mut mgail::rng::from_seed(0));
+    let meta = |role: &str| DatasetMeta {
+        format: FORMAT.into(),
+        env_id: args.env.clone(),
+        env_version: "bench".into(),
+        mujoco_version: mgail::env::MUJOCO_VERSION.into(),
+        mgail_version: mgail::VERSION.into(),
+        role: role.into(),
+        source: None,
+        policy_returns: None,
+        seed: 0,
+        sampling: serde_json::json!({}),
+    };
+    let e = Dataset::new(meta("expert"), collect(&policy, &args.env, Budget::Transitions(1000), true, 1)?)?;
+    let n = Dataset::new(meta("non-expert"), collect(&policy, &args.env, Budget::Transitions(10_000), true, 2)?)?;
+    let mut gail_cfg = GailConfig::paper(&args.env, Method::MGail);
+    gail_cfg.samples_per_iteration = k;
+    let mut gail = GailTrainer::new(gail_cfg, &e, std::slice::from_ref(&n))?;
+    expert.iterate()?;
+    gail.iterate()?;
+    let (mut best_rl, mut best_il): (f64, f64) = (0.0, 0.0);
+    for _ in 0..ROUNDS {
+        let t = Instant::now();
+        for _ in 0..args.iterations {
+            expert.iterate()?;
+        }
+        best_rl = best_rl.max((args.iterations as usize * k) as f64 / t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        for _ in 0..args.iterations {
+            gail.iterate()?;
+        }
+        best_il = best_il.max((args.iterations as usize * k) as f64 / t.elapsed().as_secs_f64());
+    }
+    println!("{}: K = {k}, best of {ROUNDS} rounds of {} iterations, 2 workers", args.env, args.iterations);
+    println!("{:<36} {:>10.0} samples/s", "TRPO on the environment reward", best_rl);
+    println!("{:<36} {:>10.0} samples/s", "M-GAIL (1 non-expert set, 10 steps)", best_il);
+    println!("imitation overhead: {:.1} %", (best_rl / best_il - 1.0) * 100.0);
+    Ok(())
+}
