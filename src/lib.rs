@@ -12,6 +12,7 @@
 //! - [`nn`]: small MLPs (forward, backward, R-op) and Adam.
 //! - [`data`]: demonstration datasets and their .npz files.
 //! - [`eval`]: the paper's metrics (total and final return, mean ± SE).
+//! - [`experiment`]: pipelines over the stages, and their reports (the demo).
 //! - [`il`]: the GAIL family: discriminator, methods, adversarial loop.
 //! - [`io`]: atomic file writes.
 //! - [`rng`]: the seeded generators every random draw comes from.
@@ -31,6 +32,7 @@
 pub mod data;
 pub mod env;
 pub mod eval;
+pub mod experiment;
 pub mod il;
 pub mod io;
 pub mod nn;

@@ -4,7 +4,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use clap::{Args, Subcommand};
+use clap::Subcommand;
 
 use mgail::env::{self, bench, replay};
 use mgail::io::write_atomic;
@@ -34,16 +34,6 @@ pub enum EnvCommand {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
-}
-
-#[derive(Debug, Args)]
-pub struct DemoArgs {
-    /// Environment steps per environment.
-    #[arg(long, default_value_t = 5_000)]
-    steps: usize,
-    /// Seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
 }
 
 pub fn run(cmd: EnvCommand) -> Result<()> {
@@ -104,22 +94,6 @@ fn print_bench(ids: &[String], steps: usize, seed: u64) -> Result<()> {
             ),
             _ => println!("{:<16} {:>6} {:>14.0} {:>14} {:>18} {:>10}", r.env_id, r.frame_skip, r.env_steps_per_sec, "-", "-", "-"),
         }
-    }
-    Ok(())
-}
-
-pub fn demo(args: DemoArgs) -> Result<()> {
-    println!("Random-policy rollouts, {} steps per environment (seed {})", args.steps, args.seed);
-    println!(
-        "{:<16} {:>8} {:>14} {:>10} {:>11} {:>12}",
-        "env", "episodes", "return", "length", "terminated", "steps/s"
-    );
-    for id in env::ENV_IDS {
-        let s = bench::random_rollout(id, args.steps, args.seed)?;
-        println!(
-            "{:<16} {:>8} {:>7.1} ± {:<5.1} {:>10.1} {:>10.0}% {:>12.0}",
-            s.env_id, s.episodes, s.mean_return, s.std_return, s.mean_length, s.terminated_fraction * 100.0, s.steps_per_sec
-        );
     }
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! Command-line interface: parses arguments into one [`Cli`] and dispatches.
 
 mod data;
+mod demo;
 mod env;
 mod imitate;
 mod train;
@@ -37,9 +38,9 @@ enum Command {
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCommand),
-    /// The end-to-end demo (for now: random-policy statistics of every
-    /// environment, with the physics rate).
-    Demo(env::DemoArgs),
+    /// The end-to-end demo: expert, datasets, GAIL / U-GAIL / M-GAIL with
+    /// two seeds, report with a figure (about five minutes on Hopper-v5).
+    Demo(demo::DemoArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -74,6 +75,6 @@ pub fn run() -> Result<()> {
             }
             Ok(())
         }
-        Command::Demo(args) => env::demo(args),
+        Command::Demo(args) => demo::run(args),
     }
 }
