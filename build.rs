@@ -16,9 +16,7 @@ fn main() {
     println!("cargo::rerun-if-changed={}", stamp.display());
     println!("cargo::rerun-if-changed=build.rs");
 
-    let ready = lib_dir.join(format!("libmujoco.so.{MUJOCO_VERSION}")).is_file()
-        && assets.join("hopper.xml").is_file()
-        && stamp.is_file();
+    let ready = lib_dir.join(format!("libmujoco.so.{MUJOCO_VERSION}")).is_file() && assets.join("hopper.xml").is_file() && stamp.is_file();
     if !ready {
         println!(
             "cargo::error=MuJoCo {MUJOCO_VERSION} is not set up in {}: run `cargo xtask setup` once (the README's commands do it for you)",

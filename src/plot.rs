@@ -59,12 +59,8 @@ pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
     }
     for m in markers {
-        chart
-            .draw_series(std::iter::once(Circle::new(m.at, 5, BLACK.filled())))
-            .map_err(|e| err(&e))?;
-        chart
-            .draw_series(std::iter::once(Text::new(format!(" {}", m.label), m.at, ("sans-serif", 14))))
-            .map_err(|e| err(&e))?;
+        chart.draw_series(std::iter::once(Circle::new(m.at, 5, BLACK.filled()))).map_err(|e| err(&e))?;
+        chart.draw_series(std::iter::once(Text::new(format!(" {}", m.label), m.at, ("sans-serif", 14)))).map_err(|e| err(&e))?;
     }
     chart
         .configure_series_labels()

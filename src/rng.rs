@@ -35,8 +35,18 @@ mod tests {
 
     #[test]
     fn same_seed_same_numbers_and_streams_differ() {
-        let a: Vec<u64> = (0..4).map({ let mut g = from_seed(7); move |_| g.next_u64() }).collect();
-        let b: Vec<u64> = (0..4).map({ let mut g = from_seed(7); move |_| g.next_u64() }).collect();
+        let a: Vec<u64> = (0..4)
+            .map({
+                let mut g = from_seed(7);
+                move |_| g.next_u64()
+            })
+            .collect();
+        let b: Vec<u64> = (0..4)
+            .map({
+                let mut g = from_seed(7);
+                move |_| g.next_u64()
+            })
+            .collect();
         assert_eq!(a, b);
         let s0 = derive(7, 0).next_u64();
         let s1 = derive(7, 1).next_u64();

@@ -81,9 +81,12 @@ fn pendulum_build_has_the_papers_invariants() {
         assert_eq!(std::fs::read(&copy).unwrap(), std::fs::read(&path).unwrap());
         // numpy alone reads it and finds the invariants.
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/read_dataset.py");
-        let py = Command::new(python()).arg(&script).arg(&path).arg("--check").output().unwrap_or_else(|e| {
-            panic!("cannot run {} ({e}); `cargo xtask test` provides a Python with numpy", python())
-        });
+        let py = Command::new(python())
+            .arg(&script)
+            .arg(&path)
+            .arg("--check")
+            .output()
+            .unwrap_or_else(|e| panic!("cannot run {} ({e}); `cargo xtask test` provides a Python with numpy", python()));
         assert!(py.status.success(), "{}", String::from_utf8_lossy(&py.stderr));
         assert!(String::from_utf8_lossy(&py.stdout).contains(&format!("ok: {n} transitions")));
     }

@@ -34,11 +34,8 @@ const TOLERANCE: f64 = 1e-9;
 
 fn fixtures() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/replay");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
+    let mut files: Vec<PathBuf> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "json")).collect();
     files.sort();
     files
 }
@@ -141,10 +138,18 @@ fn cli_reports_bad_input_by_file_and_field() {
     std::fs::create_dir_all(&dir).unwrap();
     let cases = [
         ("missing.json", r#"{"env_id": "Hopper-v5", "qpos0": [], "qvel0": []}"#, "actions"),
-        ("type.json", r#"{"env_id": "Hopper-v5", "qpos0": [0,0,0,0,0,0], "qvel0": [0,0,0,0,0,0], "actions": [[0,0,"a"]]}"#, "actions[0][2]"),
+        (
+            "type.json",
+            r#"{"env_id": "Hopper-v5", "qpos0": [0,0,0,0,0,0], "qvel0": [0,0,0,0,0,0], "actions": [[0,0,"a"]]}"#,
+            "actions[0][2]",
+        ),
         ("syntax.json", r#"{"env_id": "Hopper-v5", "#, "line 1"),
         ("unknown.json", r#"{"env_id": "Hopper-v9", "qpos0": [], "qvel0": [], "actions": []}"#, "Walker2d-v5"),
-        ("length.json", r#"{"env_id": "Hopper-v5", "qpos0": [0,0,0,0,0,0], "qvel0": [0,0,0,0,0,0], "actions": [[0,0,0],[0,0]]}"#, "actions[1]"),
+        (
+            "length.json",
+            r#"{"env_id": "Hopper-v5", "qpos0": [0,0,0,0,0,0], "qvel0": [0,0,0,0,0,0], "actions": [[0,0,0],[0,0]]}"#,
+            "actions[1]",
+        ),
         ("state.json", r#"{"env_id": "Hopper-v5", "qpos0": [0,0,0], "qvel0": [0,0,0,0,0,0], "actions": []}"#, "qpos0"),
     ];
     for (file, json, needle) in cases {

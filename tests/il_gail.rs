@@ -54,7 +54,11 @@ fn data() -> &'static Data {
         let expert_policy = t.policy().clone();
         let eval = |p: &GaussianPolicy| evaluate(p, "Pendulum-v1", 20, false, 77, 2).unwrap().mean();
         let expert = Dataset::new(meta("expert"), collect(&expert_policy, "Pendulum-v1", Budget::Episodes(5), true, 1).unwrap()).unwrap();
-        let non_expert = Dataset::new(meta("non-expert"), collect(halfway.as_ref().unwrap(), "Pendulum-v1", Budget::Transitions(4000), true, 2).unwrap()).unwrap();
+        let non_expert = Dataset::new(
+            meta("non-expert"),
+            collect(halfway.as_ref().unwrap(), "Pendulum-v1", Budget::Transitions(4000), true, 2).unwrap(),
+        )
+        .unwrap();
         Data { expert, non_expert, expert_return: eval(&expert_policy), random_return: eval(&random) }
     })
 }
@@ -136,7 +140,20 @@ fn cli_train_writes_the_same_columns_for_every_method_and_summarize_reads_them()
     for method in ["gail", "u-gail", "v-gail", "m-gail", "mm-gail"] {
         let out = dir.join(method);
         let status = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))
-            .args(["train", "--method", method, "--env", "Pendulum-v1", "--iterations", "3", "--samples-per-iteration", "200", "--eval-every", "1", "--expert"])
+            .args([
+                "train",
+                "--method",
+                method,
+                "--env",
+                "Pendulum-v1",
+                "--iterations",
+                "3",
+                "--samples-per-iteration",
+                "200",
+                "--eval-every",
+                "1",
+                "--expert",
+            ])
             .arg(&e)
             .arg("--non-expert")
             .arg(&n)
@@ -194,7 +211,12 @@ fn interrupted_imitation_resumes_to_the_same_numbers() {
     let resumed = mgail::il::run::run(&c, &e, &ne, &broken, &mut |_| {}).unwrap();
     let deterministic = |p: &std::path::Path| -> Vec<String> {
         let t = std::fs::read_to_string(p.join("progress.csv")).unwrap();
-        t.lines().map(|l| { let f: Vec<&str> = l.split(',').collect(); f[..f.len() - 2].join(",") }).collect()
+        t.lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                f[..f.len() - 2].join(",")
+            })
+            .collect()
     };
     assert_eq!(deterministic(&broken), deterministic(&straight));
     assert_eq!(resumed.curve.len(), 1 + 3 + 1, "evaluations at 0, 2, 4, 6, 7");

@@ -92,8 +92,10 @@ fn resume_after_interruption_gives_identical_progress() {
     assert_eq!(deterministic_progress(&broken), deterministic_progress(&straight));
     let policy = |d: &Path| std::fs::read(d.join("checkpoints/policy-000007.safetensors")).unwrap();
     let (pa, pb) = (policy(&straight), policy(&broken));
-    assert_eq!(mgail::rl::checkpoint::PolicyFile::load(&straight.join("checkpoints/policy-000007.safetensors")).unwrap().policy,
-               mgail::rl::checkpoint::PolicyFile::load(&broken.join("checkpoints/policy-000007.safetensors")).unwrap().policy);
+    assert_eq!(
+        mgail::rl::checkpoint::PolicyFile::load(&straight.join("checkpoints/policy-000007.safetensors")).unwrap().policy,
+        mgail::rl::checkpoint::PolicyFile::load(&broken.join("checkpoints/policy-000007.safetensors")).unwrap().policy
+    );
     assert_eq!(pa.len(), pb.len());
     for d in [straight, broken] {
         std::fs::remove_dir_all(d).unwrap();
@@ -135,13 +137,23 @@ fn cli_trains_evaluates_and_rejects_bad_configs() {
     let index = std::fs::read_to_string(out.join("checkpoints.csv")).unwrap();
     assert_eq!(index.lines().count(), 4, "{index}"); // header, iterations 0, 1, 2
 
-    let eval = mgail().args(["policy", "eval", "--episodes", "3", "--checkpoint"]).arg(out.join("checkpoints/policy-000002.safetensors")).output().unwrap();
+    let eval = mgail()
+        .args(["policy", "eval", "--episodes", "3", "--checkpoint"])
+        .arg(out.join("checkpoints/policy-000002.safetensors"))
+        .output()
+        .unwrap();
     assert!(eval.status.success());
     let text = String::from_utf8_lossy(&eval.stdout);
     assert!(text.contains("Pendulum-v1") && text.contains("over 3 episodes"), "{text}");
 
     std::fs::write(&cfg, "[trpo]\nmax_kl = 0.02\ncg_dampning = 0.1\n").unwrap();
-    let bad = mgail().args(["expert", "train", "--env", "Pendulum-v1", "--config"]).arg(&cfg).arg("--out").arg(dir.join("run2")).output().unwrap();
+    let bad = mgail()
+        .args(["expert", "train", "--env", "Pendulum-v1", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.join("run2"))
+        .output()
+        .unwrap();
     assert!(!bad.status.success());
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("cg_dampning") && err.contains("c.toml"), "{err}");

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -134,7 +134,10 @@ fn info(file: &std::path::Path) -> Result<()> {
     let d = npz::load(file)?;
     let m = &d.meta;
     println!("{}", file.display());
-    println!("  env {} ({}, MuJoCo {}), role {}, seed {}, written by mgail {}", m.env_id, m.env_version, m.mujoco_version, m.role, m.seed, m.mgail_version);
+    println!(
+        "  env {} ({}, MuJoCo {}), role {}, seed {}, written by mgail {}",
+        m.env_id, m.env_version, m.mujoco_version, m.role, m.seed, m.mgail_version
+    );
     println!("  {} transitions × (obs {}, action {}), {} episodes", d.len(), d.obs_dim(), d.act_dim(), d.episodes().len());
     let returns = d.complete_episode_returns();
     if !returns.is_empty() {
@@ -146,26 +149,26 @@ fn info(file: &std::path::Path) -> Result<()> {
         println!("  source policy: {} (iteration {}, sha256 {})", s.checkpoint, s.iteration, &s.sha256[..16.min(s.sha256.len())]);
     }
     if let Some(r) = &m.policy_returns {
-        println!("  policy return: {:.1} ± {:.1} over {} episodes ({})", r.mean, r.std, r.episodes, if r.stochastic { "with exploration noise" } else { "mean action" });
+        println!(
+            "  policy return: {:.1} ± {:.1} over {} episodes ({})",
+            r.mean,
+            r.std,
+            r.episodes,
+            if r.stochastic { "with exploration noise" } else { "mean action" }
+        );
     }
     println!("  sampling: {}", m.sampling);
     Ok(())
 }
 
 fn build_cmd(args: BuildArgs) -> Result<()> {
-    let mut config = match &args.config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            let mut base: toml::Table = toml::to_string(&DataBuildConfig::paper(&args.env))?.parse()?;
-            let file: toml::Table = text.parse().with_context(|| format!("{}", path.display()))?;
-            super::train::merge(&mut base, file);
-            toml::Value::Table(base).try_into::<DataBuildConfig>().with_context(|| format!("{}", path.display()))?
-        }
-        None => DataBuildConfig::paper(&args.env),
-    };
+    let mut config = super::train::overlay(DataBuildConfig::paper(&args.env), args.config.as_deref())?;
     config.env_id.clone_from(&args.env);
     let bar = ProgressBar::new(0);
-    bar.set_style(ProgressStyle::with_template("{prefix:>22} {bar:30} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"));
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>22} {bar:30} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}")
+            .expect("valid template"),
+    );
     let summary = build::build(&config, &args.out, &mut |event| match event {
         BuildEvent::Stage { name, steps } => {
             bar.reset();

@@ -26,7 +26,10 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let config = if args.tiny { DemoConfig::tiny() } else { DemoConfig::small(&args.env) };
     println!("mgail demo on {}: expert → datasets → GAIL, U-GAIL, M-GAIL × {} seeds → report", config.env_id, config.seeds.len());
     let bar = ProgressBar::new(0);
-    bar.set_style(ProgressStyle::with_template("{prefix:>24} {bar:30} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"));
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>24} {bar:30} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}")
+            .expect("valid template"),
+    );
     let start = std::time::Instant::now();
     let report = demo(&config, &args.out, &mut |event| match event {
         DemoEvent::Stage(name, steps) | DemoEvent::Build(BuildEvent::Stage { name, steps }) => {
@@ -49,6 +52,11 @@ pub fn run(args: DemoArgs) -> Result<()> {
     })?;
     bar.finish_and_clear();
     println!("{}", std::fs::read_to_string(&report)?);
-    println!("done in {:.0} s; report: {} (figure: {})", start.elapsed().as_secs_f64(), report.display(), args.out.join("learning-curves.svg").display());
+    println!(
+        "done in {:.0} s; report: {} (figure: {})",
+        start.elapsed().as_secs_f64(),
+        report.display(),
+        args.out.join("learning-curves.svg").display()
+    );
     Ok(())
 }

@@ -55,10 +55,7 @@ fn list() -> Result<()> {
     for id in env::ENV_IDS {
         let e = env::make(id)?;
         let s = e.spec();
-        println!(
-            "{:<16} {:>7} {:>6} {:>4} {:>4} {:>7} {:>6}",
-            s.id, s.obs_dim, s.action_dim(), s.nq, s.nv, s.dt, s.max_episode_steps
-        );
+        println!("{:<16} {:>7} {:>6} {:>4} {:>4} {:>7} {:>6}", s.id, s.obs_dim, s.action_dim(), s.nq, s.nv, s.dt, s.max_episode_steps);
     }
     println!("MuJoCo {} (loaded library checked), model files of Gymnasium 1.4.0", env::MUJOCO_VERSION);
     Ok(())
@@ -81,16 +78,18 @@ fn replay_file(input: &std::path::Path, output: Option<&std::path::Path>) -> Res
 }
 
 fn print_bench(ids: &[String], steps: usize, seed: u64) -> Result<()> {
-    println!(
-        "{:<16} {:>6} {:>14} {:>14} {:>18} {:>10}",
-        "env", "skip", "env steps/s", "mj_step/s", "skip×env / mj_step", "overhead"
-    );
+    println!("{:<16} {:>6} {:>14} {:>14} {:>18} {:>10}", "env", "skip", "env steps/s", "mj_step/s", "skip×env / mj_step", "overhead");
     for id in ids {
         let r = bench::bench(id, steps, seed)?;
         match (r.mj_steps_per_sec, r.efficiency()) {
             (Some(raw), Some(eff)) => println!(
                 "{:<16} {:>6} {:>14.0} {:>14.0} {:>18.3} {:>9.1}%",
-                r.env_id, r.frame_skip, r.env_steps_per_sec, raw, eff, (1.0 / eff - 1.0) * 100.0
+                r.env_id,
+                r.frame_skip,
+                r.env_steps_per_sec,
+                raw,
+                eff,
+                (1.0 / eff - 1.0) * 100.0
             ),
             _ => println!("{:<16} {:>6} {:>14.0} {:>14} {:>18} {:>10}", r.env_id, r.frame_skip, r.env_steps_per_sec, "-", "-", "-"),
         }

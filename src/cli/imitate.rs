@@ -51,16 +51,7 @@ pub struct TrainArgs {
 }
 
 pub fn train(args: TrainArgs) -> Result<()> {
-    let mut config = match &args.config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            let mut base: toml::Table = toml::to_string(&GailConfig::paper(&args.env, args.method))?.parse()?;
-            let file: toml::Table = text.parse().with_context(|| format!("{}", path.display()))?;
-            super::train::merge(&mut base, file);
-            toml::Value::Table(base).try_into::<GailConfig>().with_context(|| format!("{}", path.display()))?
-        }
-        None => GailConfig::paper(&args.env, args.method),
-    };
+    let mut config = super::train::overlay(GailConfig::paper(&args.env, args.method), args.config.as_deref())?;
     config.env_id.clone_from(&args.env);
     config.seed = args.seed;
     config.method.method = args.method;
@@ -80,7 +71,9 @@ pub fn train(args: TrainArgs) -> Result<()> {
         config.eval_every = e;
     }
     let bar = ProgressBar::new(config.iterations);
-    bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} it [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"));
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} it [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"),
+    );
     let mut last_eval = f64::NAN;
     let summary = run::run(&config, &args.expert, &args.non_expert, &args.out, &mut |p| {
         bar.set_position(p.stats.iteration);
@@ -95,13 +88,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
 }
 
 fn print_summary(dir: &std::path::Path, s: &RunSummary) {
-    println!(
-        "{}: total return {:.1}, final return {:.1} ({})",
-        dir.display(),
-        s.total_return,
-        s.final_return.value,
-        s.final_return.rule
-    );
+    println!("{}: total return {:.1}, final return {:.1} ({})", dir.display(), s.total_return, s.final_return.value, s.final_return.rule);
 }
 
 #[derive(Debug, Args)]

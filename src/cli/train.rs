@@ -80,18 +80,21 @@ pub struct BenchTrainArgs {
     config: Option<PathBuf>,
 }
 
+/// `defaults` overlaid with the TOML file at `path`, if any: the file
+/// needs only the fields it changes; unknown fields are errors naming the
+/// file.
+pub(crate) fn overlay<T: serde::Serialize + serde::de::DeserializeOwned>(defaults: T, path: Option<&std::path::Path>) -> Result<T> {
+    let Some(path) = path else { return Ok(defaults) };
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut base: toml::Table = toml::to_string(&defaults)?.parse()?;
+    let file: toml::Table = text.parse().with_context(|| format!("{}", path.display()))?;
+    merge(&mut base, file);
+    toml::Value::Table(base).try_into::<T>().with_context(|| format!("{}", path.display()))
+}
+
 /// The paper's config for `env`, overlaid with the TOML file at `path`.
 fn load_config(env: &str, path: Option<&std::path::Path>) -> Result<ExpertConfig> {
-    Ok(match path {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            let mut base: toml::Table = toml::to_string(&ExpertConfig::paper(env))?.parse()?;
-            let file: toml::Table = text.parse().with_context(|| format!("{}", path.display()))?;
-            merge(&mut base, file);
-            toml::Value::Table(base).try_into::<ExpertConfig>().with_context(|| format!("{}", path.display()))?
-        }
-        None => ExpertConfig::paper(env),
-    })
+    overlay(ExpertConfig::paper(env), path)
 }
 
 fn resolve(args: &TrainArgs) -> Result<ExpertConfig> {
@@ -111,7 +114,7 @@ fn resolve(args: &TrainArgs) -> Result<ExpertConfig> {
 }
 
 /// Overlays `top` on `base`, table by table.
-pub(crate) fn merge(base: &mut toml::Table, top: toml::Table) {
+fn merge(base: &mut toml::Table, top: toml::Table) {
     for (k, v) in top {
         match (base.get_mut(&k), v) {
             (Some(toml::Value::Table(b)), toml::Value::Table(t)) => merge(b, t),
@@ -127,8 +130,7 @@ pub fn expert(cmd: ExpertCommand) -> Result<()> {
     let config = resolve(&args)?;
     let bar = ProgressBar::new(config.iterations);
     bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} it [{elapsed_precise} < {eta_precise}] {msg}")
-            .expect("valid template"),
+        ProgressStyle::with_template("{bar:30} {pos}/{len} it [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"),
     );
     let mut best_eval = f64::NEG_INFINITY;
     let summary = expert::run(&config, &args.out, &mut |p| {

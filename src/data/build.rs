@@ -170,7 +170,14 @@ fn sha256_hex(path: &Path) -> Result<String, DataError> {
     Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
 }
 
-fn meta(env_id: &str, role: &str, source: Option<PolicySource>, returns: Option<ReturnStats>, seed: u64, sampling: serde_json::Value) -> DatasetMeta {
+fn meta(
+    env_id: &str,
+    role: &str,
+    source: Option<PolicySource>,
+    returns: Option<ReturnStats>,
+    seed: u64,
+    sampling: serde_json::Value,
+) -> DatasetMeta {
     DatasetMeta {
         format: FORMAT.into(),
         env_id: env_id.into(),
@@ -186,7 +193,14 @@ fn meta(env_id: &str, role: &str, source: Option<PolicySource>, returns: Option<
 }
 
 /// Collects a dataset from the policy in `checkpoint` and writes it.
-pub fn collect_file(checkpoint: &Path, budget: Budget, seed: u64, role: &str, returns: Option<ReturnStats>, out: &Path) -> Result<Dataset, BuildError> {
+pub fn collect_file(
+    checkpoint: &Path,
+    budget: Budget,
+    seed: u64,
+    role: &str,
+    returns: Option<ReturnStats>,
+    out: &Path,
+) -> Result<Dataset, BuildError> {
     let file = PolicyFile::load(checkpoint)?;
     let arrays = collect(&file.policy, &file.env_id, budget, true, seed)?;
     let source = PolicySource { checkpoint: checkpoint.display().to_string(), sha256: sha256_hex(checkpoint)?, iteration: file.iteration };
@@ -197,7 +211,14 @@ pub fn collect_file(checkpoint: &Path, budget: Budget, seed: u64, role: &str, re
 }
 
 /// Cuts `n` demonstrations from `source` (read from `source_path`) and writes them.
-pub fn subsample_file(source: &Dataset, source_path: &Path, n: usize, config: &SubsampleConfig, seed: u64, out: &Path) -> Result<Dataset, BuildError> {
+pub fn subsample_file(
+    source: &Dataset,
+    source_path: &Path,
+    n: usize,
+    config: &SubsampleConfig,
+    seed: u64,
+    out: &Path,
+) -> Result<Dataset, BuildError> {
     let pieces = choose_pieces(source, n, config, seed).map_err(|e| e.in_file(source_path))?;
     let sampling = serde_json::json!({
         "kind": if n < config.whole_trajectories_from { "subtrajectories" } else { "trajectories" },
@@ -231,7 +252,8 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     let threads = config.expert.workers.max(1);
     std::fs::create_dir_all(out).map_err(|source| DataError::Io { path: out.to_owned(), source })?;
     let config_path = out.join("config.toml");
-    write_atomic(&config_path, toml::to_string(config).expect("config serialises").as_bytes()).map_err(|source| DataError::Io { path: config_path, source })?;
+    write_atomic(&config_path, toml::to_string(config).expect("config serialises").as_bytes())
+        .map_err(|source| DataError::Io { path: config_path, source })?;
 
     // 1. Candidates, and a fresh deterministic evaluation of each.
     let mut candidates = BTreeMap::new();
@@ -245,12 +267,12 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
         let r = evaluate(&last.policy, env_id, config.selection_episodes, false, eval_seed, threads)?;
         candidates.insert(seed, r.mean());
     }
-    let (&expert_seed, &expert_deterministic_return) =
-        candidates.iter().max_by(|a, b| a.1.total_cmp(b.1)).expect("at least one candidate");
+    let (&expert_seed, &expert_deterministic_return) = candidates.iter().max_by(|a, b| a.1.total_cmp(b.1)).expect("at least one candidate");
     let expert_dir = out.join(format!("experts/seed-{expert_seed}"));
 
     // 2. Every checkpoint of the chosen expert, under exploration noise.
-    let index = std::fs::read_to_string(expert_dir.join("checkpoints.csv")).map_err(|source| DataError::Io { path: expert_dir.join("checkpoints.csv"), source })?;
+    let index = std::fs::read_to_string(expert_dir.join("checkpoints.csv"))
+        .map_err(|source| DataError::Io { path: expert_dir.join("checkpoints.csv"), source })?;
     let rows: Vec<(u64, String)> = index
         .lines()
         .skip(1)
@@ -300,10 +322,18 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     observer(BuildEvent::Stage { name: "non-expert sets".into(), steps: config.non_expert_fractions.len() as u64 });
     for (j, &target) in config.non_expert_fractions.iter().enumerate() {
         let above = |c: &CheckpointReturn| if span != 0.0 { (c.mean - random.mean) / span } else { 0.0 };
-        let chosen = measured.iter().min_by(|a, b| (above(a) - target).abs().total_cmp(&(above(b) - target).abs())).expect("non-empty").clone();
+        let chosen =
+            measured.iter().min_by(|a, b| (above(a) - target).abs().total_cmp(&(above(b) - target).abs())).expect("non-empty").clone();
         let file = non_expert_file(target);
         let r = ReturnStats { mean: chosen.mean, std: chosen.std, episodes: config.checkpoint_episodes, stochastic: true };
-        collect_file(&out.join(&chosen.path), Budget::Transitions(config.non_expert_transitions), config.seed + 1 + j as u64, "non-expert", Some(r), &out.join(&file))?;
+        collect_file(
+            &out.join(&chosen.path),
+            Budget::Transitions(config.non_expert_transitions),
+            config.seed + 1 + j as u64,
+            "non-expert",
+            Some(r),
+            &out.join(&file),
+        )?;
         non_experts.push(NonExpertChoice {
             target,
             fraction_above_random: above(&chosen),
@@ -358,7 +388,12 @@ fn summary_markers(random: &CheckpointReturn, non_experts: &[NonExpertChoice], e
 /// exploration noise per iteration (the mean of its last ten training
 /// episodes), the chosen expert's checkpoints as measured here, and the
 /// chosen policies marked.
-fn draw_figure(config: &DataBuildConfig, out: &Path, measured: &[CheckpointReturn], markers: &[crate::plot::Marker]) -> Result<(), BuildError> {
+fn draw_figure(
+    config: &DataBuildConfig,
+    out: &Path,
+    measured: &[CheckpointReturn],
+    markers: &[crate::plot::Marker],
+) -> Result<(), BuildError> {
     use crate::plot::{Series, line_chart};
     let mut series = Vec::new();
     for &seed in &config.expert_seeds {
@@ -390,7 +425,8 @@ fn non_expert_file(target: f64) -> String {
 
 fn write_summary(out: &Path, s: &BuildSummary) -> Result<(), DataError> {
     let json_path = out.join("summary.json");
-    write_atomic(&json_path, serde_json::to_string_pretty(s).expect("serialises").as_bytes()).map_err(|source| DataError::Io { path: json_path, source })?;
+    write_atomic(&json_path, serde_json::to_string_pretty(s).expect("serialises").as_bytes())
+        .map_err(|source| DataError::Io { path: json_path, source })?;
     let mut md = format!("# Data build: {}\n\n", s.env_id);
     md.push_str("| expert candidate (seed) | deterministic return |\n|---|---|\n");
     for (seed, r) in &s.candidates {
@@ -411,7 +447,10 @@ fn write_summary(out: &Path, s: &BuildSummary) -> Result<(), DataError> {
             n.file
         ));
     }
-    md.push_str(&format!("| expert | {} | {:.1} ± {:.1} | 100 | 100 | {} |\n", s.expert.iteration, s.expert.mean, s.expert.std, s.expert_trajectories));
+    md.push_str(&format!(
+        "| expert | {} | {:.1} ± {:.1} | 100 | 100 | {} |\n",
+        s.expert.iteration, s.expert.mean, s.expert.std, s.expert_trajectories
+    ));
     md.push_str("\nExpert demonstrations: ");
     md.push_str(&s.demos.iter().map(|(n, f)| format!("N = {n} → {f}")).collect::<Vec<_>>().join(", "));
     md.push('\n');

@@ -120,7 +120,10 @@ impl Dataset {
             return Err(bad("rewards", "the dataset is empty".into()));
         }
         if a.obs_dim == 0 || a.act_dim == 0 || a.obs_dim > MAX_WIDTH || a.act_dim > MAX_WIDTH {
-            return Err(bad("observations", format!("widths {} (observation) and {} (action) must lie in 1..={MAX_WIDTH}", a.obs_dim, a.act_dim)));
+            return Err(bad(
+                "observations",
+                format!("widths {} (observation) and {} (action) must lie in 1..={MAX_WIDTH}", a.obs_dim, a.act_dim),
+            ));
         }
         if let Ok(env) = crate::env::make(&meta.env_id) {
             let spec = env.spec();
@@ -163,7 +166,10 @@ impl Dataset {
                 return Err(bad("terminated", format!("transition {t} ends its episode but episode {} goes on", a.episode_id[t])));
             }
             if !last_of_episode && a.next_observations[t * d..(t + 1) * d] != a.observations[(t + 1) * d..(t + 2) * d] {
-                return Err(bad("next_observations", format!("transition {t}: s' is not the next transition's s within episode {}", a.episode_id[t])));
+                return Err(bad(
+                    "next_observations",
+                    format!("transition {t}: s' is not the next transition's s within episode {}", a.episode_id[t]),
+                ));
             }
         }
         Ok(Self {
@@ -301,7 +307,12 @@ pub(crate) mod tests {
     #[test]
     fn inconsistent_data_names_the_field() {
         let cases: Vec<(&str, Box<dyn Fn(&mut Arrays)>)> = vec![
-            ("actions", Box::new(|a| { a.actions.pop(); })),
+            (
+                "actions",
+                Box::new(|a| {
+                    a.actions.pop();
+                }),
+            ),
             ("rewards", Box::new(|a| a.rewards[2] = f64::NAN)),
             ("terminated", Box::new(|a| a.terminated[1] = true)),
             ("episode_id", Box::new(|a| a.episode_id[4] = 0)),

@@ -93,7 +93,11 @@ pub fn import(dir: &Path) -> Result<Dataset, DataError> {
             return Err(bad(&h5_path, &field("observations"), format!("shape {obs_shape:?}, expected [{}, {obs_dim}]", t + 1)));
         }
         if act_shape != [t, act_dim] || term.len() != t || trunc.len() != t {
-            return Err(bad(&h5_path, name, format!("actions {act_shape:?}, {} terminations, {} truncations for {t} rewards", term.len(), trunc.len())));
+            return Err(bad(
+                &h5_path,
+                name,
+                format!("actions {act_shape:?}, {} terminations, {} truncations for {t} rewards", term.len(), trunc.len()),
+            ));
         }
         a.observations.extend_from_slice(&obs[..t * obs_dim]);
         a.next_observations.extend_from_slice(&obs[obs_dim..]);
@@ -197,7 +201,11 @@ pub fn export(dataset: &Dataset, dir: &Path, dataset_id: &str) -> Result<(), Dat
             g.new_attr::<i64>().create("total_steps").and_then(|a| a.write_scalar(&(t as i64))).map_err(&err)?;
         }
     }
-    let (obs_low, obs_high) = if obs_f32 { (vec![-1.0, -1.0, -8.0], vec![1.0, 1.0, 8.0]) } else { (vec![f64::NEG_INFINITY; spec.obs_dim], vec![f64::INFINITY; spec.obs_dim]) };
+    let (obs_low, obs_high) = if obs_f32 {
+        (vec![-1.0, -1.0, -8.0], vec![1.0, 1.0, 8.0])
+    } else {
+        (vec![f64::NEG_INFINITY; spec.obs_dim], vec![f64::INFINITY; spec.obs_dim])
+    };
     let act_low: Vec<f64> = spec.action_low.iter().map(|&x| f64::from(x as f32)).collect();
     let act_high: Vec<f64> = spec.action_high.iter().map(|&x| f64::from(x as f32)).collect();
     let meta = json!({
@@ -216,7 +224,8 @@ pub fn export(dataset: &Dataset, dir: &Path, dataset_id: &str) -> Result<(), Dat
         "mgail_metadata": dataset.meta,
     });
     let meta_path = data_dir.join("metadata.json");
-    write_atomic(&meta_path, serde_json::to_string(&meta).expect("serialises").as_bytes()).map_err(|source| DataError::Io { path: meta_path, source })?;
+    write_atomic(&meta_path, serde_json::to_string(&meta).expect("serialises").as_bytes())
+        .map_err(|source| DataError::Io { path: meta_path, source })?;
     std::fs::rename(&staging, dir).map_err(|source| DataError::Io { path: dir.to_owned(), source })
 }
 

@@ -11,8 +11,8 @@ use std::path::Path;
 
 use npyz::{NpyFile, WriterBuilder};
 
-use super::dataset::{Arrays, Dataset, DatasetMeta};
 use super::DataError;
+use super::dataset::{Arrays, Dataset, DatasetMeta};
 use crate::io::write_atomic;
 
 /// Largest expansion of a compressed array we accept.
@@ -43,7 +43,9 @@ pub fn save(dataset: &Dataset, path: &Path) -> Result<(), DataError> {
         ("metadata", npy_bytes(&meta, &[meta.len() as u64]).map_err(io)?),
     ];
     let mut zip = zip::ZipWriter::new(Cursor::new(Vec::new()));
-    let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).large_file(n * d * 8 > u32::MAX as u64 / 2);
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .large_file(n * d * 8 > u32::MAX as u64 / 2);
     for (name, bytes) in entries {
         zip.start_file(format!("{name}.npy"), options).map_err(|e| io(std::io::Error::other(e)))?;
         zip.write_all(&bytes).map_err(io)?;
@@ -85,7 +87,8 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Dataset, DataError> {
         }
         let dtype = npy.dtype();
         let expected = shape.iter().try_fold(1u64, |a, &b| a.checked_mul(b));
-        let data: Vec<T> = npy.into_vec().map_err(|e| DataError::Invalid { field: name.into(), message: format!("dtype {dtype:?}: {e}") })?;
+        let data: Vec<T> =
+            npy.into_vec().map_err(|e| DataError::Invalid { field: name.into(), message: format!("dtype {dtype:?}: {e}") })?;
         if expected != Some(data.len() as u64) {
             return Err(DataError::Invalid { field: name.into(), message: format!("shape {shape:?} but {} values", data.len()) });
         }

@@ -151,8 +151,14 @@ mod tests {
                 assert_eq!(&demo.observations[rows.start * 3..rows.end * 3], &src.observations[s0 * 3..(s0 + 50) * 3]);
             }
         }
-        assert_eq!(choose_pieces(&src, 300, &SubsampleConfig::default(), 7).unwrap(), choose_pieces(&src, 300, &SubsampleConfig::default(), 7).unwrap());
-        assert_ne!(choose_pieces(&src, 300, &SubsampleConfig::default(), 7).unwrap(), choose_pieces(&src, 300, &SubsampleConfig::default(), 8).unwrap());
+        assert_eq!(
+            choose_pieces(&src, 300, &SubsampleConfig::default(), 7).unwrap(),
+            choose_pieces(&src, 300, &SubsampleConfig::default(), 7).unwrap()
+        );
+        assert_ne!(
+            choose_pieces(&src, 300, &SubsampleConfig::default(), 7).unwrap(),
+            choose_pieces(&src, 300, &SubsampleConfig::default(), 8).unwrap()
+        );
     }
 
     #[test]

@@ -43,9 +43,7 @@ impl BenchResult {
 fn random_actions(env: &dyn Env, steps: usize, rng: &mut SeededRng) -> Vec<Vec<f64>> {
     let spec = env.spec();
     (0..steps)
-        .map(|_| {
-            spec.action_low.iter().zip(&spec.action_high).map(|(&lo, &hi)| lo + (hi - lo) * rng.random::<f64>()).collect()
-        })
+        .map(|_| spec.action_low.iter().zip(&spec.action_high).map(|(&lo, &hi)| lo + (hi - lo) * rng.random::<f64>()).collect())
         .collect()
 }
 

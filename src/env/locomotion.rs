@@ -141,13 +141,7 @@ impl<T: Task> Env for MujocoEnv<T> {
         self.sim.step(action, T::CONTACT_FORCES);
         self.elapsed_steps += 1;
         let (reward, info, terminated) = T::outcome(&self.sim, before, action, self.spec.dt);
-        Ok(Step {
-            obs: T::observe(&self.sim),
-            reward,
-            info,
-            terminated,
-            truncated: self.elapsed_steps >= self.spec.max_episode_steps,
-        })
+        Ok(Step { obs: T::observe(&self.sim), reward, info, terminated, truncated: self.elapsed_steps >= self.spec.max_episode_steps })
     }
 
     fn observation(&self) -> Vec<f64> {
@@ -173,9 +167,7 @@ impl<T: Task> Env for MujocoEnv<T> {
         if state.env_id != T::ID {
             return Err(EnvError::StateMismatch { env: T::ID, reason: format!("the state is of {}", state.env_id) });
         }
-        self.sim
-            .restore(&state.physics, &state.derived)
-            .map_err(|reason| EnvError::StateMismatch { env: T::ID, reason })?;
+        self.sim.restore(&state.physics, &state.derived).map_err(|reason| EnvError::StateMismatch { env: T::ID, reason })?;
         self.elapsed_steps = state.elapsed_steps as usize;
         Ok(())
     }

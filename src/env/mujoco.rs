@@ -1,8 +1,8 @@
 //! The one wrapper around a MuJoCo model and its data that every MuJoCo task
 //! shares: loading, Gymnasium's `MujocoEnv` stepping rule, state get/set.
 
-use std::ffi::CStr;
 use std::collections::BTreeSet;
+use std::ffi::CStr;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use mujoco_rs::mujoco_c::{mj_versionString, mjtState};
@@ -34,9 +34,7 @@ pub fn check_mujoco_version() -> Result<(), EnvError> {
     if found == MUJOCO_VERSION {
         Ok(())
     } else {
-        Err(EnvError::Mujoco(format!(
-            "the loaded MuJoCo library is {found}, mgail needs {MUJOCO_VERSION} (run `cargo xtask setup`)"
-        )))
+        Err(EnvError::Mujoco(format!("the loaded MuJoCo library is {found}, mgail needs {MUJOCO_VERSION} (run `cargo xtask setup`)")))
     }
 }
 

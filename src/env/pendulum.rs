@@ -55,11 +55,7 @@ impl Pendulum {
 /// the divisor.
 fn py_mod(a: f64, b: f64) -> f64 {
     let m = a % b;
-    if m != 0.0 {
-        if (b < 0.0) != (m < 0.0) { m + b } else { m }
-    } else {
-        0.0_f64.copysign(b)
-    }
+    if m != 0.0 { if (b < 0.0) != (m < 0.0) { m + b } else { m } } else { 0.0_f64.copysign(b) }
 }
 
 /// `((θ + π) mod 2π) − π`.
@@ -127,7 +123,12 @@ impl Env for Pendulum {
         if state.env_id != self.spec.id || state.physics.len() != 2 || !state.derived.is_empty() {
             return Err(EnvError::StateMismatch {
                 env: self.spec.id,
-                reason: format!("expected a {} state with 2 physics values, got {} with {}", self.spec.id, state.env_id, state.physics.len()),
+                reason: format!(
+                    "expected a {} state with 2 physics values, got {} with {}",
+                    self.spec.id,
+                    state.env_id,
+                    state.physics.len()
+                ),
             });
         }
         self.theta = state.physics[0];

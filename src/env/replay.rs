@@ -141,12 +141,8 @@ mod tests {
 
     #[test]
     fn environment_errors_name_the_field() {
-        let input = |env_id: &str, qpos0: Vec<f64>, actions: Vec<Vec<f64>>| ReplayInput {
-            env_id: env_id.into(),
-            qpos0,
-            qvel0: vec![0.0],
-            actions,
-        };
+        let input =
+            |env_id: &str, qpos0: Vec<f64>, actions: Vec<Vec<f64>>| ReplayInput { env_id: env_id.into(), qpos0, qvel0: vec![0.0], actions };
         let err = replay(&input("Pendulum-v0", vec![0.0], vec![])).unwrap_err();
         assert!(err.to_string().starts_with("env_id: unknown environment id `Pendulum-v0`"), "{err}");
         let err = replay(&input("Pendulum-v1", vec![0.0, 1.0], vec![])).unwrap_err();

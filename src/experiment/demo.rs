@@ -47,7 +47,14 @@ impl DemoConfig {
         let mut imitation = GailConfig::paper(env_id, Method::Gail);
         imitation.iterations = 300;
         imitation.eval_every = 15;
-        Self { env_id: env_id.into(), data, n: 1000, imitation, methods: vec![Method::Gail, Method::UGail, Method::MGail], seeds: vec![0, 1] }
+        Self {
+            env_id: env_id.into(),
+            data,
+            n: 1000,
+            imitation,
+            methods: vec![Method::Gail, Method::UGail, Method::MGail],
+            seeds: vec![0, 1],
+        }
     }
 
     /// Seconds: Pendulum-v1 with every budget cut to the bone (for tests).
@@ -117,7 +124,8 @@ pub struct MethodResult {
 pub fn demo(config: &DemoConfig, out: &Path, observer: &mut dyn FnMut(DemoEvent<'_>)) -> Result<PathBuf, DemoError> {
     let data_dir = out.join("data");
     let summary: BuildSummary = build::build(&config.data, &data_dir, &mut |e| observer(DemoEvent::Build(e)))?;
-    let expert = data_dir.join(summary.demos.get(&config.n).ok_or_else(|| DemoError::Other(format!("no N = {} demonstrations built", config.n)))?);
+    let expert =
+        data_dir.join(summary.demos.get(&config.n).ok_or_else(|| DemoError::Other(format!("no N = {} demonstrations built", config.n)))?);
     let non_expert = data_dir.join(&summary.non_experts[0].file);
 
     let mut results = Vec::new();
@@ -151,7 +159,8 @@ pub fn demo(config: &DemoConfig, out: &Path, observer: &mut dyn FnMut(DemoEvent<
     let title = format!("{}: mean evaluation return over {} seeds", config.env_id, config.seeds.len());
     line_chart(&figure, &title, "agent samples", "return (mean action, 10 episodes)", &curves, &[]).map_err(DemoError::Other)?;
     let report = out.join("report.md");
-    write_atomic(&report, report_text(config, &summary, &results).as_bytes()).map_err(|e| DemoError::Other(format!("{}: {e}", report.display())))?;
+    write_atomic(&report, report_text(config, &summary, &results).as_bytes())
+        .map_err(|e| DemoError::Other(format!("{}: {e}", report.display())))?;
     Ok(report)
 }
 

@@ -151,7 +151,8 @@ impl Discriminator {
             let rows = b.rows.len() / d;
             let scale = b.weight / rows as f64;
             for _ in 0..rows {
-                loss += scale * classes::nll_and_grad(&out[row * k..(row + 1) * k], class_weights, b.class, scale, &mut dy[row * k..(row + 1) * k]);
+                loss += scale
+                    * classes::nll_and_grad(&out[row * k..(row + 1) * k], class_weights, b.class, scale, &mut dy[row * k..(row + 1) * k]);
                 row += 1;
             }
         }
@@ -207,7 +208,8 @@ mod tests {
     fn posteriors_approach_the_optimal_discriminator() {
         let mut r = rng::from_seed(0);
         let (e, ne, a) = (gaussian(-1.0, 4000, &mut r), gaussian(0.0, 4000, &mut r), gaussian(1.0, 4000, &mut r));
-        let config = DiscriminatorConfig { hidden: vec![32, 32], adam: AdamConfig { lr: 3e-3, ..AdamConfig::default() }, minibatch: 128, steps: 0 };
+        let config =
+            DiscriminatorConfig { hidden: vec![32, 32], adam: AdamConfig { lr: 3e-3, ..AdamConfig::default() }, minibatch: 128, steps: 0 };
         let cases: [(&str, f64, Class); 3] = [("M", 0.5, Class::NonExpert(0)), ("U", 0.5, Class::Expert), ("V", 0.5, Class::Agent)];
         for (name, lambda, ne_class) in cases {
             let mut disc = Discriminator::new(2, 1, &config, &mut rng::from_seed(1));

@@ -85,7 +85,13 @@ pub fn progress_header(g_outputs: usize) -> String {
 /// `out` holds a run of the same config and data (only `iterations` may
 /// grow), it resumes from the last saved state, to the numbers of an
 /// uninterrupted run; a different config or data is an error.
-pub fn run(config: &GailConfig, expert: &Path, non_experts: &[PathBuf], out: &Path, observer: &mut dyn FnMut(Progress<'_>)) -> Result<RunSummary, RunError> {
+pub fn run(
+    config: &GailConfig,
+    expert: &Path,
+    non_experts: &[PathBuf],
+    out: &Path,
+    observer: &mut dyn FnMut(Progress<'_>),
+) -> Result<RunSummary, RunError> {
     let io = |path: &Path| {
         let path = path.to_owned();
         move |source| RunError::Io { path, source }
@@ -109,19 +115,21 @@ pub fn run(config: &GailConfig, expert: &Path, non_experts: &[PathBuf], out: &Pa
     // count) and the data's content.
     let identity = serde_json::json!({ "config": GailConfig { iterations: 0, ..config.clone() }, "files": files });
     if state_path.exists() {
-        let previous: serde_json::Value = std::fs::read_to_string(&data_path)
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok())
-            .unwrap_or_default();
+        let previous: serde_json::Value =
+            std::fs::read_to_string(&data_path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default();
         if previous.get("identity") != Some(&identity) {
             return Err(RunError::Exists {
                 path: out.to_owned(),
-                message: "holds a run with another config or other data; choose another --out (only `iterations` may change on resume)".into(),
+                message: "holds a run with another config or other data; choose another --out (only `iterations` may change on resume)"
+                    .into(),
             });
         }
         trainer.restore(&state_path)?;
         if trainer.iteration() > config.iterations {
-            return Err(RunError::Exists { path: out.to_owned(), message: format!("the saved run is at iteration {}, beyond {}", trainer.iteration(), config.iterations) });
+            return Err(RunError::Exists {
+                path: out.to_owned(),
+                message: format!("the saved run is at iteration {}, beyond {}", trainer.iteration(), config.iterations),
+            });
         }
         crate::io::truncate_csv_rows(&progress_path, trainer.iteration()).map_err(io(&progress_path))?;
     } else {
@@ -159,7 +167,12 @@ pub fn run(config: &GailConfig, expert: &Path, non_experts: &[PathBuf], out: &Pa
         let evaluate = last || (config.eval_every > 0 && it % config.eval_every == 0);
         let eval_return = if evaluate { Some(trainer.evaluate()?.mean()) } else { None };
         if let Some(e) = eval_return {
-            let file = PolicyFile { env_id: config.env_id.clone(), policy: trainer.policy().clone(), iteration: it, info: BTreeMap::from([("eval_return".to_string(), serde_json::json!(e))]) };
+            let file = PolicyFile {
+                env_id: config.env_id.clone(),
+                policy: trainer.policy().clone(),
+                iteration: it,
+                info: BTreeMap::from([("eval_return".to_string(), serde_json::json!(e))]),
+            };
             file.save(&ckpt.join(format!("policy-{it:06}.safetensors")))?;
         }
         let u = &stats.update;

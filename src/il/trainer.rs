@@ -175,7 +175,12 @@ impl GailTrainer {
         let workers = (0..config.workers).map(|i| Worker::new(&config.env_id, config.seed, i)).collect::<Result<Vec<_>, _>>()?;
         let spec = workers[0].spec().clone();
         let learner = Learner::new(spec.obs_dim, spec.action_dim(), &config.learner(), config.seed);
-        let disc = Discriminator::new(spec.obs_dim + spec.action_dim(), non_experts.len(), &config.discriminator, &mut rng::derive(config.seed, 7));
+        let disc = Discriminator::new(
+            spec.obs_dim + spec.action_dim(),
+            non_experts.len(),
+            &config.discriminator,
+            &mut rng::derive(config.seed, 7),
+        );
         let rows = config.posterior_rows;
         Ok(Self {
             expert: source(expert, config.seed, 8, rows),
@@ -230,7 +235,11 @@ impl GailTrainer {
     pub fn restore(&mut self, path: &std::path::Path) -> Result<(), CheckpointError> {
         let file = TensorFile::read(path)?;
         let saved: SavedState = file.meta("state")?;
-        let mismatch = |what: &str| CheckpointError::Field { path: path.to_owned(), field: what.into(), message: "does not match the run's config or data".into() };
+        let mismatch = |what: &str| CheckpointError::Field {
+            path: path.to_owned(),
+            field: what.into(),
+            message: "does not match the run's config or data".into(),
+        };
         if saved.workers.len() != self.workers.len() {
             return Err(mismatch("state.workers"));
         }
@@ -239,7 +248,11 @@ impl GailTrainer {
         }
         self.learner.restore(&file, saved.learner)?;
         for (w, s) in self.workers.iter_mut().zip(&saved.workers) {
-            w.restore(s).map_err(|e| CheckpointError::Field { path: path.to_owned(), field: "state.workers".into(), message: e.to_string() })?;
+            w.restore(s).map_err(|e| CheckpointError::Field {
+                path: path.to_owned(),
+                field: "state.workers".into(),
+                message: e.to_string(),
+            })?;
         }
         let n = self.disc.params.len();
         self.disc.params = file.tensor("disc", n)?;

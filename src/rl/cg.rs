@@ -54,7 +54,15 @@ mod tests {
     #[test]
     fn stops_when_the_residual_is_small() {
         let mut calls = 0;
-        let x = conjugate_gradient(|v| { calls += 1; v.iter().map(|x| 2.0 * x).collect() }, &[2.0, 4.0], 10, 1e-20);
+        let x = conjugate_gradient(
+            |v| {
+                calls += 1;
+                v.iter().map(|x| 2.0 * x).collect()
+            },
+            &[2.0, 4.0],
+            10,
+            1e-20,
+        );
         assert_eq!(calls, 1, "A = 2I is solved in one step");
         assert!((x[0] - 1.0).abs() < 1e-12 && (x[1] - 2.0).abs() < 1e-12);
     }

@@ -28,16 +28,13 @@ pub const POLICY_FORMAT: &str = "mgail-policy/1";
 
 /// Writes named f32 tensors (1-D) and metadata to `path`, atomically.
 pub fn save_tensors(path: &Path, tensors: &[(&str, &[f32])], metadata: BTreeMap<String, String>) -> Result<(), CheckpointError> {
-    let bytes: Vec<(String, Vec<u8>, usize)> = tensors
-        .iter()
-        .map(|(name, data)| (name.to_string(), data.iter().flat_map(|x| x.to_le_bytes()).collect(), data.len()))
-        .collect();
-    let views: Vec<(String, TensorView<'_>)> = bytes
-        .iter()
-        .map(|(name, b, n)| (name.clone(), TensorView::new(Dtype::F32, vec![*n], b).expect("sizes agree")))
-        .collect();
+    let bytes: Vec<(String, Vec<u8>, usize)> =
+        tensors.iter().map(|(name, data)| (name.to_string(), data.iter().flat_map(|x| x.to_le_bytes()).collect(), data.len())).collect();
+    let views: Vec<(String, TensorView<'_>)> =
+        bytes.iter().map(|(name, b, n)| (name.clone(), TensorView::new(Dtype::F32, vec![*n], b).expect("sizes agree"))).collect();
     let info: HashMap<String, String> = metadata.into_iter().collect();
-    let data = safetensors::serialize(views, Some(info)).map_err(|e| CheckpointError::Format { path: path.into(), message: e.to_string() })?;
+    let data =
+        safetensors::serialize(views, Some(info)).map_err(|e| CheckpointError::Format { path: path.into(), message: e.to_string() })?;
     write_atomic(path, &data).map_err(|source| CheckpointError::Io { path: path.into(), source })
 }
 
@@ -60,7 +57,11 @@ impl TensorFile {
         for name in st.names() {
             let view = st.tensor(name).map_err(|e| format(e.to_string()))?;
             if view.dtype() != Dtype::F32 {
-                return Err(CheckpointError::Field { path: path.into(), field: name.into(), message: format!("dtype {:?}, expected F32", view.dtype()) });
+                return Err(CheckpointError::Field {
+                    path: path.into(),
+                    field: name.into(),
+                    message: format!("dtype {:?}, expected F32", view.dtype()),
+                });
             }
             let data = view.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
             tensors.insert(name.to_string(), data);

@@ -4,10 +4,10 @@
 
 use serde::Serialize;
 
-use crate::env::{self, EnvError};
-use crate::nn::Tape;
 use super::GaussianPolicy;
 use super::parallel::{par_map, split};
+use crate::env::{self, EnvError};
+use crate::nn::Tape;
 use crate::rng;
 
 /// Returns of a set of evaluation episodes.
@@ -36,7 +36,14 @@ impl EvalStats {
 /// the time limit), with the mean action unless `stochastic`. Episode i
 /// resets (and, if stochastic, samples) from a generator derived from
 /// `(seed, i)`, so the result does not depend on `threads`.
-pub fn evaluate(policy: &GaussianPolicy, env_id: &str, episodes: usize, stochastic: bool, seed: u64, threads: usize) -> Result<EvalStats, EnvError> {
+pub fn evaluate(
+    policy: &GaussianPolicy,
+    env_id: &str,
+    episodes: usize,
+    stochastic: bool,
+    seed: u64,
+    threads: usize,
+) -> Result<EvalStats, EnvError> {
     let mut parts = split(episodes, threads);
     let results = par_map(&mut parts, |range| -> Result<Vec<(f64, usize)>, EnvError> {
         let mut env = env::make(env_id)?;

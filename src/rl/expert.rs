@@ -229,7 +229,8 @@ impl ExpertTrainer {
     pub fn iterate(&mut self) -> Result<IterationStats, EnvError> {
         let t0 = Instant::now();
         let pending = self.pending_fit.take();
-        let batch = self.learner.collect_while_fitting(&mut self.workers, self.config.samples_per_iteration, pending, &self.config.value)?;
+        let batch =
+            self.learner.collect_while_fitting(&mut self.workers, self.config.samples_per_iteration, pending, &self.config.value)?;
         let t1 = Instant::now();
         let learner_config = self.config.learner();
         let (update, fit) = self.learner.update_policy(&batch, &batch.rewards, &learner_config, self.config.update_threads);
@@ -243,8 +244,16 @@ impl ExpertTrainer {
             }
             self.recent_returns.push_back(r);
         }
-        let mean_return = (!self.recent_returns.is_empty()).then(|| self.recent_returns.iter().sum::<f64>() / self.recent_returns.len() as f64);
-        Ok(IterationStats { iteration: self.iteration, total_samples: self.total_samples, episodes: batch.episode_returns.len(), mean_return, update, seconds })
+        let mean_return =
+            (!self.recent_returns.is_empty()).then(|| self.recent_returns.iter().sum::<f64>() / self.recent_returns.len() as f64);
+        Ok(IterationStats {
+            iteration: self.iteration,
+            total_samples: self.total_samples,
+            episodes: batch.episode_returns.len(),
+            mean_return,
+            update,
+            seconds,
+        })
     }
 
     /// Deterministic evaluation of the current policy: `eval_episodes`
@@ -291,7 +300,10 @@ impl ExpertTrainer {
         l.value.adam.t = saved.adam_t;
         l.rng = saved.learner_rng;
         if saved.workers.len() != trainer.workers.len() {
-            return Err(TrainError::Config { path: path.into(), message: format!("state has {} workers, config {}", saved.workers.len(), trainer.workers.len()) });
+            return Err(TrainError::Config {
+                path: path.into(),
+                message: format!("state has {} workers, config {}", saved.workers.len(), trainer.workers.len()),
+            });
         }
         for (w, s) in trainer.workers.iter_mut().zip(&saved.workers) {
             w.restore(s)?;
@@ -355,11 +367,14 @@ pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress
     // A config.toml already there must be this run's (only `iterations`
     // may change), whether or not a state was saved yet.
     if let Ok(text) = std::fs::read_to_string(&config_path) {
-        let existing: ExpertConfig = toml::from_str(&text).map_err(|e| TrainError::Config { path: config_path.clone(), message: e.to_string() })?;
+        let existing: ExpertConfig =
+            toml::from_str(&text).map_err(|e| TrainError::Config { path: config_path.clone(), message: e.to_string() })?;
         if (ExpertConfig { iterations: config.iterations, ..existing }) != *config {
             return Err(TrainError::Config {
                 path: config_path,
-                message: "this directory holds a run with a different config; choose another --out (only `iterations` may change on resume)".into(),
+                message:
+                    "this directory holds a run with a different config; choose another --out (only `iterations` may change on resume)"
+                        .into(),
             });
         }
     }
@@ -455,7 +470,14 @@ pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress
 
 /// Writes the current policy as `checkpoints/policy-NNNNNN.safetensors`;
 /// returns that relative path.
-fn save_policy(trainer: &ExpertTrainer, config: &ExpertConfig, out: &Path, it: u64, eval_return: Option<f64>, total_samples: u64) -> Result<String, TrainError> {
+fn save_policy(
+    trainer: &ExpertTrainer,
+    config: &ExpertConfig,
+    out: &Path,
+    it: u64,
+    eval_return: Option<f64>,
+    total_samples: u64,
+) -> Result<String, TrainError> {
     let rel = format!("checkpoints/policy-{it:06}.safetensors");
     let mut info = BTreeMap::new();
     info.insert("eval_return".to_string(), serde_json::json!(eval_return));

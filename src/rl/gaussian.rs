@@ -4,8 +4,8 @@
 //! The flat parameter vector is the mean network's parameters followed by
 //! `log σ` (one per action component), so that TRPO sees one vector.
 
-use rand_distr::StandardNormal;
 use rand::RngExt;
+use rand_distr::StandardNormal;
 
 use crate::nn::{self, MlpShape, Scratch, Tape};
 use crate::rng::SeededRng;

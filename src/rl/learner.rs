@@ -5,10 +5,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::checkpoint::{CheckpointError, TensorFile};
 use super::gae::{gae, standardize};
 use super::rollout::{Worker, collect};
 use super::{Batch, GaussianPolicy, TrpoConfig, TrpoStats, ValueFunction, trpo};
-use super::checkpoint::{CheckpointError, TensorFile};
 use crate::env::EnvError;
 use crate::nn::AdamConfig;
 use crate::rng::{self, SeededRng};
@@ -170,7 +170,13 @@ impl Learner {
     /// Collects `k` transitions with the policy on `workers` while the
     /// previous iteration's value fit, if any, runs on another thread (the
     /// collection reads only the policy, so this changes no number).
-    pub fn collect_while_fitting(&mut self, workers: &mut [Worker], k: usize, pending: Option<PendingFit>, value_config: &ValueConfig) -> Result<Batch, EnvError> {
+    pub fn collect_while_fitting(
+        &mut self,
+        workers: &mut [Worker],
+        k: usize,
+        pending: Option<PendingFit>,
+        value_config: &ValueConfig,
+    ) -> Result<Batch, EnvError> {
         let Learner { policy, value, rng } = self;
         std::thread::scope(|scope| {
             let fit = pending.map(|fit| scope.spawn(move || fit.run(value, rng, value_config)));

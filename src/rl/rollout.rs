@@ -156,13 +156,7 @@ pub struct Batch {
 
 impl Batch {
     fn with_capacity(obs_dim: usize, act_dim: usize, steps: usize) -> Self {
-        Self {
-            obs_dim,
-            act_dim,
-            obs: Vec::with_capacity(steps * obs_dim),
-            actions: Vec::with_capacity(steps * act_dim),
-            ..Self::default()
-        }
+        Self { obs_dim, act_dim, obs: Vec::with_capacity(steps * obs_dim), actions: Vec::with_capacity(steps * act_dim), ..Self::default() }
     }
 
     /// Number of transitions.

@@ -99,7 +99,14 @@ impl<'a> Linearisation<'a> {
     /// Records π_old's forward pass on `obs` (`n × obs_dim`) in `threads`
     /// parts; `fisher_fraction` < 1 keeps every k-th row for the Fisher
     /// products.
-    pub fn new(policy: &GaussianPolicy, obs: &'a [f32], actions: &'a [f32], advantages: &'a [f64], threads: usize, fisher_fraction: f64) -> Self {
+    pub fn new(
+        policy: &GaussianPolicy,
+        obs: &'a [f32],
+        actions: &'a [f32],
+        advantages: &'a [f64],
+        threads: usize,
+        fisher_fraction: f64,
+    ) -> Self {
         let n = advantages.len();
         let (d_obs, d_act) = (policy.obs_dim(), policy.act_dim());
         assert_eq!(obs.len(), n * d_obs, "observations are not n × obs_dim");
@@ -217,7 +224,14 @@ impl<'a> Linearisation<'a> {
 /// One TRPO update of `policy` on observations `obs` (`n × obs_dim`),
 /// actions (`n × act_dim`) and advantages (length n, already
 /// standardised if wanted), with the batch split over `threads`.
-pub fn update(policy: &mut GaussianPolicy, obs: &[f32], actions: &[f32], advantages: &[f64], config: &TrpoConfig, threads: usize) -> TrpoStats {
+pub fn update(
+    policy: &mut GaussianPolicy,
+    obs: &[f32],
+    actions: &[f32],
+    advantages: &[f64],
+    config: &TrpoConfig,
+    threads: usize,
+) -> TrpoStats {
     let mut lin = Linearisation::new(policy, obs, actions, advantages, threads, config.fisher_fraction);
     let grad = lin.gradient(config.entropy_coef);
     let step_dir = conjugate_gradient(|v| lin.fvp(v, config.cg_damping), &grad, config.cg_iters, 1e-10);
@@ -296,10 +310,12 @@ mod tests {
                 kl_sum += ls1[j] - ls0[j] + (v0 + (m0 - m1).powi(2)) / (2.0 * v1) - 0.5;
             }
             let lp = |m: &[f64], ls: &[f64]| -> f64 {
-                (0..d).map(|j| {
-                    let z = (f64::from(actions[i * d + j]) - m[j]) / ls[j].exp();
-                    -0.5 * z * z - ls[j]
-                }).sum()
+                (0..d)
+                    .map(|j| {
+                        let z = (f64::from(actions[i * d + j]) - m[j]) / ls[j].exp();
+                        -0.5 * z * z - ls[j]
+                    })
+                    .sum()
             };
             let ratio = (lp(&tape1.output()[i * d..(i + 1) * d], ls1) - lp(&tape0.output()[i * d..(i + 1) * d], ls0)).exp();
             surr += ratio * adv[i];

@@ -75,12 +75,7 @@ fn workspace_root() -> PathBuf {
 
 fn cargo(root: &Path, fixed: &[&str], rest: &[OsString]) -> Result<ExitCode> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let status = Command::new(cargo)
-        .current_dir(root)
-        .args(fixed)
-        .args(rest)
-        .status()
-        .context("running cargo")?;
+    let status = Command::new(cargo).current_dir(root).args(fixed).args(rest).status().context("running cargo")?;
     Ok(match status.code() {
         Some(0) => ExitCode::SUCCESS,
         Some(c) => ExitCode::from(u8::try_from(c).unwrap_or(1)),
@@ -91,11 +86,7 @@ fn cargo(root: &Path, fixed: &[&str], rest: &[OsString]) -> Result<ExitCode> {
 /// Installs the missing Debian packages (by the command they provide) when we
 /// can (root with apt-get); otherwise says what to install.
 fn ensure_system_packages(packages: &[(&str, &str)]) -> Result<()> {
-    let missing: Vec<&str> = packages
-        .iter()
-        .filter(|(command, _)| !on_path(command))
-        .map(|(_, package)| *package)
-        .collect();
+    let missing: Vec<&str> = packages.iter().filter(|(command, _)| !on_path(command)).map(|(_, package)| *package).collect();
     if missing.is_empty() {
         return Ok(());
     }
@@ -118,8 +109,7 @@ fn ensure_system_packages(packages: &[(&str, &str)]) -> Result<()> {
 }
 
 fn on_path(command: &str) -> bool {
-    std::env::var_os("PATH")
-        .is_some_and(|paths| std::env::split_paths(&paths).any(|dir| dir.join(command).is_file()))
+    std::env::var_os("PATH").is_some_and(|paths| std::env::split_paths(&paths).any(|dir| dir.join(command).is_file()))
 }
 
 /// Layout of `.deps/` (all of it derived from the pinned wheels):
@@ -232,7 +222,9 @@ fn pip_download(root: &Path, dest: &Path) -> Result<()> {
         .arg("-d")
         .arg(dest)
         .status()
-        .with_context(|| format!("running `{} -m pip`: fetching MuJoCo needs Python 3 with pip (apt-get install python3-pip)", python.to_string_lossy()))?;
+        .with_context(|| {
+            format!("running `{} -m pip`: fetching MuJoCo needs Python 3 with pip (apt-get install python3-pip)", python.to_string_lossy())
+        })?;
     if !status.success() {
         bail!("pip could not fetch the wheels listed in tools/deps/wheels.txt");
     }
