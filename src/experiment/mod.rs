@@ -2,5 +2,6 @@
 //! evaluation) and report on them. For now, the demo.
 
 pub mod demo;
+pub mod grid;
 
 pub use demo::{DemoConfig, demo};
