@@ -32,6 +32,9 @@ enum Command {
     Train(imitate::TrainArgs),
     /// Total and final return of imitation runs, with mean ± SE.
     Summarize(imitate::SummarizeArgs),
+    /// Experiment grids (planning for now).
+    #[command(subcommand)]
+    Grid(GridCommand),
     /// Demonstration datasets: build, collect, subsample, inspect.
     #[command(subcommand)]
     Data(data::DataCommand),
@@ -41,6 +44,19 @@ enum Command {
     /// The end-to-end demo: expert, datasets, GAIL / U-GAIL / M-GAIL with
     /// two seeds, report with a figure (about five minutes on Hopper-v5).
     Demo(demo::DemoArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum GridCommand {
+    /// Expands a grid file into its cells (stable ids) and data builds;
+    /// writes DIR/plan.json.
+    Plan {
+        /// Grid file (TOML); presets are in grids/.
+        grid: std::path::PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: std::path::PathBuf,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -64,6 +80,7 @@ pub fn run() -> Result<()> {
         Command::Env(cmd) => env::run(cmd),
         Command::Expert(cmd) => train::expert(cmd),
         Command::Data(cmd) => data::run(cmd),
+        Command::Grid(GridCommand::Plan { grid, out }) => grid_plan(&grid, &out),
         Command::Train(args) => imitate::train(args),
         Command::Summarize(args) => imitate::summarize(args),
         Command::Policy(cmd) => train::policy(cmd),
@@ -77,4 +94,25 @@ pub fn run() -> Result<()> {
         }
         Command::Demo(args) => demo::run(args),
     }
+}
+
+fn grid_plan(grid: &std::path::Path, out: &std::path::Path) -> Result<()> {
+    use anyhow::Context;
+    let text = std::fs::read_to_string(grid).with_context(|| format!("reading {}", grid.display()))?;
+    let g: mgail::experiment::grid::Grid = toml::from_str(&text).with_context(|| format!("{}", grid.display()))?;
+    let plan = g.plan().map_err(|e| anyhow::anyhow!("{}: {e}", grid.display()))?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let path = out.join("plan.json");
+    mgail::io::write_atomic(&path, serde_json::to_string_pretty(&plan)?.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    let runs: u64 = plan.cells.len() as u64;
+    let samples: u64 = plan.cells.iter().map(|c| c.config.iterations * c.config.samples_per_iteration as u64).sum();
+    println!(
+        "{}: {runs} cells over {} environments, {:.1}M agent samples in all; plan in {}",
+        g.name,
+        plan.data.len(),
+        samples as f64 / 1e6,
+        path.display()
+    );
+    Ok(())
 }

@@ -247,6 +247,21 @@ mod tests {
     }
 
     #[test]
+    fn shipped_presets_plan() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids");
+        let mut count = BTreeMap::new();
+        for name in ["paper-small", "paper-large", "laptop"] {
+            let text = std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap();
+            let g: Grid = toml::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+            count.insert(name, g.plan().unwrap_or_else(|e| panic!("{name}: {e}")).cells.len());
+        }
+        // 4 tasks × 2 sets × N values × 11 method settings × 5 seeds.
+        assert_eq!(count["paper-small"], 4 * 2 * 3 * 11 * 5);
+        assert_eq!(count["paper-large"], 4 * 2 * 2 * 11 * 5);
+        assert_eq!(count["laptop"], 6);
+    }
+
+    #[test]
     fn bad_grids_are_errors() {
         let mut g = grid();
         g.seeds.clear();
