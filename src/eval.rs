@@ -7,10 +7,15 @@ use serde::Serialize;
 
 /// Area under the learning curve by the trapezoid rule over the evaluated
 /// iterations, divided by the span of iterations it covers (the number of
-/// iterations when the curve starts at iteration 0). `curve` is
-/// `(iteration, return)` in increasing iteration order.
+/// iterations when the curve starts at iteration 0, as mgail's runs do:
+/// their first point is the evaluation before training). `curve` is
+/// `(iteration, return)` in strictly increasing iteration order (`None`
+/// otherwise, or when empty).
 pub fn total_return(curve: &[(u64, f64)]) -> Option<f64> {
     let (first, last) = (curve.first()?, curve.last()?);
+    if curve.windows(2).any(|w| w[1].0 <= w[0].0) {
+        return None; // not in increasing iteration order
+    }
     if curve.len() == 1 {
         return Some(first.1);
     }
@@ -42,16 +47,19 @@ pub fn final_return(curve: &[(u64, f64)], iterations: u64) -> Option<FinalReturn
     let window: Vec<f64> = curve.iter().filter(|(i, _)| *i > after).map(|(_, r)| *r).collect();
     if window.is_empty() {
         let (i, r) = *curve.last()?;
-        return Some(FinalReturn { value: r, after_iteration: i.saturating_sub(1), rule: "last evaluation (none in the last 5 %)" });
+        return Some(FinalReturn { value: r, after_iteration: i.saturating_sub(1), rule: "last evaluation (none in the window)" });
     }
     Some(FinalReturn { value: window.iter().sum::<f64>() / window.len() as f64, after_iteration: after, rule })
 }
 
 /// Mean and standard error of the mean (sample standard deviation / √n;
-/// 0 for a single value).
+/// 0 for a single value; NaN for none).
 pub fn mean_se(xs: &[f64]) -> (f64, f64) {
+    if xs.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
     let n = xs.len() as f64;
-    let mean = xs.iter().sum::<f64>() / n.max(1.0);
+    let mean = xs.iter().sum::<f64>() / n;
     if xs.len() < 2 {
         return (mean, 0.0);
     }
@@ -70,6 +78,7 @@ mod tests {
         assert_eq!(total_return(&curve), Some(1500.0 / 20.0));
         assert_eq!(total_return(&[(5, 3.0)]), Some(3.0));
         assert_eq!(total_return(&[]), None);
+        assert_eq!(total_return(&[(0, 1.0), (0, 2.0)]), None, "repeated iteration");
     }
 
     #[test]

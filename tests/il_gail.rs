@@ -172,6 +172,20 @@ fn cli_train_writes_the_same_columns_for_every_method_and_summarize_reads_them()
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_mgail")).arg("summarize").args(&runs).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success() && text.contains("5 runs: total return") && text.contains("(SE"), "{text}");
+    // GAIL without non-expert data: every row has the header's columns.
+    let lone = dir.join("gail-alone");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))
+        .args(["train", "--method", "gail", "--env", "Pendulum-v1", "--iterations", "2", "--samples-per-iteration", "200", "--expert"])
+        .arg(&e)
+        .arg("--out")
+        .arg(&lone)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let text = std::fs::read_to_string(lone.join("progress.csv")).unwrap();
+    let widths: Vec<usize> = text.lines().map(|l| l.split(',').count()).collect();
+    assert!(widths.iter().all(|&w| w == widths[0]), "{widths:?}\n{text}");
+    assert!(!text.lines().next().unwrap().contains("p_ne1_"), "no non-expert source, no columns for one");
     // A second run into the same directory is refused, not mixed in.
     let again = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))
         .args(["train", "--method", "gail", "--env", "Pendulum-v1", "--iterations", "1", "--expert"])

@@ -56,7 +56,12 @@ pub fn train(args: TrainArgs) -> Result<()> {
     config.seed = args.seed;
     config.method.method = args.method;
     if let Some(l) = args.lambda {
+        if args.method == Method::Gail {
+            eprintln!("mgail: warning: --lambda has no effect on GAIL");
+        }
         config.method.lambda = l;
+        // The flag sets every set's λ, over per-set values from --config.
+        config.method.lambdas = None;
     }
     if let Some(o) = args.omega {
         config.method.omega = o;
@@ -98,32 +103,47 @@ pub struct SummarizeArgs {
     runs: Vec<PathBuf>,
 }
 
-/// The learning curve and the iteration count of a run directory.
-fn read_curve(dir: &std::path::Path) -> Result<(Vec<(u64, f64)>, u64)> {
+/// The learning curve, the iterations done and the run's config.
+fn read_run(dir: &std::path::Path) -> Result<(Vec<(u64, f64)>, u64, GailConfig)> {
     let path = dir.join("progress.csv");
     let curve = run::read_curve(&path).with_context(|| format!("reading {}", path.display()))?;
     let text = std::fs::read_to_string(&path)?;
-    let last = text.lines().last().and_then(|l| l.split(',').next()).and_then(|x| x.parse().ok()).unwrap_or(0);
+    let done = text.lines().last().and_then(|l| l.split(',').next()).and_then(|x| x.parse().ok()).unwrap_or(0);
+    let config_path = dir.join("config.toml");
+    let config: GailConfig =
+        toml::from_str(&std::fs::read_to_string(&config_path).with_context(|| format!("reading {}", config_path.display()))?)
+            .with_context(|| format!("{}", config_path.display()))?;
     if curve.is_empty() {
         bail!("{}: no evaluation yet", path.display());
     }
-    Ok((curve, last))
+    Ok((curve, done, config))
 }
 
 pub fn summarize(args: SummarizeArgs) -> Result<()> {
     let (mut totals, mut finals) = (Vec::new(), Vec::new());
-    let mut rule = "";
+    let mut rules = std::collections::BTreeSet::new();
+    let mut kinds = std::collections::BTreeSet::new();
     for dir in &args.runs {
-        let (curve, iterations) = read_curve(dir)?;
-        let t = total_return(&curve).expect("non-empty");
-        let f = final_return(&curve, iterations).expect("non-empty");
-        println!("{:<40} iterations {iterations:>6}  total {t:>9.1}  final {:>9.1}", dir.display(), f.value);
-        rule = f.rule;
+        let (curve, done, config) = read_run(dir)?;
+        let t = total_return(&curve).context("empty curve")?;
+        // The final window follows the run's planned length, not how far it got.
+        let f = final_return(&curve, config.iterations).context("empty curve")?;
+        let status = if done < config.iterations { format!("  (incomplete: {done} of {})", config.iterations) } else { String::new() };
+        println!("{:<40} iterations {done:>6}  total {t:>9.1}  final {:>9.1}{status}", dir.display(), f.value);
+        rules.insert(f.rule);
+        kinds.insert(format!(
+            "{} {:?} λ={} K={} iterations={}",
+            config.env_id, config.method.method, config.method.lambda, config.samples_per_iteration, config.iterations
+        ));
         totals.push(t);
         finals.push(f.value);
     }
+    if kinds.len() > 1 {
+        eprintln!("mgail: warning: these runs differ in more than the seed: {}", kinds.into_iter().collect::<Vec<_>>().join("; "));
+    }
     let (tm, tse) = mean_se(&totals);
     let (fm, fse) = mean_se(&finals);
+    let rule = rules.into_iter().collect::<Vec<_>>().join(", ");
     println!("{} runs: total return {tm:.1} ± {tse:.1} (SE), final return {fm:.1} ± {fse:.1} (SE; {rule})", args.runs.len());
     Ok(())
 }

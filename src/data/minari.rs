@@ -55,7 +55,11 @@ fn box_width(meta: &Value, key: &str, path: &Path) -> Result<usize, DataError> {
 pub fn import(dir: &Path) -> Result<Dataset, DataError> {
     let meta_path = dir.join("data/metadata.json");
     let text = std::fs::read_to_string(&meta_path).map_err(|source| DataError::Io { path: meta_path.clone(), source })?;
-    let meta = python_json(&text).map_err(|e| bad(&meta_path, "metadata", e.to_string()))?;
+    // Python's `json` writes bare Infinity/NaN only for non-finite numbers;
+    // try the standard parse first so strings that contain those words are
+    // never touched.
+    let meta =
+        serde_json::from_str::<Value>(&text).or_else(|_| python_json(&text)).map_err(|e| bad(&meta_path, "metadata", e.to_string()))?;
     let spec_text = meta.get("env_spec").and_then(Value::as_str).ok_or_else(|| bad(&meta_path, "env_spec", "missing"))?;
     let spec = python_json(spec_text).map_err(|e| bad(&meta_path, "env_spec", e.to_string()))?;
     let env_id = spec.get("id").and_then(Value::as_str).ok_or_else(|| bad(&meta_path, "env_spec.id", "missing"))?.to_owned();
@@ -71,6 +75,9 @@ pub fn import(dir: &Path) -> Result<Dataset, DataError> {
         .filter_map(|n| n.strip_prefix("episode_").and_then(|i| i.parse().ok()).map(|i| (i, n.clone())))
         .collect();
     groups.sort();
+    if let Some(w) = groups.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(bad(&h5_path, &w[1].1, format!("episode id {} also names {}", w[1].0, w[0].1)));
+    }
     if groups.is_empty() {
         return Err(bad(&h5_path, "episodes", "no episode_* group"));
     }
@@ -172,6 +179,15 @@ pub fn export(dataset: &Dataset, dir: &Path, dataset_id: &str) -> Result<(), Dat
     let obs_f32 = spec.id == "Pendulum-v1";
     let staging: PathBuf = dir.with_extension(format!("partial-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&staging);
+    let result = write_staging(dataset, &staging, dataset_id, obs_f32, spec);
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&staging);
+    }
+    result?;
+    std::fs::rename(&staging, dir).map_err(|source| DataError::Io { path: dir.to_owned(), source })
+}
+
+fn write_staging(dataset: &Dataset, staging: &Path, dataset_id: &str, obs_f32: bool, spec: &env::EnvSpec) -> Result<(), DataError> {
     let data_dir = staging.join("data");
     std::fs::create_dir_all(&data_dir).map_err(|source| DataError::Io { path: data_dir.clone(), source })?;
     let h5_path = data_dir.join("main_data.hdf5");
@@ -225,8 +241,7 @@ pub fn export(dataset: &Dataset, dir: &Path, dataset_id: &str) -> Result<(), Dat
     });
     let meta_path = data_dir.join("metadata.json");
     write_atomic(&meta_path, serde_json::to_string(&meta).expect("serialises").as_bytes())
-        .map_err(|source| DataError::Io { path: meta_path, source })?;
-    std::fs::rename(&staging, dir).map_err(|source| DataError::Io { path: dir.to_owned(), source })
+        .map_err(|source| DataError::Io { path: meta_path, source })
 }
 
 fn ndarray_2d<T: Clone>(v: &[T], rows: usize, cols: usize) -> ndarray::Array2<T> {

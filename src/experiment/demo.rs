@@ -132,7 +132,9 @@ pub fn demo(config: &DemoConfig, out: &Path, observer: &mut dyn FnMut(DemoEvent<
     let mut curves: Vec<Series> = Vec::new();
     for &method in &config.methods {
         let mut r = MethodResult { method, runs: Vec::new(), total: Vec::new(), final_: Vec::new() };
-        let mut mean_curve: Vec<(f64, f64)> = Vec::new();
+        // Sum and count per evaluated iteration, so that seeds with
+        // different schedules would still average like with like.
+        let mut by_iteration: std::collections::BTreeMap<u64, (f64, usize)> = std::collections::BTreeMap::new();
         for &seed in &config.seeds {
             let name = format!("{}-s{seed}", method_name(method));
             let mut c = config.imitation.clone();
@@ -141,23 +143,24 @@ pub fn demo(config: &DemoConfig, out: &Path, observer: &mut dyn FnMut(DemoEvent<
             let dir = out.join("runs").join(&name);
             observer(DemoEvent::Stage(name, c.iterations));
             let s: RunSummary = run::run(&c, &expert, std::slice::from_ref(&non_expert), &dir, &mut |_| observer(DemoEvent::Step))?;
-            for (k, &(it, ret)) in s.curve.iter().enumerate() {
-                let samples = it as f64 * c.samples_per_iteration as f64;
-                if k >= mean_curve.len() {
-                    mean_curve.push((samples, 0.0));
-                }
-                mean_curve[k].1 += ret / config.seeds.len() as f64;
+            for &(it, ret) in &s.curve {
+                let e = by_iteration.entry(it).or_insert((0.0, 0));
+                e.0 += ret;
+                e.1 += 1;
             }
             r.total.push(s.total_return);
             r.final_.push(s.final_return.value);
             r.runs.push(dir);
         }
-        curves.push(Series { name: method_label(method).into(), points: mean_curve });
+        let k = config.imitation.samples_per_iteration as f64;
+        let points = by_iteration.iter().map(|(&it, &(sum, n))| (it as f64 * k, sum / n as f64)).collect();
+        curves.push(Series { name: method_label(method).into(), points });
         results.push(r);
     }
     let figure = out.join("learning-curves.svg");
     let title = format!("{}: mean evaluation return over {} seeds", config.env_id, config.seeds.len());
-    line_chart(&figure, &title, "agent samples", "return (mean action, 10 episodes)", &curves, &[]).map_err(DemoError::Other)?;
+    let y_label = format!("return (mean action, {} episodes)", config.imitation.eval_episodes);
+    line_chart(&figure, &title, "agent samples", &y_label, &curves, &[]).map_err(DemoError::Other)?;
     let report = out.join("report.md");
     write_atomic(&report, report_text(config, &summary, &results).as_bytes())
         .map_err(|e| DemoError::Other(format!("{}: {e}", report.display())))?;
@@ -213,6 +216,11 @@ fn report_text(config: &DemoConfig, data: &BuildSummary, results: &[MethodResult
         let runs: Vec<String> = r.runs.iter().map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
         t.push_str(&format!("| {} | {tm:.1} ± {tse:.1} | {fm:.1} ± {fse:.1} | {} |\n", method_label(r.method), runs.join(", ")));
     }
-    t.push_str("\nTotal return: area under the learning curve per iteration; final return: mean of the evaluations in the last 5 % of the iterations (Appendix E).\n\n![learning curves](learning-curves.svg)\n");
+    let window = config.imitation.iterations.div_ceil(20);
+    let points = if config.imitation.eval_every > 0 { window / config.imitation.eval_every } else { 0 }.max(1);
+    t.push_str(&format!(
+        "\nTotal return: area under the learning curve per iteration; final return: mean of the evaluations in the last 5 % of the iterations (Appendix E), here the last {window} iterations, i.e. {points} evaluation(s) of {} episodes per run.\n\n![learning curves](learning-curves.svg)\n",
+        config.imitation.eval_episodes
+    ));
     t
 }

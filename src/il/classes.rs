@@ -45,6 +45,7 @@ fn log_sum_exp(t: &[(Option<usize>, f64)]) -> f64 {
 /// log P(class | outputs) under non-expert class weights `weights`
 /// (−∞ for an absent class).
 pub fn log_posterior(outputs: &[f64], weights: &[f64], class: Class) -> f64 {
+    debug_assert!(!matches!(class, Class::NonExpert(j) if j + 1 >= outputs.len()), "no output for {class:?}");
     let mut t = Vec::with_capacity(outputs.len() + 1);
     terms(outputs, weights, &mut t);
     let lse = log_sum_exp(&t);
@@ -80,6 +81,7 @@ pub fn posteriors(outputs: &[f64], weights: &[f64]) -> Vec<f64> {
 /// present classes (the expert's logit is constant, so it has no output).
 /// Returns the loss.
 pub fn nll_and_grad(outputs: &[f64], weights: &[f64], class: Class, scale: f64, grad: &mut [f64]) -> f64 {
+    debug_assert!(!matches!(class, Class::NonExpert(j) if j + 1 >= outputs.len()), "no output for {class:?}");
     let m = outputs.len() - 1;
     let mut t = Vec::with_capacity(m + 2);
     terms(outputs, weights, &mut t);

@@ -98,7 +98,9 @@ pub struct Discriminator {
 
 impl Discriminator {
     /// A fresh network with `g_outputs` non-expert logits (at least 1, so
-    /// that every method, GAIL included, starts from the same weights).
+    /// that GAIL without non-expert data and every method with one set start
+    /// from the same weights; the network, hence its initialisation, grows
+    /// with the number of sets).
     pub fn new(input: usize, g_outputs: usize, config: &DiscriminatorConfig, rng: &mut SeededRng) -> Self {
         let mut sizes = vec![input];
         sizes.extend_from_slice(&config.hidden);

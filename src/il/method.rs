@@ -74,8 +74,15 @@ impl MethodConfig {
                 return Err(format!("λ of non-expert set {j} must be finite and ≥ 0, got {l}"));
             }
         }
-        if self.method == Method::MmGail && !(self.omega > 0.0 && self.omega < 1.0) {
-            return Err(format!("MM-GAIL needs 0 < ω < 1, got {}", self.omega));
+        if self.method == Method::MmGail {
+            if !(self.omega > 0.0 && self.omega < 1.0) {
+                return Err(format!("MM-GAIL needs 0 < ω < 1, got {}", self.omega));
+            }
+            // With λ = 0 the class is absent from training, and its
+            // untrained g would still enter the reward through ω.
+            if let Some(j) = (0..sets).find(|&j| self.lambda_of(j) <= 0.0) {
+                return Err(format!("MM-GAIL needs λ > 0 for every non-expert set (set {j} has {})", self.lambda_of(j)));
+            }
         }
         Ok(())
     }

@@ -61,13 +61,14 @@ fn sha256(path: &Path) -> Result<String, RunError> {
     Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
 }
 
-/// The progress.csv header for `non_experts` sets: posterior columns
-/// `p_{source}_{class}` for every source (expert, ne1…, agent) and class
-/// (E, N1…, A), so that every method writes the same columns.
-pub fn progress_header(g_outputs: usize) -> String {
+/// The progress.csv header for `sets` non-expert sets and a discriminator
+/// with `g_outputs` non-expert logits: posterior columns `p_{source}_{class}`
+/// for every source (expert, ne1…, agent) and class (E, N1…, A), so that
+/// every method given the same data writes the same columns.
+pub fn progress_header(g_outputs: usize, sets: usize) -> String {
     let mut h = String::from("iteration,total_samples,eval_return,mean_reward,disc_loss,kl,entropy,value_loss");
     let mut sources = vec!["expert".to_string()];
-    sources.extend((1..=g_outputs).map(|j| format!("ne{j}")));
+    sources.extend((1..=sets).map(|j| format!("ne{j}")));
     sources.push("agent".into());
     let mut classes = vec!["E".to_string()];
     classes.extend((1..=g_outputs).map(|j| format!("N{j}")));
@@ -84,7 +85,10 @@ pub fn progress_header(g_outputs: usize) -> String {
 /// Runs `config` on the expert file and non-expert files into `out`. If
 /// `out` holds a run of the same config and data (only `iterations` may
 /// grow), it resumes from the last saved state, to the numbers of an
-/// uninterrupted run; a different config or data is an error.
+/// uninterrupted run; a different config or data is an error. (A run
+/// extended past its old end keeps the evaluation of that end, which an
+/// uninterrupted run evaluates only if it falls on `eval_every`; the
+/// training numbers are the same either way.)
 pub fn run(
     config: &GailConfig,
     expert: &Path,
@@ -132,6 +136,16 @@ pub fn run(
             });
         }
         crate::io::truncate_csv_rows(&progress_path, trainer.iteration()).map_err(io(&progress_path))?;
+        // The log must reach the saved state, or the curve would have a gap.
+        let logged = std::fs::read_to_string(&progress_path)
+            .ok()
+            .and_then(|t| t.lines().last().and_then(|l| l.split(',').next()).and_then(|x| x.parse::<u64>().ok()));
+        if logged != Some(trainer.iteration()) {
+            return Err(RunError::Exists {
+                path: progress_path.clone(),
+                message: format!("the log ends at iteration {logged:?} but the saved state is at {}; cannot resume", trainer.iteration()),
+            });
+        }
     } else {
         let _ = std::fs::remove_file(&progress_path);
     }
@@ -148,12 +162,12 @@ pub fn run(
         "code_revision": option_env!("MGAIL_GIT_REVISION").unwrap_or("unknown"),
     });
     write_atomic(&data_path, serde_json::to_string_pretty(&data_json).expect("serialises").as_bytes()).map_err(io(&data_path))?;
-    let g = ne_data.len().max(1);
+    let header = progress_header(ne_data.len().max(1), ne_data.len());
     if !progress_path.exists() {
         // Row 0 is the evaluation before training.
         let e0 = trainer.evaluate()?.mean();
-        let blanks = ",".repeat(progress_header(g).matches(',').count() - 2);
-        write_atomic(&progress_path, format!("{}\n0,0,{e0}{blanks}\n", progress_header(g)).as_bytes()).map_err(io(&progress_path))?;
+        let blanks = ",".repeat(header.matches(',').count() - 2);
+        write_atomic(&progress_path, format!("{header}\n0,0,{e0}{blanks}\n").as_bytes()).map_err(io(&progress_path))?;
     }
     let mut csv = std::fs::OpenOptions::new().append(true).open(&progress_path).map_err(io(&progress_path))?;
 

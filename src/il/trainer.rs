@@ -85,6 +85,27 @@ impl GailConfig {
         }
     }
 
+    /// Checks values a run cannot work with, for `sets` non-expert sets.
+    pub fn validate(&self, sets: usize) -> Result<(), String> {
+        let g = &self.gae;
+        let checks = [
+            (self.workers == 0, "workers must be at least 1"),
+            (self.update_threads == 0, "update_threads must be at least 1"),
+            (self.samples_per_iteration < self.workers.max(1), "samples_per_iteration must be at least workers"),
+            (self.eval_episodes == 0, "eval_episodes must be at least 1"),
+            (self.discriminator.minibatch == 0, "discriminator.minibatch must be at least 1"),
+            (self.posterior_rows == 0, "posterior_rows must be at least 1"),
+            (self.value.minibatch == 0, "value.minibatch must be at least 1"),
+            (!(self.trpo.max_kl > 0.0), "trpo.max_kl must be positive"),
+            (!(g.gamma > 0.0 && g.gamma <= 1.0), "gae.gamma must be in (0, 1]"),
+            (!(g.lambda >= 0.0 && g.lambda <= 1.0), "gae.lambda must be in [0, 1]"),
+        ];
+        if let Some((_, msg)) = checks.iter().find(|(bad, _)| *bad) {
+            return Err((*msg).to_owned());
+        }
+        self.method.validate(sets)
+    }
+
     fn learner(&self) -> LearnerConfig {
         LearnerConfig { policy: self.policy.clone(), value: self.value.clone(), gae: self.gae, trpo: self.trpo }
     }
@@ -154,6 +175,14 @@ pub struct GailTrainer {
     total_samples: u64,
 }
 
+/// Generator streams of the run (`rng::derive(seed, stream)`): a source
+/// at stream s draws minibatches from s and its logged rows from s + 1, so
+/// sources sit two apart. 3–6 belong to the learner and evaluation,
+/// 7 to the discriminator's initialisation, 1000 + i to worker i.
+const AGENT_STREAM: u64 = 10;
+const EXPERT_STREAM: u64 = 12;
+const NON_EXPERT_STREAM: u64 = 100;
+
 fn source(d: &Dataset, seed: u64, stream: u64, rows: usize) -> Source {
     let inputs = Inputs::from_pairs(&d.observations, &d.actions, d.obs_dim(), d.act_dim());
     let logged = inputs.sample(rows.min(inputs.len()).max(1), &mut rng::derive(seed, stream + 1));
@@ -163,7 +192,7 @@ fn source(d: &Dataset, seed: u64, stream: u64, rows: usize) -> Source {
 impl GailTrainer {
     /// A fresh run imitating `expert`, with the non-expert sets in order.
     pub fn new(config: GailConfig, expert: &Dataset, non_experts: &[Dataset]) -> Result<Self, GailError> {
-        config.method.validate(non_experts.len()).map_err(GailError::Config)?;
+        config.validate(non_experts.len()).map_err(GailError::Config)?;
         if config.method.method != Method::Gail && non_experts.is_empty() {
             return Err(GailError::Config(format!("{:?} needs at least one non-expert set", config.method.method)));
         }
@@ -183,9 +212,13 @@ impl GailTrainer {
         );
         let rows = config.posterior_rows;
         Ok(Self {
-            expert: source(expert, config.seed, 8, rows),
-            non_experts: non_experts.iter().enumerate().map(|(j, d)| source(d, config.seed, 100 + 2 * j as u64, rows)).collect(),
-            agent_rng: rng::derive(config.seed, 9),
+            expert: source(expert, config.seed, EXPERT_STREAM, rows),
+            non_experts: non_experts
+                .iter()
+                .enumerate()
+                .map(|(j, d)| source(d, config.seed, NON_EXPERT_STREAM + 2 * j as u64, rows))
+                .collect(),
+            agent_rng: rng::derive(config.seed, AGENT_STREAM),
             config,
             learner,
             workers,
