@@ -4,7 +4,7 @@
 use std::sync::OnceLock;
 
 use mgail::data::collect::{Budget, collect};
-use mgail::data::{Dataset, DatasetMeta, FORMAT};
+use mgail::data::{Dataset, DatasetMeta};
 use mgail::il::{GailConfig, GailTrainer, Method, MethodConfig};
 use mgail::rl::expert::{ExpertConfig, ExpertTrainer};
 use mgail::rl::{GaussianPolicy, evaluate};
@@ -17,18 +17,7 @@ struct Data {
 }
 
 fn meta(role: &str) -> DatasetMeta {
-    DatasetMeta {
-        format: FORMAT.into(),
-        env_id: "Pendulum-v1".into(),
-        env_version: "test".into(),
-        mujoco_version: "-".into(),
-        mgail_version: mgail::VERSION.into(),
-        role: role.into(),
-        source: None,
-        policy_returns: None,
-        seed: 0,
-        sampling: serde_json::json!({}),
-    }
+    DatasetMeta::new("Pendulum-v1", role, 0, serde_json::json!({}))
 }
 
 /// A Pendulum expert (TRPO, 40 × 2000 samples), 1000 expert transitions

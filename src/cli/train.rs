@@ -240,7 +240,7 @@ pub struct BenchGailArgs {
 /// against the expert trainer, same K and workers, interleaved rounds.
 pub fn bench_gail(args: BenchGailArgs) -> Result<()> {
     use mgail::data::collect::{Budget, collect};
-    use mgail::data::{Dataset, DatasetMeta, FORMAT};
+    use mgail::data::{Dataset, DatasetMeta};
     use mgail::il::{GailConfig, GailTrainer, Method};
     use mgail::rl::GaussianPolicy;
     const ROUNDS: usize = 3;
@@ -251,18 +251,7 @@ pub fn bench_gail(args: BenchGailArgs) -> Result<()> {
     // matter for timing, only their shapes.
     let spec = mgail::env::make(&args.env)?.spec().clone();
     let policy = GaussianPolicy::new(spec.obs_dim, &[100, 100], spec.action_dim(), 0.0, &mut mgail::rng::from_seed(0));
-    let meta = |role: &str| DatasetMeta {
-        format: FORMAT.into(),
-        env_id: args.env.clone(),
-        env_version: "bench".into(),
-        mujoco_version: mgail::env::MUJOCO_VERSION.into(),
-        mgail_version: mgail::VERSION.into(),
-        role: role.into(),
-        source: None,
-        policy_returns: None,
-        seed: 0,
-        sampling: serde_json::json!({}),
-    };
+    let meta = |role: &str| DatasetMeta::new(&args.env, role, 0, serde_json::json!({ "kind": "bench" }));
     let e = Dataset::new(meta("expert"), collect(&policy, &args.env, Budget::Transitions(1000), true, 1)?)?;
     let n = Dataset::new(meta("non-expert"), collect(&policy, &args.env, Budget::Transitions(10_000), true, 2)?)?;
     let mut gail_cfg = GailConfig::paper(&args.env, Method::MGail);

@@ -20,8 +20,8 @@ use sha2::{Digest, Sha256};
 
 use super::collect::{Budget, collect};
 use super::subsample::{SubsampleConfig, choose_pieces, extract};
-use super::{DataError, Dataset, DatasetMeta, FORMAT, PolicySource, ReturnStats, npz};
-use crate::env::{self, EnvError};
+use super::{DataError, Dataset, DatasetMeta, PolicySource, ReturnStats, npz};
+use crate::env::EnvError;
 use crate::io::write_atomic;
 use crate::rl::checkpoint::{CheckpointError, PolicyFile};
 use crate::rl::evaluate;
@@ -178,18 +178,7 @@ fn meta(
     seed: u64,
     sampling: serde_json::Value,
 ) -> DatasetMeta {
-    DatasetMeta {
-        format: FORMAT.into(),
-        env_id: env_id.into(),
-        env_version: if env_id.starts_with("Pendulum") { "gymnasium-1.4.0 classic_control" } else { "gymnasium-1.4.0 mujoco v5" }.into(),
-        mujoco_version: env::MUJOCO_VERSION.into(),
-        mgail_version: crate::VERSION.into(),
-        role: role.into(),
-        source,
-        policy_returns: returns,
-        seed,
-        sampling,
-    }
+    DatasetMeta { source, policy_returns: returns, ..DatasetMeta::new(env_id, role, seed, sampling) }
 }
 
 /// Collects a dataset from the policy in `checkpoint` and writes it.

@@ -32,6 +32,26 @@ pub struct DatasetMeta {
     pub sampling: serde_json::Value,
 }
 
+impl DatasetMeta {
+    /// Metadata for data made by this build of mgail for `env_id`: current
+    /// format, environment and MuJoCo versions, no source policy yet.
+    pub fn new(env_id: &str, role: &str, seed: u64, sampling: serde_json::Value) -> Self {
+        let env_version = if env_id.starts_with("Pendulum") { "gymnasium-1.4.0 classic_control" } else { "gymnasium-1.4.0 mujoco v5" };
+        Self {
+            format: FORMAT.into(),
+            env_id: env_id.into(),
+            env_version: env_version.into(),
+            mujoco_version: crate::env::MUJOCO_VERSION.into(),
+            mgail_version: crate::VERSION.into(),
+            role: role.into(),
+            source: None,
+            policy_returns: None,
+            seed,
+            sampling,
+        }
+    }
+}
+
 /// Widest observation or action a dataset may have.
 pub const MAX_WIDTH: usize = 1 << 16;
 
@@ -260,18 +280,7 @@ pub(crate) mod tests {
     use super::*;
 
     pub(crate) fn meta(env_id: &str) -> DatasetMeta {
-        DatasetMeta {
-            format: FORMAT.into(),
-            env_id: env_id.into(),
-            env_version: "gymnasium-1.4.0".into(),
-            mujoco_version: "3.17.0".into(),
-            mgail_version: crate::VERSION.into(),
-            role: "test".into(),
-            source: None,
-            policy_returns: None,
-            seed: 0,
-            sampling: serde_json::json!({}),
-        }
+        DatasetMeta::new(env_id, "test", 0, serde_json::json!({}))
     }
 
     /// Two episodes of a 1-d "environment" whose state is the step count.

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use hdf5_metno as hdf5;
 use serde_json::{Value, json};
 
-use super::{Arrays, DataError, Dataset, DatasetMeta, FORMAT};
+use super::{Arrays, DataError, Dataset, DatasetMeta};
 use crate::env;
 use crate::io::write_atomic;
 
@@ -116,23 +116,20 @@ pub fn import(dir: &Path) -> Result<Dataset, DataError> {
     }
     // Our own metadata survives a round trip through Minari.
     let ours: Option<DatasetMeta> = meta.get("mgail_metadata").and_then(|m| serde_json::from_value(m.clone()).ok());
-    let dataset_meta = ours.unwrap_or_else(|| DatasetMeta {
-        format: FORMAT.into(),
-        env_id: env_id.clone(),
-        env_version: "unknown (imported from Minari)".into(),
-        mujoco_version: "unknown".into(),
-        mgail_version: crate::VERSION.into(),
-        role: "imported".into(),
-        source: None,
-        policy_returns: None,
-        seed: 0,
-        sampling: json!({
+    // Data made elsewhere: we do not know its environment or MuJoCo version.
+    let dataset_meta = ours.unwrap_or_else(|| {
+        let sampling = json!({
             "kind": "minari",
             "directory": dir.display().to_string(),
             "dataset_id": meta.get("dataset_id"),
             "minari_version": meta.get("minari_version"),
             "algorithm_name": meta.get("algorithm_name"),
-        }),
+        });
+        DatasetMeta {
+            env_version: "unknown (imported from Minari)".into(),
+            mujoco_version: "unknown".into(),
+            ..DatasetMeta::new(&env_id, "imported", 0, sampling)
+        }
     });
     Dataset::new(dataset_meta, a).map_err(|e| e.in_file(&h5_path))
 }
