@@ -32,7 +32,7 @@ enum Command {
     Train(imitate::TrainArgs),
     /// Total and final return of imitation runs, with mean ± SE.
     Summarize(imitate::SummarizeArgs),
-    /// Experiment grids (planning for now).
+    /// Experiment grids: plan, run locally, status.
     #[command(subcommand)]
     Grid(GridCommand),
     /// Demonstration datasets: build, collect, subsample, inspect.
@@ -56,6 +56,32 @@ enum GridCommand {
         /// Output folder.
         #[arg(long)]
         out: std::path::PathBuf,
+    },
+    /// Builds the missing data, then runs the missing or unfinished cells
+    /// of a planned grid, JOBS at a time, each resuming from its checkpoint.
+    Run {
+        /// Grid directory (with plan.json).
+        dir: std::path::PathBuf,
+        /// Cells run at once (default: the machine's cores; results do not
+        /// depend on it).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
+    /// Done / running / failed / pending cells, with an estimate of the time left.
+    Status {
+        /// Grid directory.
+        dir: std::path::PathBuf,
+        /// Parallel cells assumed by the estimate.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+    },
+    /// Runs one cell (what `grid run` starts for each cell).
+    #[command(hide = true)]
+    Cell {
+        /// Grid directory.
+        dir: std::path::PathBuf,
+        /// Cell id.
+        id: String,
     },
 }
 
@@ -81,6 +107,9 @@ pub fn run() -> Result<()> {
         Command::Expert(cmd) => train::expert(cmd),
         Command::Data(cmd) => data::run(cmd),
         Command::Grid(GridCommand::Plan { grid, out }) => grid_plan(&grid, &out),
+        Command::Grid(GridCommand::Run { dir, jobs }) => grid_run(&dir, jobs),
+        Command::Grid(GridCommand::Status { dir, jobs }) => grid_status(&dir, jobs),
+        Command::Grid(GridCommand::Cell { dir, id }) => Ok(mgail::experiment::runner::run_cell(&dir, &id)?),
         Command::Train(args) => imitate::train(args),
         Command::Summarize(args) => imitate::summarize(args),
         Command::Policy(cmd) => train::policy(cmd),
@@ -114,5 +143,72 @@ fn grid_plan(grid: &std::path::Path, out: &std::path::Path) -> Result<()> {
         samples as f64 / 1e6,
         path.display()
     );
+    Ok(())
+}
+
+fn grid_run(dir: &std::path::Path, jobs: Option<usize>) -> Result<()> {
+    use mgail::experiment::runner::{RunnerEvent, run_grid};
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let exe = std::env::current_exe()?;
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{prefix:>20} {bar:30} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}")
+            .expect("valid template"),
+    );
+    let start = std::time::Instant::now();
+    let failed = run_grid(dir, jobs, &exe, &mut |e| match e {
+        RunnerEvent::Data(env) => {
+            bar.reset();
+            bar.set_prefix(format!("data {env}"));
+            if bar.is_hidden() {
+                eprintln!("building data for {env}");
+            }
+        }
+        RunnerEvent::Build(mgail::data::build::BuildEvent::Stage { name, steps }) => {
+            bar.reset();
+            bar.set_length(steps);
+            bar.set_message(name);
+        }
+        RunnerEvent::Build(mgail::data::build::BuildEvent::Step) => bar.inc(1),
+        RunnerEvent::Build(mgail::data::build::BuildEvent::Expert { progress, .. }) => bar.set_position(progress.stats.iteration),
+        RunnerEvent::Cells { to_run, total } => {
+            bar.reset();
+            bar.set_prefix("cells");
+            bar.set_length(to_run as u64);
+            bar.set_message(format!("{} of {total} already done, {jobs} at a time", total - to_run));
+            if bar.is_hidden() {
+                eprintln!("running {to_run} of {total} cells, {jobs} at a time");
+            }
+        }
+        RunnerEvent::CellDone { id, ok } => {
+            bar.inc(1);
+            if !ok {
+                bar.println(format!("cell {id} failed: see {}", dir.join("cells").join(id).join("log.txt").display()));
+            }
+        }
+    })?;
+    bar.finish_and_clear();
+    let s = mgail::experiment::runner::status(dir, jobs)?;
+    println!(
+        "{}: {} done, {} failed, {} pending ({:.0} s)",
+        dir.display(),
+        s.done,
+        s.failed.len(),
+        s.pending,
+        start.elapsed().as_secs_f64()
+    );
+    if !failed.is_empty() {
+        anyhow::bail!("{} cell(s) failed: {}", failed.len(), failed.join(", "));
+    }
+    Ok(())
+}
+
+fn grid_status(dir: &std::path::Path, jobs: usize) -> Result<()> {
+    let s = mgail::experiment::runner::status(dir, jobs)?;
+    let eta = s.eta_secs.map(|e| format!(", about {:.0} min left at {jobs} at a time", e / 60.0)).unwrap_or_default();
+    println!("{} done, {} running, {} failed, {} pending{eta}", s.done, s.running, s.failed.len(), s.pending);
+    for id in &s.failed {
+        println!("failed: {id} (log: {})", dir.join("cells").join(id).join("log.txt").display());
+    }
     Ok(())
 }

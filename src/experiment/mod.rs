@@ -1,7 +1,9 @@
 //! Experiments: pipelines that chain the stages (data, imitation,
-//! evaluation) and report on them. For now, the demo.
+//! evaluation) and report on them: the demo, grid files and their plans,
+//! the local runner.
 
 pub mod demo;
 pub mod grid;
+pub mod runner;
 
 pub use demo::{DemoConfig, demo};

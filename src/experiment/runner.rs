@@ -1,0 +1,216 @@
+//! The local grid runner: builds each environment's data once, then runs
+//! the missing or unfinished cells J at a time, each in a process of its
+//! own (`mgail grid cell DIR ID`) that resumes from its checkpoint, with its
+//! output in the cell's `log.txt`. A failed cell is recorded and does not
+//! stop the others; killing the runner and starting it again finishes with
+//! the results of an uninterrupted run.
+//!
+//! Layout of a grid directory:
+//! - `plan.json`: the expanded grid;
+//! - `data/<env>/`: each environment's data build;
+//! - `cells/<id>/`: a cell's run directory, with `log.txt`, `lock` while a
+//!   process runs it, and `FAILED` (its last error) if it failed.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use serde::Serialize;
+
+use super::grid::{Cell, Plan};
+use crate::data::build::{self, BuildError};
+use crate::il::run::{self, RunError};
+
+/// Errors of the runner.
+#[derive(Debug, thiserror::Error)]
+#[allow(missing_docs)]
+pub enum RunnerError {
+    #[error("{path}: {message}")]
+    Plan { path: PathBuf, message: String },
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    #[error(transparent)]
+    Run(#[from] RunError),
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+}
+
+/// Reads `DIR/plan.json`.
+pub fn load_plan(dir: &Path) -> Result<Plan, RunnerError> {
+    let path = dir.join("plan.json");
+    let text = std::fs::read_to_string(&path).map_err(|source| RunnerError::Io { path: path.clone(), source })?;
+    serde_json::from_str(&text).map_err(|e| RunnerError::Plan { path, message: e.to_string() })
+}
+
+/// Where a cell's data comes from: (expert demonstrations, non-expert set).
+fn cell_data(dir: &Path, cell: &Cell) -> (PathBuf, PathBuf) {
+    let data = dir.join("data").join(&cell.env_id);
+    let pct = format!("{:.1}", cell.non_expert * 100.0);
+    (data.join(format!("expert-N{}.npz", cell.n)), data.join(format!("non-expert-{}.npz", pct.trim_end_matches(".0"))))
+}
+
+/// Runs one cell in this process (what `mgail grid cell` does).
+pub fn run_cell(dir: &Path, id: &str) -> Result<(), RunnerError> {
+    let plan = load_plan(dir)?;
+    let cell = plan
+        .cells
+        .iter()
+        .find(|c| c.id == id)
+        .ok_or_else(|| RunnerError::Plan { path: dir.join("plan.json"), message: format!("no cell `{id}`") })?;
+    let (expert, non_expert) = cell_data(dir, cell);
+    run::run(&cell.config, &expert, &[non_expert], &dir.join("cells").join(id), &mut |_| {})?;
+    Ok(())
+}
+
+/// A cell's state on disk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum CellStatus {
+    /// Finished: its summary is written.
+    Done,
+    /// A process holds its lock.
+    Running,
+    /// Its last attempt failed (see `FAILED` and `log.txt`).
+    Failed,
+    /// Not started, or stopped before finishing.
+    Pending,
+}
+
+fn lock_holder_alive(lock: &Path) -> bool {
+    let Ok(text) = std::fs::read_to_string(lock) else { return false };
+    text.trim().parse::<u32>().is_ok_and(|pid| Path::new(&format!("/proc/{pid}")).exists())
+}
+
+/// The state of cell `id` in `dir`.
+pub fn cell_status(dir: &Path, id: &str) -> CellStatus {
+    let cell = dir.join("cells").join(id);
+    if cell.join("summary.json").exists() {
+        CellStatus::Done
+    } else if lock_holder_alive(&cell.join("lock")) {
+        CellStatus::Running
+    } else if cell.join("FAILED").exists() {
+        CellStatus::Failed
+    } else {
+        CellStatus::Pending
+    }
+}
+
+/// What the observer of [`run_grid`] is told.
+#[allow(missing_docs)]
+pub enum RunnerEvent<'a> {
+    /// An environment's data build starts.
+    Data(&'a str),
+    /// A data-build event.
+    Build(build::BuildEvent<'a>),
+    /// The cells to run, of all.
+    Cells { to_run: usize, total: usize },
+    /// A cell ended.
+    CellDone { id: &'a str, ok: bool },
+}
+
+/// Builds the data, then runs every cell that is not done, `jobs` at a
+/// time, by spawning `exe grid cell DIR ID`. Failed cells are retried once
+/// per invocation of the runner. Returns the ids of the cells that failed.
+pub fn run_grid(dir: &Path, jobs: usize, exe: &Path, observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Result<Vec<String>, RunnerError> {
+    let plan = load_plan(dir)?;
+    for (env, config) in &plan.data {
+        observer(RunnerEvent::Data(env));
+        build::build(config, &dir.join("data").join(env), &mut |e| observer(RunnerEvent::Build(e)))?;
+    }
+    let todo: Vec<&Cell> =
+        plan.cells.iter().filter(|c| !matches!(cell_status(dir, &c.id), CellStatus::Done | CellStatus::Running)).collect();
+    observer(RunnerEvent::Cells { to_run: todo.len(), total: plan.cells.len() });
+    let mut queue = todo.into_iter();
+    let mut running: Vec<(String, Child)> = Vec::new();
+    let mut failed = Vec::new();
+    loop {
+        while running.len() < jobs.max(1) {
+            let Some(cell) = queue.next() else { break };
+            let cdir = dir.join("cells").join(&cell.id);
+            std::fs::create_dir_all(&cdir).map_err(|source| RunnerError::Io { path: cdir.clone(), source })?;
+            let _ = std::fs::remove_file(cdir.join("FAILED"));
+            let log_path = cdir.join("log.txt");
+            let log = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&log_path)
+                .map_err(|source| RunnerError::Io { path: log_path.clone(), source })?;
+            let err = log.try_clone().map_err(|source| RunnerError::Io { path: log_path.clone(), source })?;
+            let child = Command::new(exe)
+                .arg("grid")
+                .arg("cell")
+                .arg(dir)
+                .arg(&cell.id)
+                .stdin(Stdio::null())
+                .stdout(log)
+                .stderr(err)
+                .spawn()
+                .map_err(|source| RunnerError::Io { path: exe.to_owned(), source })?;
+            std::fs::write(cdir.join("lock"), child.id().to_string())
+                .map_err(|source| RunnerError::Io { path: cdir.join("lock"), source })?;
+            running.push((cell.id.clone(), child));
+        }
+        if running.is_empty() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+        let mut i = 0;
+        while i < running.len() {
+            if let Ok(Some(status)) = running[i].1.try_wait() {
+                let (id, _) = running.swap_remove(i);
+                let cdir = dir.join("cells").join(&id);
+                let _ = std::fs::remove_file(cdir.join("lock"));
+                let ok = status.success() && cdir.join("summary.json").exists();
+                if !ok {
+                    let _ = std::fs::write(cdir.join("FAILED"), format!("exit status {status}; see log.txt\n"));
+                    failed.push(id.clone());
+                }
+                observer(RunnerEvent::CellDone { id: &id, ok });
+            } else {
+                i += 1;
+            }
+        }
+    }
+    Ok(failed)
+}
+
+/// Counts of each state, and an estimate of the time left.
+#[derive(Debug, Clone, Serialize)]
+pub struct GridStatus {
+    /// Cells done.
+    pub done: usize,
+    /// Cells running.
+    pub running: usize,
+    /// Cells failed.
+    pub failed: Vec<String>,
+    /// Cells pending.
+    pub pending: usize,
+    /// Estimated seconds left with `jobs` parallel cells, from the mean wall
+    /// time of the finished cells (None before any is done).
+    pub eta_secs: Option<f64>,
+}
+
+/// The grid's status (`jobs` for the time estimate).
+pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
+    let plan = load_plan(dir)?;
+    let mut s = GridStatus { done: 0, running: 0, failed: Vec::new(), pending: 0, eta_secs: None };
+    let mut walls = Vec::new();
+    for c in &plan.cells {
+        match cell_status(dir, &c.id) {
+            CellStatus::Done => {
+                s.done += 1;
+                let csv = std::fs::read_to_string(dir.join("cells").join(&c.id).join("progress.csv")).unwrap_or_default();
+                if let Some(w) = csv.lines().last().and_then(|l| l.rsplit(',').next()).and_then(|w| w.parse::<f64>().ok()) {
+                    walls.push(w);
+                }
+            }
+            CellStatus::Running => s.running += 1,
+            CellStatus::Failed => s.failed.push(c.id.clone()),
+            CellStatus::Pending => s.pending += 1,
+        }
+    }
+    if !walls.is_empty() {
+        let mean = walls.iter().sum::<f64>() / walls.len() as f64;
+        s.eta_secs = Some(mean * (s.pending + s.running + s.failed.len()) as f64 / jobs.max(1) as f64);
+    }
+    Ok(s)
+}

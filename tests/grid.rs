@@ -1,0 +1,112 @@
+//! Grids end to end on a tiny Pendulum grid: plan, run two cells at a time,
+//! the same numbers as a direct run, nothing redone on a rerun, a failed
+//! cell reported without stopping the others.
+
+use std::path::Path;
+use std::process::Command;
+
+const GRID: &str = r#"
+name = "tiny"
+envs = ["Pendulum-v1"]
+non_expert = [0.5]
+n = [200]
+k = [300]
+seeds = [0, 1]
+iterations = 4
+eval_every = 2
+
+[[methods]]
+method = "gail"
+[[methods]]
+method = "m-gail"
+lambdas = [0.5]
+
+[imitation]
+eval_episodes = 2
+[imitation.gae]
+gamma = 0.95
+lambda = 0.95
+
+[data."Pendulum-v1"]
+expert_seeds = [0]
+checkpoint_episodes = 3
+selection_episodes = 3
+non_expert_transitions = 1000
+expert_episodes = 2
+[data."Pendulum-v1".subsample]
+whole_trajectories_from = 200
+[data."Pendulum-v1".expert]
+iterations = 12
+samples_per_iteration = 1000
+checkpoint_every = 3
+eval_every = 3
+eval_episodes = 2
+[data."Pendulum-v1".expert.gae]
+gamma = 0.95
+lambda = 0.95
+"#;
+
+fn mgail(args: &[&str], dir: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_mgail")).args(args).arg(dir).output().unwrap()
+}
+
+fn deterministic(path: &Path) -> Vec<String> {
+    let t = std::fs::read_to_string(path).unwrap();
+    t.lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            f[..f.len() - 2].join(",")
+        })
+        .collect()
+}
+
+#[test]
+fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
+    let root = std::env::temp_dir().join(format!("mgail-grid-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let grid_file = root.join("tiny.toml");
+    std::fs::write(&grid_file, GRID).unwrap();
+    let dir = root.join("grid");
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "plan"]).arg(&grid_file).arg("--out").arg(&dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("4 cells"));
+
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
+    assert!(status.starts_with("4 done, 0 running, 0 failed, 0 pending"), "{status}");
+
+    // Every cell equals a direct run of its config on the same data.
+    let plan = mgail::experiment::runner::load_plan(&dir).unwrap();
+    let data = dir.join("data/Pendulum-v1");
+    for cell in &plan.cells {
+        let direct = root.join(format!("direct-{}", cell.id));
+        mgail::il::run::run(&cell.config, &data.join("expert-N200.npz"), &[data.join("non-expert-50.npz")], &direct, &mut |_| {}).unwrap();
+        assert_eq!(
+            deterministic(&dir.join("cells").join(&cell.id).join("progress.csv")),
+            deterministic(&direct.join("progress.csv")),
+            "{}",
+            cell.id
+        );
+    }
+
+    // A rerun has nothing to do and changes nothing.
+    let before = std::fs::read(dir.join("cells").join(&plan.cells[0].id).join("progress.csv")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&dir).output().unwrap();
+    assert!(out.status.success());
+    assert_eq!(std::fs::read(dir.join("cells").join(&plan.cells[0].id).join("progress.csv")).unwrap(), before);
+
+    // A broken cell fails alone, with its log named; the others are done.
+    let broken = dir.join("cells").join(&plan.cells[1].id);
+    std::fs::remove_file(broken.join("summary.json")).unwrap();
+    std::fs::write(broken.join("state.safetensors"), b"garbage").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run"]).arg(&dir).output().unwrap();
+    assert!(!out.status.success());
+    let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
+    assert!(status.starts_with("3 done, 0 running, 1 failed, 0 pending"), "{status}");
+    assert!(status.contains(&plan.cells[1].id) && status.contains("log.txt"), "{status}");
+    let log = std::fs::read_to_string(broken.join("log.txt")).unwrap();
+    assert!(log.contains("state.safetensors"), "{log}");
+    std::fs::remove_dir_all(root).unwrap();
+}
