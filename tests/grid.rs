@@ -91,6 +91,28 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
         );
     }
 
+    // The report: both tables, intervals, tests against GAIL, a figure.
+    let rep = root.join("report");
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).arg("report").arg(&dir).arg("--out").arg(&rep).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    for needle in [
+        "## Total return",
+        "## Final return",
+        "GAIL",
+        "M-GAIL λ=0.5",
+        "p vs GAIL",
+        "95 % CI",
+        "leads",
+        "curves-pendulum-v1-ne50-n200-k300.svg",
+    ] {
+        assert!(md.contains(needle), "report lacks `{needle}`:\n{md}");
+    }
+    assert!(md.contains("**"), "the best two are in bold");
+    assert!(!md.contains("Missing cells"));
+    assert!(std::fs::read_to_string(rep.join("tables.tex")).unwrap().contains("\\begin{tabular}"));
+    assert!(rep.join("curves-pendulum-v1-ne50-n200-k300.svg").exists());
+
     // A rerun has nothing to do and changes nothing.
     let before = std::fs::read(dir.join("cells").join(&plan.cells[0].id).join("progress.csv")).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&dir).output().unwrap();
@@ -108,5 +130,10 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     assert!(status.contains(&plan.cells[1].id) && status.contains("log.txt"), "{status}");
     let log = std::fs::read_to_string(broken.join("log.txt")).unwrap();
     assert!(log.contains("state.safetensors"), "{log}");
+    // A report of the partial grid names the missing cell.
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).arg("report").arg(&dir).arg("--out").arg(&rep).output().unwrap();
+    assert!(out.status.success());
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    assert!(md.contains("Missing cells (1)") && md.contains(&plan.cells[1].id), "{md}");
     std::fs::remove_dir_all(root).unwrap();
 }

@@ -28,6 +28,15 @@ enum Command {
     /// Policy checkpoints: evaluate.
     #[command(subcommand)]
     Policy(train::PolicyCommand),
+    /// Tables (Markdown, LaTeX), intervals, tests against GAIL and figures
+    /// for a grid, finished or not.
+    Report {
+        /// Grid directory.
+        dir: std::path::PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: std::path::PathBuf,
+    },
     /// Imitation with the GAIL family (GAIL, U-, V-, M-, MM-GAIL).
     Train(imitate::TrainArgs),
     /// Total and final return of imitation runs, with mean ± SE.
@@ -110,6 +119,18 @@ pub fn run() -> Result<()> {
         Command::Grid(GridCommand::Run { dir, jobs }) => grid_run(&dir, jobs),
         Command::Grid(GridCommand::Status { dir, jobs }) => grid_status(&dir, jobs),
         Command::Grid(GridCommand::Cell { dir, id }) => Ok(mgail::experiment::runner::run_cell(&dir, &id)?),
+        Command::Report { dir, out } => {
+            let plan = mgail::experiment::runner::load_plan(&dir)?;
+            let r = mgail::experiment::report::report(&dir, &plan, &out).map_err(anyhow::Error::msg)?;
+            println!(
+                "{} of {} cells reported ({} missing); {}",
+                r.done,
+                plan.cells.len(),
+                r.missing.len(),
+                out.join("report.md").display()
+            );
+            Ok(())
+        }
         Command::Train(args) => imitate::train(args),
         Command::Summarize(args) => imitate::summarize(args),
         Command::Policy(cmd) => train::policy(cmd),

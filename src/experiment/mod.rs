@@ -4,6 +4,7 @@
 
 pub mod demo;
 pub mod grid;
+pub mod report;
 pub mod runner;
 
 pub use demo::{DemoConfig, demo};

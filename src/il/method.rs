@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::classes::Class;
 
 /// An imitation method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// GAIL: expert vs agent; non-expert data, if given, is only logged.

@@ -1,0 +1,345 @@
+//! Reports on a grid: tables laid out like the paper's Tables 1–4 (rows:
+//! task × non-expert set × N × K; columns: method × λ × ω; "mean (SE)" over
+//! seeds, the best two of a row in bold), with a bootstrap confidence
+//! interval of each mean and an exact permutation test of each method
+//! against GAIL, wall time per cell, learning-curve figures per row, and a
+//! list of the cells still missing.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use rand::RngExt;
+use serde::Serialize;
+
+use super::grid::{Cell, Plan};
+use crate::eval::{final_return, mean_se, total_return};
+use crate::il::Method;
+use crate::il::run::read_curve;
+use crate::io::write_atomic;
+use crate::plot::{Series, line_chart};
+use crate::rng;
+
+/// A table row: one task, non-expert set, N and K.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+pub struct RowKey {
+    /// Environment.
+    pub env_id: String,
+    /// Non-expert set, percent of the expert's return targeted.
+    pub non_expert_pct: u32,
+    /// N.
+    pub n: usize,
+    /// K.
+    pub k: usize,
+}
+
+/// A table column: a method with its weights.
+#[derive(Debug, Clone, PartialEq, PartialOrd, Serialize)]
+pub struct ColKey {
+    /// Method.
+    pub method: Method,
+    /// λ (0 for GAIL).
+    pub lambda: f64,
+    /// ω (MM-GAIL only, else 0).
+    pub omega: f64,
+}
+
+impl ColKey {
+    fn label(&self) -> String {
+        match self.method {
+            Method::Gail => "GAIL".into(),
+            Method::UGail => format!("U-GAIL λ={}", self.lambda),
+            Method::VGail => format!("V-GAIL λ={}", self.lambda),
+            Method::MGail => format!("M-GAIL λ={}", self.lambda),
+            Method::MmGail => format!("MM-GAIL λ={} ω={}", self.lambda, self.omega),
+        }
+    }
+}
+
+/// Per-seed results of one table cell.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Entry {
+    /// Total return per finished seed.
+    pub total: Vec<f64>,
+    /// Final return per finished seed.
+    pub final_: Vec<f64>,
+    /// Mean evaluation curve data: iteration → (sum, count).
+    #[serde(skip)]
+    curve: BTreeMap<u64, (f64, usize)>,
+    /// Wall seconds of the finished runs.
+    pub wall_secs: Vec<f64>,
+}
+
+/// 95 % bootstrap interval of the mean (percentile method, `draws`
+/// resamples from a generator seeded with `seed`).
+pub fn bootstrap_ci(xs: &[f64], draws: usize, seed: u64) -> Option<(f64, f64)> {
+    if xs.len() < 2 {
+        return None;
+    }
+    let mut r = rng::from_seed(seed);
+    let mut means: Vec<f64> =
+        (0..draws).map(|_| (0..xs.len()).map(|_| xs[r.random_range(0..xs.len())]).sum::<f64>() / xs.len() as f64).collect();
+    means.sort_by(f64::total_cmp);
+    let at = |q: f64| means[((q * (draws - 1) as f64).round() as usize).min(draws - 1)];
+    Some((at(0.025), at(0.975)))
+}
+
+/// Two-sided permutation test of equal means: the fraction of the
+/// relabellings of `a ∪ b` whose |mean difference| is at least the observed
+/// one. Exact (every split) when there are at most 20 000 splits, else
+/// `20 000` random ones from a seeded generator.
+pub fn permutation_p(a: &[f64], b: &[f64], seed: u64) -> Option<f64> {
+    if a.is_empty() || b.is_empty() {
+        return None;
+    }
+    let all: Vec<f64> = a.iter().chain(b).copied().collect();
+    let (n, na) = (all.len(), a.len());
+    let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
+    let observed = (mean(a) - mean(b)).abs() - 1e-12;
+    let diff_of = |mask: &[bool]| {
+        let (mut sa, mut sb) = (0.0, 0.0);
+        for (x, &in_a) in all.iter().zip(mask) {
+            if in_a { sa += x } else { sb += x }
+        }
+        (sa / na as f64 - sb / (n - na) as f64).abs()
+    };
+    let splits = (0..na).fold(1.0f64, |acc, i| acc * (n - i) as f64 / (i + 1) as f64);
+    let (mut hits, mut total) = (0usize, 0usize);
+    if splits <= 20_000.0 && n < 64 {
+        for bits in 0u64..(1u64 << n) {
+            if bits.count_ones() as usize != na {
+                continue;
+            }
+            let mask: Vec<bool> = (0..n).map(|i| bits >> i & 1 == 1).collect();
+            total += 1;
+            hits += usize::from(diff_of(&mask) >= observed);
+        }
+    } else {
+        let mut r = rng::from_seed(seed);
+        for _ in 0..20_000 {
+            let mut idx: Vec<usize> = (0..n).collect();
+            for i in (1..n).rev() {
+                idx.swap(i, r.random_range(0..=i));
+            }
+            let mut mask = vec![false; n];
+            for &i in &idx[..na] {
+                mask[i] = true;
+            }
+            total += 1;
+            hits += usize::from(diff_of(&mask) >= observed);
+        }
+    }
+    Some(hits as f64 / total as f64)
+}
+
+/// What a report found.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Cells of the plan not finished yet.
+    pub missing: Vec<String>,
+    /// Finished cells.
+    pub done: usize,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+}
+
+fn row_key(c: &Cell) -> RowKey {
+    RowKey { env_id: c.env_id.clone(), non_expert_pct: (c.non_expert * 100.0).round() as u32, n: c.n, k: c.config.samples_per_iteration }
+}
+
+fn col_key(c: &Cell) -> ColKey {
+    let m = &c.config.method;
+    let lambda = if m.method == Method::Gail { 0.0 } else { m.lambda };
+    let omega = if m.method == Method::MmGail { m.omega } else { 0.0 };
+    ColKey { method: m.method, lambda, omega }
+}
+
+/// Writes the report of the grid in `dir` into `out`.
+pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut table: BTreeMap<RowKey, Vec<(ColKey, Entry)>> = BTreeMap::new();
+    let mut cols: Vec<ColKey> = Vec::new();
+    let mut missing = Vec::new();
+    let mut done = 0;
+    for cell in &plan.cells {
+        let (rk, ck) = (row_key(cell), col_key(cell));
+        if !cols.contains(&ck) {
+            cols.push(ck.clone());
+        }
+        let row = table.entry(rk).or_default();
+        if !row.iter().any(|(c, _)| *c == ck) {
+            row.push((ck.clone(), Entry::default()));
+        }
+        let cdir = dir.join("cells").join(&cell.id);
+        if !cdir.join("summary.json").exists() {
+            missing.push(cell.id.clone());
+            continue;
+        }
+        let curve = read_curve(&cdir.join("progress.csv")).map_err(|e| e.to_string())?;
+        let entry = &mut row.iter_mut().find(|(c, _)| *c == ck).expect("inserted").1;
+        entry.total.push(total_return(&curve).ok_or("empty curve")?);
+        entry.final_.push(final_return(&curve, cell.config.iterations).ok_or("empty curve")?.value);
+        for &(it, r) in &curve {
+            let e = entry.curve.entry(it).or_insert((0.0, 0));
+            e.0 += r;
+            e.1 += 1;
+        }
+        let text = std::fs::read_to_string(cdir.join("progress.csv")).unwrap_or_default();
+        if let Some(w) = text.lines().last().and_then(|l| l.rsplit(',').next()).and_then(|w| w.parse::<f64>().ok()) {
+            entry.wall_secs.push(w);
+        }
+        done += 1;
+    }
+    cols.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+
+    let mut files = Vec::new();
+    let mut md = format!("# Report: {}\n\n{done} of {} cells done.\n\n", plan.grid.name, plan.cells.len());
+    let mut tex = String::new();
+    for (title, pick) in [("Total return", 0), ("Final return", 1)] {
+        let values = |e: &Entry| if pick == 0 { e.total.clone() } else { e.final_.clone() };
+        let _ = writeln!(md, "## {title} (mean (SE) over seeds; bold: best two of the row)\n");
+        let _ = writeln!(md, "| task | D_N | N | K | {} |", cols.iter().map(ColKey::label).collect::<Vec<_>>().join(" | "));
+        let _ = writeln!(md, "|---|---|---|---|{}", "---|".repeat(cols.len()));
+        let _ = writeln!(
+            tex,
+            "% {title}\n\\begin{{tabular}}{{llrr{}}}\n\\hline\ntask & $D_N$ & $N$ & $K$ & {} \\\\\n\\hline",
+            "r".repeat(cols.len()),
+            cols.iter().map(|c| c.label().replace('λ', "$\\lambda$").replace('ω', "$\\omega$")).collect::<Vec<_>>().join(" & ")
+        );
+        for (rk, row) in &table {
+            let means: Vec<Option<f64>> = cols
+                .iter()
+                .map(|c| row.iter().find(|(k, _)| k == c).map(|(_, e)| values(e)).filter(|v| !v.is_empty()).map(|v| mean_se(&v).0))
+                .collect();
+            let mut ranked: Vec<f64> = means.iter().flatten().copied().collect();
+            ranked.sort_by(|a, b| b.total_cmp(a));
+            let bold_from = ranked.get(1).or(ranked.first()).copied().unwrap_or(f64::INFINITY);
+            let (mut md_cells, mut tex_cells) = (Vec::new(), Vec::new());
+            for (c, m) in cols.iter().zip(&means) {
+                let v = row.iter().find(|(k, _)| k == c).map(|(_, e)| values(e)).unwrap_or_default();
+                match m {
+                    Some(m) => {
+                        let (_, se) = mean_se(&v);
+                        let text = format!("{m:.1} ({se:.1})");
+                        let bold = *m >= bold_from;
+                        md_cells.push(if bold { format!("**{text}**") } else { text.clone() });
+                        tex_cells.push(if bold { format!("\\textbf{{{text}}}") } else { text });
+                    }
+                    None => {
+                        md_cells.push("–".into());
+                        tex_cells.push("--".into());
+                    }
+                }
+            }
+            let _ = writeln!(md, "| {} | {} % | {} | {} | {} |", rk.env_id, rk.non_expert_pct, rk.n, rk.k, md_cells.join(" | "));
+            let _ = writeln!(tex, "{} & {}\\% & {} & {} & {} \\\\", rk.env_id, rk.non_expert_pct, rk.n, rk.k, tex_cells.join(" & "));
+        }
+        let _ = writeln!(tex, "\\hline\n\\end{{tabular}}\n");
+        md.push('\n');
+    }
+
+    // Intervals and tests against GAIL, on the total return.
+    let _ = writeln!(md, "## Total return: 95 % bootstrap interval of the mean, and p against GAIL\n");
+    let _ = writeln!(
+        md,
+        "Exact two-sided permutation test of equal means over seeds (a random 20 000 relabellings when there are more); p ≥ 0.05 reads \"not clearly different from GAIL\".\n"
+    );
+    let _ = writeln!(md, "| task | D_N | N | K | method | seeds | mean | 95 % CI | p vs GAIL | wall s/run |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    let mut leads = Vec::new();
+    for (rk, row) in &table {
+        let gail = row.iter().find(|(k, _)| k.method == Method::Gail).map(|(_, e)| e.total.clone()).unwrap_or_default();
+        let mut best: Option<(f64, String)> = None;
+        for (c, e) in row {
+            if e.total.is_empty() {
+                continue;
+            }
+            let (m, _) = mean_se(&e.total);
+            if best.as_ref().is_none_or(|(b, _)| m > *b) {
+                best = Some((m, c.label()));
+            }
+            let ci = bootstrap_ci(&e.total, 2000, 7).map(|(l, h)| format!("[{l:.1}, {h:.1}]")).unwrap_or_else(|| "–".into());
+            let p = if c.method == Method::Gail {
+                "–".into()
+            } else {
+                permutation_p(&e.total, &gail, 11).map(|p| format!("{p:.3}")).unwrap_or_else(|| "–".into())
+            };
+            let wall = if e.wall_secs.is_empty() { "–".into() } else { format!("{:.0}", mean_se(&e.wall_secs).0) };
+            let _ = writeln!(
+                md,
+                "| {} | {} % | {} | {} | {} | {} | {m:.1} | {ci} | {p} | {wall} |",
+                rk.env_id,
+                rk.non_expert_pct,
+                rk.n,
+                rk.k,
+                c.label(),
+                e.total.len()
+            );
+        }
+        if let Some((m, label)) = best {
+            leads.push(format!(
+                "- {} (D_N {} %, N = {}, K = {}): {label} leads with a total return of {m:.1}.",
+                rk.env_id, rk.non_expert_pct, rk.n, rk.k
+            ));
+        }
+    }
+    let _ = writeln!(md, "\n## Who leads where\n\n{}\n", leads.join("\n"));
+
+    // One figure per row: the mean evaluation curve of every column.
+    let _ = writeln!(md, "## Learning curves (mean over seeds)\n");
+    for (rk, row) in &table {
+        let series: Vec<Series> = row
+            .iter()
+            .filter(|(_, e)| !e.curve.is_empty())
+            .map(|(c, e)| Series {
+                name: c.label(),
+                points: e.curve.iter().map(|(&it, &(s, n))| ((it as usize * rk.k) as f64, s / n as f64)).collect(),
+            })
+            .collect();
+        if series.is_empty() {
+            continue;
+        }
+        let name = format!("curves-{}-ne{}-n{}-k{}.svg", rk.env_id.to_lowercase(), rk.non_expert_pct, rk.n, rk.k);
+        let title = format!("{}: D_N {} %, N = {}, K = {}", rk.env_id, rk.non_expert_pct, rk.n, rk.k);
+        line_chart(&out.join(&name), &title, "agent samples", "evaluation return", &series, &[])?;
+        let _ = writeln!(md, "![{title}]({name})\n");
+        files.push(out.join(name));
+    }
+    if !missing.is_empty() {
+        let _ = writeln!(
+            md,
+            "## Missing cells ({})\n\n{}\n",
+            missing.len(),
+            missing.iter().map(|m| format!("- {m}")).collect::<Vec<_>>().join("\n")
+        );
+    }
+    for (name, text) in [("report.md", &md), ("tables.tex", &tex)] {
+        let path = out.join(name);
+        write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+        files.push(path);
+    }
+    Ok(Report { missing, done, files })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn permutation_test_on_known_cases() {
+        // Identical samples: every relabelling is as extreme, p = 1.
+        assert_eq!(permutation_p(&[1.0, 2.0], &[1.0, 2.0], 0), Some(1.0));
+        // Complete separation, 3 vs 3: only the 2 extreme splits of 20 reach it.
+        let p = permutation_p(&[10.0, 11.0, 12.0], &[1.0, 2.0, 3.0], 0).unwrap();
+        assert!((p - 2.0 / 20.0).abs() < 1e-12, "{p}");
+        assert_eq!(permutation_p(&[], &[1.0], 0), None);
+    }
+
+    #[test]
+    fn bootstrap_interval_brackets_the_mean() {
+        let xs = [1.0, 2.0, 3.0, 4.0, 5.0];
+        let (lo, hi) = bootstrap_ci(&xs, 4000, 1).unwrap();
+        assert!(lo < 3.0 && hi > 3.0 && lo >= 1.0 && hi <= 5.0, "{lo} {hi}");
+        assert_eq!(bootstrap_ci(&[2.0], 100, 0), None);
+    }
+}
