@@ -11,6 +11,29 @@ pub struct Series {
     pub name: String,
     /// Points in x order.
     pub points: Vec<(f64, f64)>,
+    /// Half-width of a shaded band around each point (e.g. the standard
+    /// error across seeds), if any.
+    pub band: Option<Vec<f64>>,
+}
+
+impl Series {
+    /// A line without a band.
+    pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self { name: name.into(), points, band: None }
+    }
+
+    /// The mean of each x's values as a line, ± their standard error as a
+    /// band (`values` in x order).
+    pub fn mean_se(name: impl Into<String>, values: &[(f64, Vec<f64>)]) -> Self {
+        let mut points = Vec::with_capacity(values.len());
+        let mut band = Vec::with_capacity(values.len());
+        for (x, v) in values {
+            let (m, se) = crate::eval::mean_se(v);
+            points.push((*x, m));
+            band.push(if se.is_finite() { se } else { 0.0 });
+        }
+        Self { name: name.into(), points, band: Some(band) }
+    }
 }
 
 /// A labelled point drawn over the lines.
@@ -23,12 +46,21 @@ pub struct Marker {
 
 /// Draws `series` as lines and `markers` as labelled dots into an SVG file.
 pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series], markers: &[Marker]) -> Result<(), String> {
-    let all = series.iter().flat_map(|s| s.points.iter()).chain(markers.iter().map(|m| &m.at));
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-    for &(x, y) in all {
+    let mut extend = |x: f64, y: f64| {
         if x.is_finite() && y.is_finite() {
             (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
         }
+    };
+    for s in series {
+        for (i, &(x, y)) in s.points.iter().enumerate() {
+            let b = s.band.as_ref().and_then(|b| b.get(i)).copied().unwrap_or(0.0);
+            extend(x, y - b);
+            extend(x, y + b);
+        }
+    }
+    for m in markers {
+        extend(m.at.0, m.at.1);
     }
     if !(x0 < x1) {
         (x0, x1) = (x0.min(0.0), x0.max(0.0) + 1.0);
@@ -52,6 +84,12 @@ pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series
     chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| err(&e))?;
     for (i, s) in series.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
+        if let Some(band) = &s.band {
+            let upper = s.points.iter().zip(band).map(|(&(x, y), b)| (x, y + b));
+            let lower: Vec<(f64, f64)> = s.points.iter().zip(band).map(|(&(x, y), b)| (x, y - b)).collect();
+            let outline: Vec<(f64, f64)> = upper.chain(lower.into_iter().rev()).collect();
+            chart.draw_series(std::iter::once(Polygon::new(outline, color.mix(0.2).filled()))).map_err(|e| err(&e))?;
+        }
         chart
             .draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(2)))
             .map_err(|e| err(&e))?
@@ -79,10 +117,17 @@ mod tests {
     #[test]
     fn writes_an_svg_with_the_labels() {
         let path = std::env::temp_dir().join(format!("mgail-plot-{}.svg", std::process::id()));
-        let series = [Series { name: "seed 0".into(), points: vec![(0.0, 1.0), (1.0, 3.0)] }];
+        let series = [
+            Series::line("seed 0", vec![(0.0, 1.0), (1.0, 3.0)]),
+            Series::mean_se("mean", &[(0.0, vec![1.0, 2.0]), (1.0, vec![2.0, 4.0])]),
+        ];
         line_chart(&path, "Title", "x", "y", &series, &[Marker { label: "50 %".into(), at: (0.5, 2.0) }]).unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
         assert!(svg.starts_with("<svg") && svg.contains("Title") && svg.contains("seed 0") && svg.contains("50 %"));
+        assert!(svg.contains("<polygon"), "the ± SE band is drawn");
+        let m = Series::mean_se("m", &[(0.0, vec![1.0, 3.0])]);
+        assert_eq!(m.points, vec![(0.0, 2.0)]);
+        assert_eq!(m.band, Some(vec![1.0]));
         std::fs::remove_file(path).unwrap();
     }
 }

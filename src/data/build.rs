@@ -396,12 +396,12 @@ fn draw_figure(
                 Some((f.first()?.parse().ok()?, f.get(3)?.parse().ok()?))
             })
             .collect();
-        series.push(Series { name: format!("seed {seed} (training episodes)"), points });
+        series.push(Series::line(format!("seed {seed} (training episodes)"), points));
     }
-    series.push(Series {
-        name: format!("chosen expert's checkpoints ({} episodes)", config.checkpoint_episodes),
-        points: measured.iter().map(|m| (m.iteration as f64, m.mean)).collect(),
-    });
+    series.push(Series::line(
+        format!("chosen expert's checkpoints ({} episodes)", config.checkpoint_episodes),
+        measured.iter().map(|m| (m.iteration as f64, m.mean)).collect(),
+    ));
     let title = format!("{}: TRPO experts, returns with exploration noise", config.env_id);
     line_chart(&out.join("figure3.svg"), &title, "iteration", "return", &series, markers).map_err(BuildError::Config)
 }

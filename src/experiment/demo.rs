@@ -134,7 +134,7 @@ pub fn demo(config: &DemoConfig, out: &Path, observer: &mut dyn FnMut(DemoEvent<
         let mut r = MethodResult { method, runs: Vec::new(), total: Vec::new(), final_: Vec::new() };
         // Sum and count per evaluated iteration, so that seeds with
         // different schedules would still average like with like.
-        let mut by_iteration: std::collections::BTreeMap<u64, (f64, usize)> = std::collections::BTreeMap::new();
+        let mut by_iteration: std::collections::BTreeMap<u64, Vec<f64>> = std::collections::BTreeMap::new();
         for &seed in &config.seeds {
             let name = format!("{}-s{seed}", method_name(method));
             let mut c = config.imitation.clone();
@@ -144,21 +144,19 @@ pub fn demo(config: &DemoConfig, out: &Path, observer: &mut dyn FnMut(DemoEvent<
             observer(DemoEvent::Stage(name, c.iterations));
             let s: RunSummary = run::run(&c, &expert, std::slice::from_ref(&non_expert), &dir, &mut |_| observer(DemoEvent::Step))?;
             for &(it, ret) in &s.curve {
-                let e = by_iteration.entry(it).or_insert((0.0, 0));
-                e.0 += ret;
-                e.1 += 1;
+                by_iteration.entry(it).or_default().push(ret);
             }
             r.total.push(s.total_return);
             r.final_.push(s.final_return.value);
             r.runs.push(dir);
         }
         let k = config.imitation.samples_per_iteration as f64;
-        let points = by_iteration.iter().map(|(&it, &(sum, n))| (it as f64 * k, sum / n as f64)).collect();
-        curves.push(Series { name: method_label(method).into(), points });
+        let values: Vec<(f64, Vec<f64>)> = by_iteration.into_iter().map(|(it, v)| (it as f64 * k, v)).collect();
+        curves.push(Series::mean_se(method_label(method), &values));
         results.push(r);
     }
     let figure = out.join("learning-curves.svg");
-    let title = format!("{}: mean evaluation return over {} seeds", config.env_id, config.seeds.len());
+    let title = format!("{}: mean evaluation return ± SE over {} seeds", config.env_id, config.seeds.len());
     let y_label = format!("return (mean action, {} episodes)", config.imitation.eval_episodes);
     line_chart(&figure, &title, "agent samples", &y_label, &curves, &[]).map_err(DemoError::Other)?;
     let report = out.join("report.md");

@@ -63,9 +63,9 @@ pub struct Entry {
     pub total: Vec<f64>,
     /// Final return per finished seed.
     pub final_: Vec<f64>,
-    /// Mean evaluation curve data: iteration → (sum, count).
+    /// Evaluation returns of the seeds at each iteration.
     #[serde(skip)]
-    curve: BTreeMap<u64, (f64, usize)>,
+    curve: BTreeMap<u64, Vec<f64>>,
     /// Wall seconds of the finished runs.
     pub wall_secs: Vec<f64>,
 }
@@ -180,9 +180,7 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
         entry.total.push(total_return(&curve).ok_or("empty curve")?);
         entry.final_.push(final_return(&curve, cell.config.iterations).ok_or("empty curve")?.value);
         for &(it, r) in &curve {
-            let e = entry.curve.entry(it).or_insert((0.0, 0));
-            e.0 += r;
-            e.1 += 1;
+            entry.curve.entry(it).or_default().push(r);
         }
         let text = std::fs::read_to_string(cdir.join("progress.csv")).unwrap_or_default();
         if let Some(w) = text.lines().last().and_then(|l| l.rsplit(',').next()).and_then(|w| w.parse::<f64>().ok()) {
@@ -286,14 +284,14 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
     let _ = writeln!(md, "\n## Who leads where\n\n{}\n", leads.join("\n"));
 
     // One figure per row: the mean evaluation curve of every column.
-    let _ = writeln!(md, "## Learning curves (mean over seeds)\n");
+    let _ = writeln!(md, "## Learning curves (mean ± SE over seeds)\n");
     for (rk, row) in &table {
         let series: Vec<Series> = row
             .iter()
             .filter(|(_, e)| !e.curve.is_empty())
-            .map(|(c, e)| Series {
-                name: c.label(),
-                points: e.curve.iter().map(|(&it, &(s, n))| ((it as usize * rk.k) as f64, s / n as f64)).collect(),
+            .map(|(c, e)| {
+                let values: Vec<(f64, Vec<f64>)> = e.curve.iter().map(|(&it, v)| ((it as usize * rk.k) as f64, v.clone())).collect();
+                Series::mean_se(c.label(), &values)
             })
             .collect();
         if series.is_empty() {
