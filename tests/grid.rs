@@ -135,5 +135,28 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     assert!(out.status.success());
     let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
     assert!(md.contains("Missing cells (1)") && md.contains(&plan.cells[1].id), "{md}");
+
+    // Slurm: the scripts list the cell left to do; run as an array task by
+    // bash (the #SBATCH lines are comments there) it finishes the grid.
+    std::fs::remove_dir_all(&broken).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "slurm", "--time", "1:00:00"]).arg(&dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let list = std::fs::read_to_string(dir.join("slurm/cells.txt")).unwrap();
+    assert_eq!(list.trim(), plan.cells[1].id);
+    let script = std::fs::read_to_string(dir.join("slurm/cells.sbatch")).unwrap();
+    for needle in ["#SBATCH --array=0-0", "#SBATCH --requeue", "#SBATCH --time=1:00:00", "grid cell"] {
+        assert!(script.contains(needle), "{needle}:\n{script}");
+    }
+    assert!(std::fs::read_to_string(dir.join("slurm/data.sbatch")).unwrap().contains("grid data"));
+    let ok = Command::new("bash").arg(dir.join("slurm/cells.sbatch")).env("SLURM_ARRAY_TASK_ID", "0").status().unwrap();
+    assert!(ok.success());
+    let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
+    assert!(status.starts_with("4 done"), "{status}");
+    let direct = root.join(format!("direct-{}", plan.cells[1].id));
+    assert_eq!(
+        deterministic(&broken.join("progress.csv")),
+        deterministic(&direct.join("progress.csv")),
+        "the same numbers through Slurm's script"
+    );
     std::fs::remove_dir_all(root).unwrap();
 }

@@ -84,6 +84,29 @@ enum GridCommand {
         #[arg(long, default_value_t = 1)]
         jobs: usize,
     },
+    /// Writes Slurm job scripts: the data builds, and a job array of the
+    /// cells not done yet (requeueable; a requeued cell resumes).
+    Slurm {
+        /// Grid directory.
+        dir: std::path::PathBuf,
+        /// Partition.
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit of each job.
+        #[arg(long, default_value = "24:00:00")]
+        time: String,
+        /// CPUs per task (results do not depend on it).
+        #[arg(long, default_value_t = 2)]
+        cpus_per_task: usize,
+        /// Submit with sbatch, the cells depending on the data job.
+        #[arg(long)]
+        submit: bool,
+    },
+    /// Builds (or resumes) the data builds of a planned grid.
+    Data {
+        /// Grid directory.
+        dir: std::path::PathBuf,
+    },
     /// Runs one cell (what `grid run` starts for each cell).
     #[command(hide = true)]
     Cell {
@@ -119,6 +142,21 @@ pub fn run() -> Result<()> {
         Command::Grid(GridCommand::Run { dir, jobs }) => grid_run(&dir, jobs),
         Command::Grid(GridCommand::Status { dir, jobs }) => grid_status(&dir, jobs),
         Command::Grid(GridCommand::Cell { dir, id }) => Ok(mgail::experiment::runner::run_cell(&dir, &id)?),
+        Command::Grid(GridCommand::Data { dir }) => Ok(mgail::experiment::runner::build_data(&dir, &mut |_| {})?),
+        Command::Grid(GridCommand::Slurm { dir, partition, time, cpus_per_task, submit }) => {
+            let options = mgail::experiment::runner::SlurmOptions { partition, time, cpus_per_task };
+            let (data, cells, n) = mgail::experiment::runner::write_slurm(&dir, &std::env::current_exe()?, &options)?;
+            println!("wrote {} and {} ({n} array tasks)", data.display(), cells.display());
+            if submit {
+                let out = std::process::Command::new("sbatch").arg("--parsable").arg(&data).output()?;
+                anyhow::ensure!(out.status.success(), "sbatch {}: {}", data.display(), String::from_utf8_lossy(&out.stderr));
+                let job = String::from_utf8_lossy(&out.stdout).trim().split(';').next().unwrap_or_default().to_owned();
+                let out = std::process::Command::new("sbatch").arg(format!("--dependency=afterok:{job}")).arg(&cells).output()?;
+                anyhow::ensure!(out.status.success(), "sbatch {}: {}", cells.display(), String::from_utf8_lossy(&out.stderr));
+                println!("submitted data job {job} and the cells: {}", String::from_utf8_lossy(&out.stdout).trim());
+            }
+            Ok(())
+        }
         Command::Report { dir, out } => {
             let plan = mgail::experiment::runner::load_plan(&dir)?;
             let r = mgail::experiment::report::report(&dir, &plan, &out).map_err(anyhow::Error::msg)?;

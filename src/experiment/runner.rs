@@ -9,7 +9,8 @@
 //! - `plan.json`: the expanded grid;
 //! - `data/<env>/`: each environment's data build;
 //! - `cells/<id>/`: a cell's run directory, with `log.txt`, `lock` while a
-//!   process runs it, and `FAILED` (its last error) if it failed.
+//!   process runs it, and `FAILED` (its last error) if it failed;
+//! - `slurm/`: the job scripts of [`write_slurm`], the cell list, logs.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -107,15 +108,83 @@ pub enum RunnerEvent<'a> {
     CellDone { id: &'a str, ok: bool },
 }
 
-/// Builds the data, then runs every cell that is not done, `jobs` at a
-/// time, by spawning `exe grid cell DIR ID`. Failed cells are retried once
-/// per invocation of the runner. Returns the ids of the cells that failed.
-pub fn run_grid(dir: &Path, jobs: usize, exe: &Path, observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Result<Vec<String>, RunnerError> {
+/// Builds (or resumes) every environment's data build of the plan.
+pub fn build_data(dir: &Path, observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Result<(), RunnerError> {
     let plan = load_plan(dir)?;
     for (env, config) in &plan.data {
         observer(RunnerEvent::Data(env));
         build::build(config, &dir.join("data").join(env), &mut |e| observer(RunnerEvent::Build(e)))?;
     }
+    Ok(())
+}
+
+/// Slurm settings of [`write_slurm`].
+#[derive(Debug, Clone, Default)]
+pub struct SlurmOptions {
+    /// `--partition`, if any.
+    pub partition: Option<String>,
+    /// `--time` of each cell, e.g. `24:00:00`.
+    pub time: String,
+    /// `--cpus-per-task`; results do not depend on it (the worker count is
+    /// in each cell's config).
+    pub cpus_per_task: usize,
+}
+
+/// Writes `DIR/slurm/data.sbatch` (the data builds) and
+/// `DIR/slurm/cells.sbatch` (a job array, one index per cell not yet done,
+/// listed in `DIR/slurm/cells.txt`), both requeueable: a requeued cell
+/// resumes from its checkpoint. Returns the two script paths and the
+/// number of array indices.
+pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<(PathBuf, PathBuf, usize), RunnerError> {
+    let plan = load_plan(dir)?;
+    let dir = std::path::absolute(dir).map_err(|source| RunnerError::Io { path: dir.to_owned(), source })?;
+    let slurm = dir.join("slurm");
+    std::fs::create_dir_all(slurm.join("logs")).map_err(|source| RunnerError::Io { path: slurm.clone(), source })?;
+    let todo: Vec<&str> = plan.cells.iter().filter(|c| cell_status(&dir, &c.id) != CellStatus::Done).map(|c| c.id.as_str()).collect();
+    let list = slurm.join("cells.txt");
+    std::fs::write(&list, todo.iter().map(|id| format!("{id}\n")).collect::<String>())
+        .map_err(|source| RunnerError::Io { path: list.clone(), source })?;
+    let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', "'\\''"));
+    let header = |name: &str, cpus: usize| {
+        let mut h = format!(
+            "#!/bin/bash\n#SBATCH --job-name=mgail-{}-{name}\n#SBATCH --cpus-per-task={cpus}\n#SBATCH --time={}\n#SBATCH --requeue\n",
+            plan.grid.name, options.time
+        );
+        if let Some(p) = &options.partition {
+            h.push_str(&format!("#SBATCH --partition={p}\n"));
+        }
+        h
+    };
+    let data = slurm.join("data.sbatch");
+    let data_text = format!(
+        "{}#SBATCH --output={}/data-%j.out\nset -euo pipefail\nexec {} grid data {}\n",
+        header("data", options.cpus_per_task),
+        slurm.join("logs").display(),
+        q(exe),
+        q(&dir)
+    );
+    let cells = slurm.join("cells.sbatch");
+    let cells_text = format!(
+        "{}#SBATCH --array=0-{}\n#SBATCH --output={}/cell-%A_%a.out\nset -euo pipefail\nID=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" {})\nexec {} grid cell {} \"$ID\"\n",
+        header("cells", options.cpus_per_task),
+        todo.len().saturating_sub(1),
+        slurm.join("logs").display(),
+        q(&list),
+        q(exe),
+        q(&dir)
+    );
+    for (path, text) in [(&data, data_text), (&cells, cells_text)] {
+        crate::io::write_atomic(path, text.as_bytes()).map_err(|source| RunnerError::Io { path: path.clone(), source })?;
+    }
+    Ok((data, cells, todo.len()))
+}
+
+/// Builds the data, then runs every cell that is not done, `jobs` at a
+/// time, by spawning `exe grid cell DIR ID`. Failed cells are retried once
+/// per invocation of the runner. Returns the ids of the cells that failed.
+pub fn run_grid(dir: &Path, jobs: usize, exe: &Path, observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Result<Vec<String>, RunnerError> {
+    build_data(dir, observer)?;
+    let plan = load_plan(dir)?;
     let todo: Vec<&Cell> =
         plan.cells.iter().filter(|c| !matches!(cell_status(dir, &c.id), CellStatus::Done | CellStatus::Running)).collect();
     observer(RunnerEvent::Cells { to_run: todo.len(), total: plan.cells.len() });
