@@ -20,12 +20,11 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::checkpoint::{CheckpointError, PolicyFile, TensorFile, save_tensors};
-use super::learner::{GaeConfig, Learner, LearnerConfig, PendingFit, PolicyConfig, UpdateStats, ValueConfig};
+use super::learner::{GaeConfig, Learner, LearnerConfig, LearnerState, PendingFit, PolicyConfig, UpdateStats, ValueConfig};
 use super::rollout::{Worker, WorkerState};
 use super::{EvalStats, TrpoConfig, evaluate};
 use crate::env::{self, EnvError};
 use crate::io::write_atomic;
-use crate::rng::SeededRng;
 
 /// Everything that defines an expert-training run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -178,8 +177,7 @@ pub struct ExpertTrainer {
 struct SavedState {
     iteration: u64,
     total_samples: u64,
-    adam_t: u64,
-    learner_rng: SeededRng,
+    learner: LearnerState,
     workers: Vec<WorkerState>,
     recent_returns: Vec<f64>,
 }
@@ -271,20 +269,14 @@ impl ExpertTrainer {
         let saved = SavedState {
             iteration: self.iteration,
             total_samples: self.total_samples,
-            adam_t: self.learner.value.adam.t,
-            learner_rng: self.learner.rng.clone(),
+            learner: self.learner.state(),
             workers: self.workers.iter().map(Worker::save).collect(),
             recent_returns: self.recent_returns.iter().copied().collect(),
         };
         let mut meta = BTreeMap::new();
         meta.insert("format".to_string(), serde_json::to_string("mgail-expert-state/1").unwrap());
         meta.insert("state".to_string(), serde_json::to_string(&saved).unwrap());
-        let v = &self.learner.value;
-        save_tensors(
-            path,
-            &[("policy", &self.learner.policy.params), ("value", &v.params), ("value_adam_m", &v.adam.m), ("value_adam_v", &v.adam.v)],
-            meta,
-        )
+        save_tensors(path, &self.learner.tensors(), meta)
     }
 
     /// A trainer for `config` continued from the state at `path`.
@@ -292,13 +284,7 @@ impl ExpertTrainer {
         let mut trainer = Self::new(config)?;
         let file = TensorFile::read(path)?;
         let saved: SavedState = file.meta("state")?;
-        let l = &mut trainer.learner;
-        l.policy.params = file.tensor("policy", l.policy.params.len())?;
-        l.value.params = file.tensor("value", l.value.params.len())?;
-        l.value.adam.m = file.tensor("value_adam_m", l.value.params.len())?;
-        l.value.adam.v = file.tensor("value_adam_v", l.value.params.len())?;
-        l.value.adam.t = saved.adam_t;
-        l.rng = saved.learner_rng;
+        trainer.learner.restore(&file, saved.learner)?;
         if saved.workers.len() != trainer.workers.len() {
             return Err(TrainError::Config {
                 path: path.into(),
