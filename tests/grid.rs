@@ -1,6 +1,7 @@
 //! Grids end to end on a tiny Pendulum grid: plan, run two cells at a time,
-//! the same numbers as a direct run, nothing redone on a rerun, a failed
-//! cell reported without stopping the others.
+//! the same numbers as a direct run and after the runner is killed and
+//! restarted, nothing redone on a rerun, a failed cell reported without
+//! stopping the others.
 
 use std::path::Path;
 use std::process::Command;
@@ -60,6 +61,10 @@ fn deterministic(path: &Path) -> Vec<String> {
         .collect()
 }
 
+fn plan_ids(dir: &Path) -> Vec<String> {
+    mgail::experiment::runner::load_plan(dir).map(|p| p.cells.into_iter().map(|c| c.id).collect()).unwrap_or_default()
+}
+
 #[test]
 fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     let root = std::env::temp_dir().join(format!("mgail-grid-{}", std::process::id()));
@@ -91,6 +96,63 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
         );
     }
 
+    // Killed at two moments (during the data build, then during the cells)
+    // and started again, a runner finishes with the same numbers.
+    let killed = root.join("killed");
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "plan"]).arg(&grid_file).arg("--out").arg(&killed).output().unwrap();
+    assert!(out.status.success());
+    let cell_started = |d: &Path| {
+        plan_ids(d)
+            .iter()
+            .any(|id| std::fs::read_to_string(d.join("cells").join(id).join("progress.csv")).is_ok_and(|t| t.lines().count() >= 2))
+    };
+    for stop_when in [0, 1] {
+        let mut runner = Command::new(env!("CARGO_BIN_EXE_mgail"))
+            .args(["grid", "run", "--jobs", "2"])
+            .arg(&killed)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let t0 = std::time::Instant::now();
+        while t0.elapsed().as_secs() < 120 {
+            let due = if stop_when == 0 { killed.join("data/Pendulum-v1/experts").exists() } else { cell_started(&killed) };
+            if due || runner.try_wait().unwrap().is_some() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        runner.kill().unwrap();
+        runner.wait().unwrap();
+        // Its cells go with it (once the system has reaped them).
+        let t0 = std::time::Instant::now();
+        let mut status = String::new();
+        while t0.elapsed().as_secs() < 10 {
+            status = String::from_utf8_lossy(&mgail(&["grid", "status"], &killed).stdout).into_owned();
+            if status.contains(" 0 running") {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        assert!(status.contains(" 0 running"), "{status}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&killed).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for cell in &plan.cells {
+        assert_eq!(
+            deterministic(&killed.join("cells").join(&cell.id).join("progress.csv")),
+            deterministic(&dir.join("cells").join(&cell.id).join("progress.csv")),
+            "{} after kills",
+            cell.id
+        );
+    }
+
+    // Each cell recorded the CPU and wall time of its one attempt.
+    for cell in &plan.cells {
+        let (cpu, wall) = mgail::experiment::runner::cell_usage(&dir.join("cells").join(&cell.id)).expect("usage.csv");
+        assert!(cpu > 0.0 && wall > 0.0 && cpu < 4.0 * wall + 1.0, "{} {cpu} {wall}", cell.id);
+    }
+
     // The report: both tables, intervals, tests against GAIL, a figure.
     let rep = root.join("report");
     let out = Command::new(env!("CARGO_BIN_EXE_mgail")).arg("report").arg(&dir).arg("--out").arg(&rep).output().unwrap();
@@ -105,6 +167,8 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
         "95 % CI",
         "leads",
         "curves-pendulum-v1-ne50-n200-k300.svg",
+        "CPU h/run",
+        "CPU-hours over the 4 that recorded it",
     ] {
         assert!(md.contains(needle), "report lacks `{needle}`:\n{md}");
     }

@@ -230,13 +230,13 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>) -> Result<()> {
         }
         RunnerEvent::Build(mgail::data::build::BuildEvent::Step) => bar.inc(1),
         RunnerEvent::Build(mgail::data::build::BuildEvent::Expert { progress, .. }) => bar.set_position(progress.stats.iteration),
-        RunnerEvent::Cells { to_run, total } => {
+        RunnerEvent::Cells { env, to_run, total } => {
             bar.reset();
-            bar.set_prefix("cells");
+            bar.set_prefix(format!("cells {env}"));
             bar.set_length(to_run as u64);
             bar.set_message(format!("{} of {total} already done, {jobs} at a time", total - to_run));
             if bar.is_hidden() {
-                eprintln!("running {to_run} of {total} cells, {jobs} at a time");
+                eprintln!("{env}: running {to_run} of {total} cells, {jobs} at a time");
             }
         }
         RunnerEvent::CellDone { id, ok } => {

@@ -40,18 +40,29 @@ pub struct Grid {
     /// Non-expert sets, as target fractions of the expert's return (each a
     /// set the data build makes, e.g. 0.5 and 0.7).
     pub non_expert: Vec<f64>,
-    /// Numbers of expert transitions N.
+    /// Numbers of expert transitions N (with `k`, `iterations` and
+    /// `eval_every`: the grid's one scenario, unless `scenarios` is given).
+    #[serde(default)]
     pub n: Vec<usize>,
     /// Agent transitions per iteration K.
+    #[serde(default)]
     pub k: Vec<usize>,
     /// Methods with their weights.
     pub methods: Vec<MethodAxis>,
     /// Seeds of the imitation runs.
     pub seeds: Vec<u64>,
     /// Iterations of every run.
-    pub iterations: u64,
+    #[serde(default)]
+    pub iterations: Option<u64>,
     /// Evaluation interval of every run.
-    pub eval_every: u64,
+    #[serde(default)]
+    pub eval_every: Option<u64>,
+    /// Blocks with N, K and a budget of their own, instead of the top-level
+    /// `n`, `k`, `iterations` and `eval_every` (the paper's two scenarios:
+    /// N ≤ 500 with K = 1000, N ≥ 1000 with K = 2000); the data build
+    /// serves all of them.
+    #[serde(default)]
+    pub scenarios: Vec<Scenario>,
     /// Settings shared by all runs (its env, seed, method, K, iterations and
     /// eval_every are set per cell).
     #[serde(default)]
@@ -60,6 +71,20 @@ pub struct Grid {
     /// `demo_sizes` and `non_expert_fractions` are set from the axes.
     #[serde(default)]
     pub data: BTreeMap<String, DataBuildConfig>,
+}
+
+/// A block of a grid: N × K at one budget.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Numbers of expert transitions N.
+    pub n: Vec<usize>,
+    /// Agent transitions per iteration K.
+    pub k: Vec<usize>,
+    /// Iterations of every run.
+    pub iterations: u64,
+    /// Evaluation interval of every run.
+    pub eval_every: u64,
 }
 
 /// One cell: an imitation run and the data it reads.
@@ -99,18 +124,39 @@ fn method_slug(m: Method) -> &'static str {
 }
 
 impl Grid {
+    /// The grid's scenarios: `scenarios`, or the one the top-level `n`, `k`,
+    /// `iterations` and `eval_every` make.
+    pub fn resolved_scenarios(&self) -> Result<Vec<Scenario>, String> {
+        let top = !self.n.is_empty() || !self.k.is_empty() || self.iterations.is_some() || self.eval_every.is_some();
+        let scenarios = match (top, self.scenarios.is_empty()) {
+            (true, false) => return Err("give either `n`, `k`, `iterations`, `eval_every` or `[[scenarios]]`, not both".into()),
+            (_, true) => vec![Scenario {
+                n: self.n.clone(),
+                k: self.k.clone(),
+                iterations: self.iterations.ok_or("`iterations` is missing")?,
+                eval_every: self.eval_every.ok_or("`eval_every` is missing")?,
+            }],
+            (false, false) => self.scenarios.clone(),
+        };
+        for (i, s) in scenarios.iter().enumerate() {
+            let at = if self.scenarios.is_empty() { String::new() } else { format!("scenarios[{i}].") };
+            if s.n.is_empty() {
+                return Err(format!("axis `{at}n` is empty"));
+            }
+            if s.k.is_empty() {
+                return Err(format!("axis `{at}k` is empty"));
+            }
+        }
+        Ok(scenarios)
+    }
+
     /// Checks the axes.
     pub fn validate(&self) -> Result<(), String> {
-        let empty = [
-            ("envs", self.envs.is_empty()),
-            ("n", self.n.is_empty()),
-            ("k", self.k.is_empty()),
-            ("methods", self.methods.is_empty()),
-            ("seeds", self.seeds.is_empty()),
-        ];
+        let empty = [("envs", self.envs.is_empty()), ("methods", self.methods.is_empty()), ("seeds", self.seeds.is_empty())];
         if let Some((axis, _)) = empty.iter().find(|(_, e)| *e) {
             return Err(format!("axis `{axis}` is empty"));
         }
+        self.resolved_scenarios()?;
         if self.non_expert.is_empty() && self.methods.iter().any(|m| m.method != Method::Gail) {
             return Err("axis `non_expert` is empty, but methods other than GAIL need a non-expert set".into());
         }
@@ -120,53 +166,54 @@ impl Grid {
         Ok(())
     }
 
-    /// Expands the grid into its cells (env × non-expert set × N × K ×
-    /// method × λ × ω × seed).
+    /// Expands the grid into its cells (env × non-expert set × scenario
+    /// (N × K) × method × λ × ω × seed).
     pub fn plan(&self) -> Result<Plan, String> {
         self.validate()?;
+        let scenarios = self.resolved_scenarios()?;
+        let mut demo_sizes: Vec<usize> = scenarios.iter().flat_map(|s| s.n.iter().copied()).collect();
+        demo_sizes.sort_unstable();
+        demo_sizes.dedup();
         let mut data = BTreeMap::new();
         for env in &self.envs {
             let mut d = self.data.get(env).cloned().unwrap_or_else(|| DataBuildConfig::paper(env));
             d.env_id.clone_from(env);
             d.expert.env_id.clone_from(env);
-            d.demo_sizes = self.n.clone();
+            d.demo_sizes.clone_from(&demo_sizes);
             d.non_expert_fractions = if self.non_expert.is_empty() { vec![0.5] } else { self.non_expert.clone() };
             data.insert(env.clone(), d);
         }
         let sets: Vec<f64> = if self.non_expert.is_empty() { vec![0.5] } else { self.non_expert.clone() };
+        // Every (method, λ, ω) setting the method axes name.
+        let mut settings = Vec::new();
+        for axis in &self.methods {
+            let paper = MethodConfig::paper(axis.method);
+            let lambdas = if axis.method == Method::Gail || axis.lambdas.is_empty() { vec![paper.lambda] } else { axis.lambdas.clone() };
+            let omegas = if axis.method != Method::MmGail || axis.omegas.is_empty() { vec![paper.omega] } else { axis.omegas.clone() };
+            for &lambda in &lambdas {
+                for &omega in &omegas {
+                    settings.push(MethodConfig { method: axis.method, lambda, lambdas: None, omega });
+                }
+            }
+        }
+        let blocks: Vec<(&Scenario, usize, usize)> =
+            scenarios.iter().flat_map(|s| s.n.iter().flat_map(move |&n| s.k.iter().map(move |&k| (s, n, k)))).collect();
         let mut cells = Vec::new();
         for env in &self.envs {
             for &ne in &sets {
-                for &n in &self.n {
-                    for &k in &self.k {
-                        for axis in &self.methods {
-                            let paper = MethodConfig::paper(axis.method);
-                            let lambdas = if axis.method == Method::Gail || axis.lambdas.is_empty() {
-                                vec![paper.lambda]
-                            } else {
-                                axis.lambdas.clone()
-                            };
-                            let omegas = if axis.method != Method::MmGail || axis.omegas.is_empty() {
-                                vec![paper.omega]
-                            } else {
-                                axis.omegas.clone()
-                            };
-                            for &lambda in &lambdas {
-                                for &omega in &omegas {
-                                    for &seed in &self.seeds {
-                                        let mut c = self.imitation.clone().unwrap_or_else(|| GailConfig::paper(env, axis.method));
-                                        c.env_id.clone_from(env);
-                                        c.seed = seed;
-                                        c.samples_per_iteration = k;
-                                        c.iterations = self.iterations;
-                                        c.eval_every = self.eval_every;
-                                        c.method = MethodConfig { method: axis.method, lambda, lambdas: None, omega };
-                                        c.method.validate(1).map_err(|e| format!("{env} {:?}: {e}", axis.method))?;
-                                        let id = cell_id(env, ne, n, &c, &data[env]);
-                                        cells.push(Cell { id, env_id: env.clone(), non_expert: ne, n, config: c });
-                                    }
-                                }
-                            }
+                for &(s, n, k) in &blocks {
+                    for method in &settings {
+                        for &seed in &self.seeds {
+                            let mut c = self.imitation.clone().unwrap_or_else(|| GailConfig::paper(env, method.method));
+                            c.env_id.clone_from(env);
+                            c.seed = seed;
+                            c.samples_per_iteration = k;
+                            c.iterations = s.iterations;
+                            c.eval_every = s.eval_every;
+                            c.method = method.clone();
+                            c.method.validate(1).map_err(|e| format!("{env} {:?}: {e}", method.method))?;
+                            let id = cell_id(env, ne, n, &c, &data[env]);
+                            cells.push(Cell { id, env_id: env.clone(), non_expert: ne, n, config: c });
                         }
                     }
                 }
@@ -242,7 +289,7 @@ mod tests {
         let ids: std::collections::BTreeSet<_> = p.cells.iter().map(|c| c.id.clone()).collect();
         assert!(smaller.plan().unwrap().cells.iter().all(|c| ids.contains(&c.id)));
         let mut longer = grid();
-        longer.iterations = 200;
+        longer.iterations = Some(200);
         assert!(longer.plan().unwrap().cells.iter().all(|c| !ids.contains(&c.id)));
     }
 
@@ -259,6 +306,53 @@ mod tests {
         assert_eq!(count["paper-small"], 4 * 2 * 3 * 11 * 5);
         assert_eq!(count["paper-large"], 4 * 2 * 2 * 11 * 5);
         assert_eq!(count["laptop"], 6);
+    }
+
+    #[test]
+    fn scenarios_pair_their_n_with_their_k_and_budget() {
+        let text = r#"
+            name = "s"
+            envs = ["Hopper-v5"]
+            non_expert = [0.5]
+            seeds = [0]
+            [[methods]]
+            method = "gail"
+            [[scenarios]]
+            n = [100, 300]
+            k = [1000]
+            iterations = 100
+            eval_every = 10
+            [[scenarios]]
+            n = [1000]
+            k = [2000]
+            iterations = 50
+            eval_every = 5
+        "#;
+        let g: Grid = toml::from_str(text).unwrap();
+        let p = g.plan().unwrap();
+        let got: Vec<(usize, usize, u64, u64)> =
+            p.cells.iter().map(|c| (c.n, c.config.samples_per_iteration, c.config.iterations, c.config.eval_every)).collect();
+        assert_eq!(got, vec![(100, 1000, 100, 10), (300, 1000, 100, 10), (1000, 2000, 50, 5)]);
+        assert_eq!(p.data["Hopper-v5"].demo_sizes, vec![100, 300, 1000]);
+        // A cell of a scenario is the cell of the equivalent one-scenario grid.
+        let mut single = grid();
+        single.non_expert = vec![0.5];
+        single.k = vec![2000];
+        single.iterations = Some(50);
+        single.eval_every = Some(5);
+        single.seeds = vec![0];
+        single.methods.truncate(1);
+        // Same data build (N values) ⇒ same id.
+        single.n = vec![100, 300, 1000];
+        let ids: Vec<String> = single.plan().unwrap().cells.into_iter().filter(|c| c.n == 1000).map(|c| c.id).collect();
+        assert_eq!(ids, vec![p.cells[2].id.clone()]);
+        // Mixing the two forms, or leaving a scenario's axis empty, is an error.
+        let mut mixed = g.clone();
+        mixed.iterations = Some(10);
+        assert!(mixed.plan().unwrap_err().contains("not both"));
+        let mut empty = g;
+        empty.scenarios[1].k.clear();
+        assert!(empty.plan().unwrap_err().contains("scenarios[1].k"));
     }
 
     #[test]

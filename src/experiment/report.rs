@@ -68,6 +68,8 @@ pub struct Entry {
     curve: BTreeMap<u64, Vec<f64>>,
     /// Wall seconds of the finished runs.
     pub wall_secs: Vec<f64>,
+    /// CPU seconds per run, of the runs that recorded them.
+    pub cpu_secs: Vec<f64>,
 }
 
 /// 95 % bootstrap interval of the mean (percentile method, `draws`
@@ -161,6 +163,7 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
     let mut cols: Vec<ColKey> = Vec::new();
     let mut missing = Vec::new();
     let mut done = 0;
+    let (mut cpu_total, mut with_usage) = (0.0, 0);
     for cell in &plan.cells {
         let (rk, ck) = (row_key(cell), col_key(cell));
         if !cols.contains(&ck) {
@@ -186,12 +189,21 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
         if let Some(w) = text.lines().last().and_then(|l| l.rsplit(',').next()).and_then(|w| w.parse::<f64>().ok()) {
             entry.wall_secs.push(w);
         }
+        if let Some((cpu, _)) = super::runner::cell_usage(&cdir) {
+            entry.cpu_secs.push(cpu);
+            cpu_total += cpu;
+            with_usage += 1;
+        }
         done += 1;
     }
     cols.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
 
     let mut files = Vec::new();
-    let mut md = format!("# Report: {}\n\n{done} of {} cells done.\n\n", plan.grid.name, plan.cells.len());
+    let mut md = format!("# Report: {}\n\n{done} of {} cells done", plan.grid.name, plan.cells.len());
+    if with_usage > 0 {
+        let _ = write!(md, "; compute: {:.1} CPU-hours over the {with_usage} that recorded it", cpu_total / 3600.0);
+    }
+    md.push_str(".\n\n");
     let mut tex = String::new();
     for (title, pick) in [("Total return", 0), ("Final return", 1)] {
         let values = |e: &Entry| if pick == 0 { e.total.clone() } else { e.final_.clone() };
@@ -242,8 +254,8 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
         md,
         "Exact two-sided permutation test of equal means over seeds (a random 20 000 relabellings when there are more); p ≥ 0.05 reads \"not clearly different from GAIL\".\n"
     );
-    let _ = writeln!(md, "| task | D_N | N | K | method | seeds | mean | 95 % CI | p vs GAIL | wall s/run |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| task | D_N | N | K | method | seeds | mean | 95 % CI | p vs GAIL | wall s/run | CPU h/run |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
     let mut leads = Vec::new();
     for (rk, row) in &table {
         let gail = row.iter().find(|(k, _)| k.method == Method::Gail).map(|(_, e)| e.total.clone()).unwrap_or_default();
@@ -263,9 +275,10 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
                 permutation_p(&e.total, &gail, 11).map(|p| format!("{p:.3}")).unwrap_or_else(|| "–".into())
             };
             let wall = if e.wall_secs.is_empty() { "–".into() } else { format!("{:.0}", mean_se(&e.wall_secs).0) };
+            let cpu = if e.cpu_secs.is_empty() { "–".into() } else { format!("{:.3}", mean_se(&e.cpu_secs).0 / 3600.0) };
             let _ = writeln!(
                 md,
-                "| {} | {} % | {} | {} | {} | {} | {m:.1} | {ci} | {p} | {wall} |",
+                "| {} | {} % | {} | {} | {} | {} | {m:.1} | {ci} | {p} | {wall} | {cpu} |",
                 rk.env_id,
                 rk.non_expert_pct,
                 rk.n,

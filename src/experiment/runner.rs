@@ -1,5 +1,5 @@
-//! The local grid runner: builds each environment's data once, then runs
-//! the missing or unfinished cells J at a time, each in a process of its
+//! The local grid runner: environment by environment, builds the data
+//! once, then runs the missing or unfinished cells J at a time, each in a process of its
 //! own (`mgail grid cell DIR ID`) that resumes from its checkpoint, with its
 //! output in the cell's `log.txt`. A failed cell is recorded and does not
 //! stop the others; killing the runner and starting it again finishes with
@@ -50,7 +50,9 @@ fn cell_data(dir: &Path, cell: &Cell) -> (PathBuf, PathBuf) {
     (data.join(format!("expert-N{}.npz", cell.n)), data.join(format!("non-expert-{}.npz", pct.trim_end_matches(".0"))))
 }
 
-/// Runs one cell in this process (what `mgail grid cell` does).
+/// Runs one cell in this process (what `mgail grid cell` does), and
+/// appends the attempt's CPU and wall time to the cell's `usage.csv`
+/// (see [`cell_usage`]).
 pub fn run_cell(dir: &Path, id: &str) -> Result<(), RunnerError> {
     let plan = load_plan(dir)?;
     let cell = plan
@@ -59,8 +61,52 @@ pub fn run_cell(dir: &Path, id: &str) -> Result<(), RunnerError> {
         .find(|c| c.id == id)
         .ok_or_else(|| RunnerError::Plan { path: dir.join("plan.json"), message: format!("no cell `{id}`") })?;
     let (expert, non_expert) = cell_data(dir, cell);
-    run::run(&cell.config, &expert, &[non_expert], &dir.join("cells").join(id), &mut |_| {})?;
+    let cdir = dir.join("cells").join(id);
+    let start = std::time::Instant::now();
+    let result = run::run(&cell.config, &expert, &[non_expert], &cdir, &mut |_| {});
+    let usage = cdir.join("usage.csv");
+    let line = format!(
+        "{}{:.3},{:.3},{}\n",
+        if usage.exists() { "" } else { "cpu_secs,wall_secs,ok\n" },
+        process_cpu_secs(),
+        start.elapsed().as_secs_f64(),
+        result.is_ok()
+    );
+    std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&usage)
+        .and_then(|mut f| std::io::Write::write_all(&mut f, line.as_bytes()))
+        .map_err(|source| RunnerError::Io { path: usage.clone(), source })?;
+    result?;
     Ok(())
+}
+
+/// CPU seconds (user + system, all threads) this process has used.
+fn process_cpu_secs() -> f64 {
+    // SAFETY: getrusage only writes the struct we pass, which is plain data.
+    let usage = unsafe {
+        let mut u: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_SELF, &mut u);
+        u
+    };
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    secs(usage.ru_utime) + secs(usage.ru_stime)
+}
+
+/// A cell's compute: (CPU seconds, wall seconds) summed over the attempts
+/// that ended in `usage.csv` (an attempt killed from outside is not
+/// counted), or None if there is none.
+pub fn cell_usage(cell_dir: &Path) -> Option<(f64, f64)> {
+    let text = std::fs::read_to_string(cell_dir.join("usage.csv")).ok()?;
+    let mut sum = None;
+    for line in text.lines().skip(1) {
+        let mut f = line.split(',');
+        let (Some(Ok(cpu)), Some(Ok(wall))) = (f.next().map(str::parse::<f64>), f.next().map(str::parse::<f64>)) else { continue };
+        let (c, w) = sum.unwrap_or((0.0, 0.0));
+        sum = Some((c + cpu, w + wall));
+    }
+    sum
 }
 
 /// A cell's state on disk.
@@ -102,8 +148,8 @@ pub enum RunnerEvent<'a> {
     Data(&'a str),
     /// A data-build event.
     Build(build::BuildEvent<'a>),
-    /// The cells to run, of all.
-    Cells { to_run: usize, total: usize },
+    /// The cells of an environment to run, of all of its cells.
+    Cells { env: &'a str, to_run: usize, total: usize },
     /// A cell ended.
     CellDone { id: &'a str, ok: bool },
 }
@@ -179,18 +225,45 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<(Pa
     Ok((data, cells, todo.len()))
 }
 
-/// Builds the data, then runs every cell that is not done, `jobs` at a
-/// time, by spawning `exe grid cell DIR ID`. Failed cells are retried once
-/// per invocation of the runner. Returns the ids of the cells that failed.
+/// Runs the grid environment by environment, in the grid's order: builds
+/// (or resumes) the environment's data, then runs each of its cells that
+/// is not done, `jobs` at a time, by spawning `exe grid cell DIR ID`, so
+/// that the first environment's results come in before the last one's
+/// data is built. Failed cells are retried once per invocation of the
+/// runner. Returns the ids of the cells that failed.
 pub fn run_grid(dir: &Path, jobs: usize, exe: &Path, observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Result<Vec<String>, RunnerError> {
-    build_data(dir, observer)?;
     let plan = load_plan(dir)?;
-    let todo: Vec<&Cell> =
-        plan.cells.iter().filter(|c| !matches!(cell_status(dir, &c.id), CellStatus::Done | CellStatus::Running)).collect();
-    observer(RunnerEvent::Cells { to_run: todo.len(), total: plan.cells.len() });
-    let mut queue = todo.into_iter();
-    let mut running: Vec<(String, Child)> = Vec::new();
     let mut failed = Vec::new();
+    for env in &plan.grid.envs {
+        let cells: Vec<&Cell> = plan.cells.iter().filter(|c| &c.env_id == env).collect();
+        let todo: Vec<&Cell> =
+            cells.iter().copied().filter(|c| !matches!(cell_status(dir, &c.id), CellStatus::Done | CellStatus::Running)).collect();
+        if !todo.is_empty() {
+            let config = plan
+                .data
+                .get(env)
+                .ok_or_else(|| RunnerError::Plan { path: dir.join("plan.json"), message: format!("no data build for `{env}`") })?;
+            observer(RunnerEvent::Data(env));
+            build::build(config, &dir.join("data").join(env), &mut |e| observer(RunnerEvent::Build(e)))?;
+        }
+        observer(RunnerEvent::Cells { env, to_run: todo.len(), total: cells.len() });
+        run_cells(dir, &todo, jobs, exe, observer, &mut failed)?;
+    }
+    Ok(failed)
+}
+
+/// Runs `todo`, `jobs` at a time, each in a child process whose output
+/// goes to the cell's `log.txt`; pushes the ids of the cells that failed.
+fn run_cells(
+    dir: &Path,
+    todo: &[&Cell],
+    jobs: usize,
+    exe: &Path,
+    observer: &mut dyn FnMut(RunnerEvent<'_>),
+    failed: &mut Vec<String>,
+) -> Result<(), RunnerError> {
+    let mut queue = todo.iter();
+    let mut running: Vec<(String, Child)> = Vec::new();
     loop {
         while running.len() < jobs.max(1) {
             let Some(cell) = queue.next() else { break };
@@ -204,22 +277,24 @@ pub fn run_grid(dir: &Path, jobs: usize, exe: &Path, observer: &mut dyn FnMut(Ru
                 .open(&log_path)
                 .map_err(|source| RunnerError::Io { path: log_path.clone(), source })?;
             let err = log.try_clone().map_err(|source| RunnerError::Io { path: log_path.clone(), source })?;
-            let child = Command::new(exe)
-                .arg("grid")
-                .arg("cell")
-                .arg(dir)
-                .arg(&cell.id)
-                .stdin(Stdio::null())
-                .stdout(log)
-                .stderr(err)
-                .spawn()
-                .map_err(|source| RunnerError::Io { path: exe.to_owned(), source })?;
+            let mut command = Command::new(exe);
+            command.arg("grid").arg("cell").arg(dir).arg(&cell.id).stdin(Stdio::null()).stdout(log).stderr(err);
+            // A cell dies with its runner, however the runner is stopped, so
+            // that a restarted runner resumes it instead of finding it still
+            // running elsewhere.
+            // SAFETY: prctl is async-signal-safe and touches no memory of ours.
+            unsafe {
+                std::os::unix::process::CommandExt::pre_exec(&mut command, || {
+                    if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
+                });
+            }
+            let child = command.spawn().map_err(|source| RunnerError::Io { path: exe.to_owned(), source })?;
             std::fs::write(cdir.join("lock"), child.id().to_string())
                 .map_err(|source| RunnerError::Io { path: cdir.join("lock"), source })?;
             running.push((cell.id.clone(), child));
         }
         if running.is_empty() {
-            break;
+            return Ok(());
         }
         std::thread::sleep(Duration::from_millis(200));
         let mut i = 0;
@@ -239,7 +314,6 @@ pub fn run_grid(dir: &Path, jobs: usize, exe: &Path, observer: &mut dyn FnMut(Ru
             }
         }
     }
-    Ok(failed)
 }
 
 /// Counts of each state, and an estimate of the time left.
