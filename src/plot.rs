@@ -1,9 +1,14 @@
-//! Figures as SVG, drawn with plotters (text is left to the viewer's
-//! fonts, so no font files are needed to draw).
+//! Figures, drawn with plotters as SVG and rasterised by resvg into a PNG
+//! beside it (for viewers and documents that do not show SVG). The PNG's
+//! text uses the system's fonts (DejaVu Sans where installed, as `cargo
+//! xtask` does); both files are written atomically.
 
 use std::path::Path;
+use std::sync::{Arc, OnceLock};
 
 use plotters::prelude::*;
+
+use crate::io::write_atomic;
 
 /// A named line.
 pub struct Series {
@@ -44,8 +49,51 @@ pub struct Marker {
     pub at: (f64, f64),
 }
 
-/// Draws `series` as lines and `markers` as labelled dots into an SVG file.
+/// Draws `series` as lines and `markers` as labelled dots into the SVG file
+/// `path`, and the same figure into the PNG beside it (`path` with the
+/// extension `png`), at twice the SVG's size.
 pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series], markers: &[Marker]) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let mut svg = String::new();
+    draw(&mut svg, title, x_label, y_label, series, markers).map_err(|e| err(&e))?;
+    write_atomic(path, svg.as_bytes()).map_err(|e| err(&e))?;
+    let png_path = path.with_extension("png");
+    let png = rasterise(&svg, 2.0).map_err(|e| format!("{}: {e}", png_path.display()))?;
+    write_atomic(&png_path, &png).map_err(|e| format!("{}: {e}", png_path.display()))
+}
+
+/// The system's fonts, loaded once; sans-serif is DejaVu Sans if present.
+fn fonts() -> Arc<resvg::usvg::fontdb::Database> {
+    static FONTS: OnceLock<Arc<resvg::usvg::fontdb::Database>> = OnceLock::new();
+    FONTS
+        .get_or_init(|| {
+            let mut db = resvg::usvg::fontdb::Database::new();
+            db.load_system_fonts();
+            if db.faces().any(|f| f.families.iter().any(|(name, _)| name == "DejaVu Sans")) {
+                db.set_sans_serif_family("DejaVu Sans");
+            }
+            if db.is_empty() {
+                eprintln!("warning: no system fonts found; PNG figures have no text (install fonts-dejavu-core)");
+            }
+            Arc::new(db)
+        })
+        .clone()
+}
+
+/// An SVG document as PNG bytes, scaled by `scale`.
+pub fn rasterise(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
+    use resvg::{tiny_skia, usvg};
+    let options = usvg::Options { fontdb: fonts(), ..usvg::Options::default() };
+    let tree = usvg::Tree::from_str(svg, &options).map_err(|e| e.to_string())?;
+    let size = tree.size().to_int_size().scale_by(scale).ok_or("empty figure")?;
+    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("figure too large")?;
+    resvg::render(&tree, tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
+    pixmap.encode_png().map_err(|e| e.to_string())
+}
+
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+fn draw(svg: &mut String, title: &str, x_label: &str, y_label: &str, series: &[Series], markers: &[Marker]) -> DrawResult {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     let mut extend = |x: f64, y: f64| {
         if x.is_finite() && y.is_finite() {
@@ -71,43 +119,40 @@ pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series
     let pad = (y1 - y0) * 0.05;
     // Room on the right for the labels of markers at the last x.
     let x1 = x1 + (x1 - x0) * 0.12;
-    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-    let root = SVGBackend::new(path, (800, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let root = SVGBackend::with_string(svg, (800, 480)).into_drawing_area();
+    root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
-        .map_err(|e| err(&e))?;
-    chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|e| err(&e))?;
+        .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))?;
+    chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw()?;
     for (i, s) in series.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         if let Some(band) = &s.band {
             let upper = s.points.iter().zip(band).map(|(&(x, y), b)| (x, y + b));
             let lower: Vec<(f64, f64)> = s.points.iter().zip(band).map(|(&(x, y), b)| (x, y - b)).collect();
             let outline: Vec<(f64, f64)> = upper.chain(lower.into_iter().rev()).collect();
-            chart.draw_series(std::iter::once(Polygon::new(outline, color.mix(0.2).filled()))).map_err(|e| err(&e))?;
+            chart.draw_series(std::iter::once(Polygon::new(outline, color.mix(0.2).filled())))?;
         }
         chart
-            .draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(2)))
-            .map_err(|e| err(&e))?
+            .draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(2)))?
             .label(s.name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
     }
     for m in markers {
-        chart.draw_series(std::iter::once(Circle::new(m.at, 5, BLACK.filled()))).map_err(|e| err(&e))?;
-        chart.draw_series(std::iter::once(Text::new(format!(" {}", m.label), m.at, ("sans-serif", 14)))).map_err(|e| err(&e))?;
+        chart.draw_series(std::iter::once(Circle::new(m.at, 5, BLACK.filled())))?;
+        chart.draw_series(std::iter::once(Text::new(format!(" {}", m.label), m.at, ("sans-serif", 14))))?;
     }
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::LowerRight)
         .border_style(BLACK)
         .background_style(WHITE.mix(0.8))
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))
+        .draw()?;
+    root.present()?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -125,6 +170,20 @@ mod tests {
         let svg = std::fs::read_to_string(&path).unwrap();
         assert!(svg.starts_with("<svg") && svg.contains("Title") && svg.contains("seed 0") && svg.contains("50 %"));
         assert!(svg.contains("<polygon"), "the ± SE band is drawn");
+        // The PNG beside it: twice the size, mostly white, with drawn pixels.
+        let png_path = path.with_extension("png");
+        let png = std::fs::read(&png_path).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        let (w, h) = (u32::from_be_bytes(png[16..20].try_into().unwrap()), u32::from_be_bytes(png[20..24].try_into().unwrap()));
+        assert_eq!((w, h), (1600, 960));
+        let pixmap = resvg::tiny_skia::Pixmap::decode_png(&png).unwrap();
+        let dark = |x0: u32, x1: u32, y0: u32, y1: u32| {
+            (y0..y1).flat_map(|y| (x0..x1).map(move |x| (x, y))).filter(|&(x, y)| pixmap.pixel(x, y).unwrap().red() < 128).count()
+        };
+        // The title's glyphs (top centre: text needs a font) and the lines.
+        assert!(dark(700, 900, 0, 60) > 50, "no title drawn: {}", dark(700, 900, 0, 60));
+        assert!(dark(0, 1600, 0, 960) > 2000);
+        std::fs::remove_file(png_path).unwrap();
         let m = Series::mean_se("m", &[(0.0, vec![1.0, 3.0])]);
         assert_eq!(m.points, vec![(0.0, 2.0)]);
         assert_eq!(m.band, Some(vec![1.0]));

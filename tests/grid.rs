@@ -224,3 +224,80 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     );
     std::fs::remove_dir_all(root).unwrap();
 }
+
+/// Whether a Slurm cluster answers; panics if one is required (as `cargo
+/// xtask test`, which starts `tools/slurm/cluster.sh`, requires) and none does.
+fn slurm_available() -> bool {
+    let answers = std::env::var_os("SLURM_CONF").is_some()
+        && Command::new("sinfo").args(["-h", "-o", "%T"]).output().is_ok_and(|o| o.status.success() && !o.stdout.is_empty());
+    if !answers {
+        assert!(
+            std::env::var_os("MGAIL_REQUIRE_SLURM").is_none(),
+            "MGAIL_REQUIRE_SLURM is set, but no Slurm cluster answers (SLURM_CONF={:?})",
+            std::env::var_os("SLURM_CONF")
+        );
+        eprintln!("skipped: no Slurm cluster (`tools/slurm/cluster.sh start` and SLURM_CONF, as `cargo xtask test` does)");
+    }
+    answers
+}
+
+#[test]
+fn a_tiny_grid_on_a_real_slurm_cluster_equals_the_local_runner() {
+    if !slurm_available() {
+        return;
+    }
+    let root = std::env::temp_dir().join(format!("mgail-slurm-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let grid_file = root.join("tiny.toml");
+    std::fs::write(&grid_file, GRID).unwrap();
+    let (local, slurm) = (root.join("local"), root.join("slurm"));
+    for dir in [&local, &slurm] {
+        let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "plan"]).arg(&grid_file).arg("--out").arg(dir).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&local).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+
+    // One CPU per task (the cells' configs ask for two workers: the numbers
+    // must not depend on it).
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail"))
+        .args(["grid", "slurm", "--time", "0:10:00", "--cpus-per-task", "1", "--submit"])
+        .arg(&slurm)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success(), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("submitted data job"), "{stdout}");
+    let t0 = std::time::Instant::now();
+    let mut status = String::new();
+    while t0.elapsed().as_secs() < 600 {
+        status = String::from_utf8_lossy(&mgail(&["grid", "status"], &slurm).stdout).into_owned();
+        let queue = Command::new("squeue").args(["-h", "-n", "mgail-tiny-data,mgail-tiny-cells"]).output().unwrap();
+        if status.starts_with("4 done") || (queue.status.success() && queue.stdout.is_empty()) {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
+    let logs: String = std::fs::read_dir(slurm.join("slurm/logs"))
+        .map(|d| {
+            d.flatten().map(|e| format!("{}:\n{}\n", e.path().display(), std::fs::read_to_string(e.path()).unwrap_or_default())).collect()
+        })
+        .unwrap_or_default();
+    assert!(status.starts_with("4 done, 0 running, 0 failed, 0 pending"), "{status}\n{logs}");
+    let plan = mgail::experiment::runner::load_plan(&local).unwrap();
+    for cell in &plan.cells {
+        assert_eq!(
+            deterministic(&slurm.join("cells").join(&cell.id).join("progress.csv")),
+            deterministic(&local.join("cells").join(&cell.id).join("progress.csv")),
+            "{} on Slurm",
+            cell.id
+        );
+    }
+    // Nothing left: writing the scripts again finds no cell to submit.
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "slurm", "--time", "0:10:00", "--submit"]).arg(&slurm).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("no cell left"), "{}", String::from_utf8_lossy(&out.stdout));
+    std::fs::remove_dir_all(root).unwrap();
+}

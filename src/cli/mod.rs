@@ -146,6 +146,10 @@ pub fn run() -> Result<()> {
         Command::Grid(GridCommand::Slurm { dir, partition, time, cpus_per_task, submit }) => {
             let options = mgail::experiment::runner::SlurmOptions { partition, time, cpus_per_task };
             let (data, cells, n) = mgail::experiment::runner::write_slurm(&dir, &std::env::current_exe()?, &options)?;
+            if n == 0 {
+                println!("wrote {} and {}; no cell left to run, nothing to submit", data.display(), cells.display());
+                return Ok(());
+            }
             println!("wrote {} and {} ({n} array tasks)", data.display(), cells.display());
             if submit {
                 let out = std::process::Command::new("sbatch").arg("--parsable").arg(&data).output()?;

@@ -28,7 +28,7 @@ use crate::rl::evaluate;
 use crate::rl::expert::{self, ExpertConfig, TrainError};
 
 /// Everything that defines a data build.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct DataBuildConfig {
     /// Environment id.

@@ -9,7 +9,7 @@ use crate::rl::GaussianPolicy;
 use crate::rng;
 
 /// How much to collect.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
 pub enum Budget {
     /// Exactly this many transitions; the last episode is cut.

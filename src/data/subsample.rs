@@ -11,7 +11,7 @@ use super::{Arrays, DataError, Dataset};
 use crate::rng;
 
 /// How expert demonstrations are cut from trajectories.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SubsampleConfig {
     /// Length of a sub-trajectory.

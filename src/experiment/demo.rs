@@ -14,7 +14,7 @@ use crate::io::write_atomic;
 use crate::plot::{Series, line_chart};
 
 /// The demo's budget.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct DemoConfig {
     /// Environment id.
     pub env_id: String,

@@ -16,7 +16,7 @@ use crate::data::build::DataBuildConfig;
 use crate::il::{GailConfig, Method, MethodConfig};
 
 /// One method of a grid with the weights to try.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MethodAxis {
     /// The method.
@@ -30,7 +30,7 @@ pub struct MethodAxis {
 }
 
 /// A grid file (TOML).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Grid {
     /// A name for reports.
@@ -74,7 +74,7 @@ pub struct Grid {
 }
 
 /// A block of a grid: N × K at one budget.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Numbers of expert transitions N.

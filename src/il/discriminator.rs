@@ -10,7 +10,7 @@ use crate::nn::{self, Adam, AdamConfig, MlpShape, Scratch, Tape};
 use crate::rng::SeededRng;
 
 /// The discriminator's network and training.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct DiscriminatorConfig {
     /// Hidden layer widths (tanh units).

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::classes::Class;
 
 /// An imitation method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// GAIL: expert vs agent; non-expert data, if given, is only logged.
@@ -25,7 +25,7 @@ pub enum Method {
 }
 
 /// A method with its weights.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct MethodConfig {
     /// The method.

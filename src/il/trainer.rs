@@ -17,7 +17,7 @@ use crate::rl::{EvalStats, TrpoConfig, Worker, evaluate};
 use crate::rng::{self, SeededRng};
 
 /// Everything that defines an imitation run (the data files aside).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct GailConfig {
     /// Environment id.

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use super::Scalar;
 
 /// Adam's hyper-parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct AdamConfig {
     /// Step size α.

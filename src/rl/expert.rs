@@ -27,7 +27,7 @@ use crate::env::{self, EnvError};
 use crate::io::write_atomic;
 
 /// Everything that defines an expert-training run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ExpertConfig {
     /// Environment id.

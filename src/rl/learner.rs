@@ -14,7 +14,7 @@ use crate::nn::AdamConfig;
 use crate::rng::{self, SeededRng};
 
 /// The policy network.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PolicyConfig {
     /// Hidden layer widths of the mean network (tanh units).
@@ -31,7 +31,7 @@ impl Default for PolicyConfig {
 }
 
 /// The value function and how it is fitted each iteration.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ValueConfig {
     /// Hidden layer widths (tanh units).
@@ -53,7 +53,7 @@ impl Default for ValueConfig {
 }
 
 /// Generalised advantage estimation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct GaeConfig {
     /// Discount γ.
@@ -73,7 +73,7 @@ impl Default for GaeConfig {
 }
 
 /// Everything the learner needs to know.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct LearnerConfig {
     /// Policy network.

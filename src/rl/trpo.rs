@@ -22,7 +22,7 @@ use super::parallel::{par_map, split};
 use crate::nn::{self, Scratch, Tape};
 
 /// TRPO's hyper-parameters (defaults: the paper's Appendix D).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrpoConfig {
     /// KL bound δ on the mean KL(π_old ‖ π_new) of a step.

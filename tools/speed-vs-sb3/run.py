@@ -94,6 +94,8 @@ def ensure_venv():
     want = hashlib.sha256(REQS.read_bytes()).hexdigest()
     if STAMP.exists() and STAMP.read_text().strip() == want and venv_python().exists():
         return 0.0
+    if sys.version_info[:2] != (3, 11):
+        print(f"[setup] warning: requirements.txt is pinned for Python 3.11, this is {platform.python_version()}", flush=True)
     t0 = time.monotonic()
     if not venv_python().exists():
         print(f"[setup] creating {VENV}", flush=True)

@@ -24,7 +24,19 @@ const MUJOCO_VERSION: &str = "3.17.0";
 const GYMNASIUM_VERSION: &str = "1.4.0";
 /// Debian packages the build needs beyond the toolchain, by a command each
 /// provides: pkg-config (how mujoco-rs finds MuJoCo), HDF5 (Minari files).
-const TEST_SYSTEM_PACKAGES: &[(&str, &str)] = &[("pkg-config", "pkg-config"), ("h5cc", "libhdf5-dev")];
+/// (command on PATH, or absolute path of a file, that the package provides;
+/// the Debian package).
+const TEST_SYSTEM_PACKAGES: &[(&str, &str)] = &[
+    ("pkg-config", "pkg-config"),
+    ("h5cc", "libhdf5-dev"),
+    // The PNG figures' text.
+    ("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "fonts-dejavu-core"),
+];
+
+/// The single-node Slurm cluster the grid tests submit to (see
+/// `tools/slurm/cluster.sh`).
+const SLURM_PACKAGES: &[(&str, &str)] =
+    &[("slurmctld", "slurmctld"), ("slurmd", "slurmd"), ("sbatch", "slurm-client"), ("munged", "munge")];
 
 fn main() -> ExitCode {
     match run() {
@@ -54,7 +66,24 @@ fn run() -> Result<ExitCode> {
             // SAFETY: single-threaded here; the variable is read by the child
             // processes only (the tests check files with numpy).
             unsafe { std::env::set_var("PYTHONPATH", python_path) };
-            cargo(&root, &["test", "--release", "--workspace"], &rest)
+            // The grid tests run a grid on a real Slurm cluster: start one on
+            // this machine (MGAIL_SKIP_SLURM=1 skips that test instead).
+            let slurm = std::env::var_os("MGAIL_SKIP_SLURM").is_none();
+            if slurm {
+                ensure_system_packages(SLURM_PACKAGES)?;
+                let dir = root.join(".deps/slurm");
+                slurm_cluster(&root, "start", &dir)?;
+                // SAFETY: as above.
+                unsafe {
+                    std::env::set_var("SLURM_CONF", dir.join("slurm.conf"));
+                    std::env::set_var("MGAIL_REQUIRE_SLURM", "1");
+                }
+            }
+            let code = cargo(&root, &["test", "--release", "--workspace"], &rest);
+            if slurm {
+                slurm_cluster(&root, "stop", &root.join(".deps/slurm"))?;
+            }
+            code
         }
         "demo" => {
             ensure_system_packages(TEST_SYSTEM_PACKAGES)?;
@@ -66,6 +95,20 @@ fn run() -> Result<ExitCode> {
             if other.is_empty() { Ok(ExitCode::from(2)) } else { bail!("unknown task `{other}`") }
         }
     }
+}
+
+/// `tools/slurm/cluster.sh start|stop DIR`.
+fn slurm_cluster(root: &Path, action: &str, dir: &Path) -> Result<()> {
+    let status = Command::new("bash")
+        .arg(root.join("tools/slurm/cluster.sh"))
+        .arg(action)
+        .arg(dir)
+        .status()
+        .context("running tools/slurm/cluster.sh")?;
+    if !status.success() {
+        bail!("tools/slurm/cluster.sh {action} failed ({status}); set MGAIL_SKIP_SLURM=1 to run the tests without the Slurm test");
+    }
+    Ok(())
 }
 
 fn workspace_root() -> PathBuf {
@@ -86,7 +129,8 @@ fn cargo(root: &Path, fixed: &[&str], rest: &[OsString]) -> Result<ExitCode> {
 /// Installs the missing Debian packages (by the command they provide) when we
 /// can (root with apt-get); otherwise says what to install.
 fn ensure_system_packages(packages: &[(&str, &str)]) -> Result<()> {
-    let missing: Vec<&str> = packages.iter().filter(|(command, _)| !on_path(command)).map(|(_, package)| *package).collect();
+    let present = |what: &str| if what.starts_with('/') { Path::new(what).is_file() } else { on_path(what) };
+    let missing: Vec<&str> = packages.iter().filter(|(what, _)| !present(what)).map(|(_, package)| *package).collect();
     if missing.is_empty() {
         return Ok(());
     }
