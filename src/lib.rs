@@ -37,6 +37,7 @@ pub mod il;
 pub mod io;
 pub mod nn;
 pub mod plot;
+pub mod reference;
 pub mod rl;
 pub mod rng;
 

@@ -50,6 +50,9 @@ enum Command {
     /// Benchmarks.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Configuration files.
+    #[command(subcommand)]
+    Config(ConfigCommand),
     /// The end-to-end demo: expert, datasets, GAIL / U-GAIL / M-GAIL with
     /// two seeds, report with a figure (about five minutes on Hopper-v5).
     Demo(demo::DemoArgs),
@@ -115,6 +118,13 @@ enum GridCommand {
         /// Cell id.
         id: String,
     },
+}
+
+#[derive(Debug, Subcommand)]
+enum ConfigCommand {
+    /// Prints the reference of every config field (type, default, meaning)
+    /// as Markdown: docs/config.md.
+    Reference,
 }
 
 #[derive(Debug, Subcommand)]
@@ -185,6 +195,10 @@ pub fn run() -> Result<()> {
             Ok(())
         }
         Command::Demo(args) => demo::run(args),
+        Command::Config(ConfigCommand::Reference) => {
+            print!("{}", mgail::reference::markdown());
+            Ok(())
+        }
     }
 }
 

@@ -167,9 +167,11 @@ impl Learner {
         Ok(())
     }
 
-    /// Collects `k` transitions with the policy on `workers` while the
-    /// previous iteration's value fit, if any, runs on another thread (the
-    /// collection reads only the policy, so this changes no number).
+    /// Collects `k` transitions with the policy on `workers`, and runs the
+    /// previous iteration's value fit, if any: beside a single worker on
+    /// another thread, before several (which occupy the cores; a fit beside
+    /// them delays one, and the batch waits for the slowest). The
+    /// collection reads only the policy, so this changes no number.
     pub fn collect_while_fitting(
         &mut self,
         workers: &mut [Worker],
@@ -178,6 +180,15 @@ impl Learner {
         value_config: &ValueConfig,
     ) -> Result<Batch, EnvError> {
         let Learner { policy, value, rng } = self;
+        if workers.len() > 1 {
+            // The workers use the cores already: a fit beside them would
+            // only delay one of them (and the batch waits for the slowest),
+            // so fit first. The numbers are the same either way.
+            if let Some(fit) = pending {
+                fit.run(value, rng, value_config);
+            }
+            return collect(workers, policy, k);
+        }
         std::thread::scope(|scope| {
             let fit = pending.map(|fit| scope.spawn(move || fit.run(value, rng, value_config)));
             let batch = collect(workers, policy, k);
