@@ -177,6 +177,17 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     assert!(std::fs::read_to_string(rep.join("tables.tex")).unwrap().contains("\\begin{tabular}"));
     assert!(rep.join("curves-pendulum-v1-ne50-n200-k300.svg").exists());
 
+    // An export (evaluated rows only, no checkpoints) reports the same.
+    let export = root.join("export");
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "export"]).arg(&dir).arg("--out").arg(&export).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("4 finished cells exported, 0 not finished"));
+    assert!(!export.join("cells").join(&plan.cells[0].id).join("state.safetensors").exists());
+    let rep2 = root.join("report-of-export");
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).arg("report").arg(&export).arg("--out").arg(&rep2).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read_to_string(rep2.join("report.md")).unwrap(), md);
+
     // A rerun has nothing to do and changes nothing.
     let before = std::fs::read(dir.join("cells").join(&plan.cells[0].id).join("progress.csv")).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&dir).output().unwrap();

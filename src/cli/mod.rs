@@ -79,6 +79,19 @@ enum GridCommand {
         #[arg(long)]
         jobs: Option<usize>,
     },
+    /// Copies the finished cells' results (what reports read, without
+    /// checkpoints or datasets) into another folder, to commit or share.
+    Export {
+        /// Grid directory.
+        dir: std::path::PathBuf,
+        /// Destination folder.
+        #[arg(long)]
+        out: std::path::PathBuf,
+        /// Keep every row of progress.csv (default: the evaluated rows and
+        /// the last one).
+        #[arg(long)]
+        all_rows: bool,
+    },
     /// Done / running / failed / pending cells, with an estimate of the time left.
     Status {
         /// Grid directory.
@@ -151,6 +164,11 @@ pub fn run() -> Result<()> {
         Command::Grid(GridCommand::Plan { grid, out }) => grid_plan(&grid, &out),
         Command::Grid(GridCommand::Run { dir, jobs }) => grid_run(&dir, jobs),
         Command::Grid(GridCommand::Status { dir, jobs }) => grid_status(&dir, jobs),
+        Command::Grid(GridCommand::Export { dir, out, all_rows }) => {
+            let e = mgail::experiment::runner::export(&dir, &out, all_rows)?;
+            println!("{}: {} finished cells exported, {} not finished", out.display(), e.cells, e.missing);
+            Ok(())
+        }
         Command::Grid(GridCommand::Cell { dir, id }) => Ok(mgail::experiment::runner::run_cell(&dir, &id)?),
         Command::Grid(GridCommand::Data { dir }) => Ok(mgail::experiment::runner::build_data(&dir, &mut |_| {})?),
         Command::Grid(GridCommand::Slurm { dir, partition, time, cpus_per_task, submit }) => {
