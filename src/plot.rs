@@ -91,6 +91,27 @@ pub fn rasterise(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
     pixmap.encode_png().map_err(|e| e.to_string())
 }
 
+/// A tick label: 250k / 1.5M for large values, integers for spans above
+/// 20, two decimals otherwise.
+fn tick(v: f64, span: f64) -> String {
+    let a = v.abs();
+    if a >= 1e6 && span >= 1e5 {
+        format!("{}M", trim(v / 1e6))
+    } else if a >= 1e4 && span >= 1e4 {
+        format!("{}k", trim(v / 1e3))
+    } else if span > 20.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+/// Up to two decimals, without trailing zeros.
+fn trim(v: f64) -> String {
+    let s = format!("{v:.2}");
+    s.trim_end_matches('0').trim_end_matches('.').to_owned()
+}
+
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
 fn draw(svg: &mut String, title: &str, x_label: &str, y_label: &str, series: &[Series], markers: &[Marker]) -> DrawResult {
@@ -127,7 +148,15 @@ fn draw(svg: &mut String, title: &str, x_label: &str, y_label: &str, series: &[S
         .x_label_area_size(40)
         .y_label_area_size(60)
         .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))?;
-    chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw()?;
+    let x_span = x1 - x0;
+    let y_span = y1 - y0;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .x_label_formatter(&|x| tick(*x, x_span))
+        .y_label_formatter(&|y| tick(*y, y_span))
+        .draw()?;
     for (i, s) in series.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         if let Some(band) = &s.band {
@@ -158,6 +187,15 @@ fn draw(svg: &mut String, title: &str, x_label: &str, y_label: &str, series: &[S
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tick_labels() {
+        assert_eq!(tick(250_000.0, 1e6), "250k");
+        assert_eq!(tick(1_500_000.0, 2e6), "1.5M");
+        assert_eq!(tick(1_000_000.0, 2e6), "1M");
+        assert_eq!(tick(-656.2, 2000.0), "-656");
+        assert_eq!(tick(0.25, 1.0), "0.25");
+    }
 
     #[test]
     fn writes_an_svg_with_the_labels() {

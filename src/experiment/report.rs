@@ -230,7 +230,8 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
                 match m {
                     Some(m) => {
                         let (_, se) = mean_se(&v);
-                        let text = format!("{m:.1} ({se:.1})");
+                        // One seed has no spread to show.
+                        let text = if v.len() < 2 { format!("{m:.1} (–)") } else { format!("{m:.1} ({se:.1})") };
                         let bold = *m >= bold_from;
                         md_cells.push(if bold { format!("**{text}**") } else { text.clone() });
                         tex_cells.push(if bold { format!("\\textbf{{{text}}}") } else { text });
