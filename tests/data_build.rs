@@ -39,6 +39,25 @@ fn pendulum_build_has_the_papers_invariants() {
     let _ = std::fs::remove_dir_all(&out);
     let s = build(&config(), &out, &mut |_| {}).unwrap();
 
+    // Built: a second build with the same config returns the summary
+    // without measuring or collecting again; another config, or a missing
+    // data file, builds again.
+    let mut stages = Vec::new();
+    let again = build(&config(), &out, &mut |e| {
+        if let mgail::data::build::BuildEvent::Stage { name, .. } = e {
+            stages.push(name);
+        }
+    })
+    .unwrap();
+    assert_eq!(again, s);
+    assert!(stages.is_empty(), "{stages:?}");
+    let demo = out.join(s.demos.values().next().unwrap());
+    let bytes = std::fs::read(&demo).unwrap();
+    std::fs::remove_file(&demo).unwrap();
+    let rebuilt = build(&config(), &out, &mut |_| {}).unwrap();
+    assert_eq!(rebuilt, s);
+    assert_eq!(std::fs::read(&demo).unwrap(), bytes, "rebuilt to the same bytes");
+
     // The best candidate was chosen.
     let best = s.candidates.values().cloned().fold(f64::NEG_INFINITY, f64::max);
     assert_eq!(s.candidates[&s.expert_seed], best);

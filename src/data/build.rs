@@ -113,7 +113,7 @@ pub enum BuildEvent<'a> {
 }
 
 /// A measured checkpoint of the chosen expert.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CheckpointReturn {
     /// Training iteration.
     pub iteration: u64,
@@ -126,7 +126,7 @@ pub struct CheckpointReturn {
 }
 
 /// A chosen non-expert policy.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NonExpertChoice {
     /// Target fraction.
     pub target: f64,
@@ -141,7 +141,7 @@ pub struct NonExpertChoice {
 }
 
 /// The result of a build.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BuildSummary {
     /// Environment id.
     pub env_id: String,
@@ -163,6 +163,16 @@ pub struct BuildSummary {
     pub expert_trajectories: String,
     /// Expert demonstration files by N.
     pub demos: BTreeMap<usize, String>,
+}
+
+impl BuildSummary {
+    /// The data files the build wrote (relative to its folder).
+    pub fn files(&self) -> Vec<String> {
+        let mut f = vec![self.expert_trajectories.clone()];
+        f.extend(self.non_experts.iter().map(|n| n.file.clone()));
+        f.extend(self.demos.values().cloned());
+        f
+    }
 }
 
 fn sha256_hex(path: &Path) -> Result<String, DataError> {
@@ -225,7 +235,8 @@ pub fn subsample_file(
 }
 
 /// Runs the whole build into `out` (see the module doc). Expert training
-/// resumes where a previous build left off.
+/// resumes where a previous build left off; a build that completed with
+/// the same config returns its summary at once.
 pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(BuildEvent<'_>)) -> Result<BuildSummary, BuildError> {
     if config.expert_seeds.is_empty() {
         return Err(BuildError::Config("expert_seeds is empty".into()));
@@ -241,8 +252,21 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     let threads = config.expert.workers.max(1);
     std::fs::create_dir_all(out).map_err(|source| DataError::Io { path: out.to_owned(), source })?;
     let config_path = out.join("config.toml");
-    write_atomic(&config_path, toml::to_string(config).expect("config serialises").as_bytes())
-        .map_err(|source| DataError::Io { path: config_path, source })?;
+    let config_text = toml::to_string(config).expect("config serialises");
+    // `summary.json` is written last and removed when a build starts, so
+    // with the same `config.toml` it says the build is complete.
+    let summary_path = out.join("summary.json");
+    if std::fs::read_to_string(&config_path).is_ok_and(|t| t == config_text) {
+        let done = std::fs::read_to_string(&summary_path).ok().and_then(|t| serde_json::from_str::<BuildSummary>(&t).ok());
+        if let Some(s) = done.filter(|s| s.files().iter().all(|f| out.join(f).is_file())) {
+            return Ok(s);
+        }
+    }
+    match std::fs::remove_file(&summary_path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(DataError::Io { path: summary_path, source: e }.into()),
+        _ => {}
+    }
+    write_atomic(&config_path, config_text.as_bytes()).map_err(|source| DataError::Io { path: config_path, source })?;
 
     // 1. Candidates, and a fresh deterministic evaluation of each.
     let mut candidates = BTreeMap::new();
