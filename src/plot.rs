@@ -91,13 +91,13 @@ pub fn rasterise(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
     pixmap.encode_png().map_err(|e| e.to_string())
 }
 
-/// A tick label: 250k / 1.5M for large values, integers for spans above
-/// 20, two decimals otherwise.
-fn tick(v: f64, span: f64) -> String {
-    let a = v.abs();
-    if a >= 1e6 && span >= 1e5 {
+/// A tick label, in one unit per axis (from the axis' largest magnitude
+/// `max_abs`): 0.25M when it reaches a million, 250k from ten thousand, else
+/// integers for spans above 20 and two decimals below.
+fn tick(v: f64, span: f64, max_abs: f64) -> String {
+    if max_abs >= 1e6 {
         format!("{}M", trim(v / 1e6))
-    } else if a >= 1e4 && span >= 1e4 {
+    } else if max_abs >= 1e4 {
         format!("{}k", trim(v / 1e3))
     } else if span > 20.0 {
         format!("{v:.0}")
@@ -154,8 +154,8 @@ fn draw(svg: &mut String, title: &str, x_label: &str, y_label: &str, series: &[S
         .configure_mesh()
         .x_desc(x_label)
         .y_desc(y_label)
-        .x_label_formatter(&|x| tick(*x, x_span))
-        .y_label_formatter(&|y| tick(*y, y_span))
+        .x_label_formatter(&|x| tick(*x, x_span, x0.abs().max(x1.abs())))
+        .y_label_formatter(&|y| tick(*y, y_span, y0.abs().max(y1.abs())))
         .draw()?;
     for (i, s) in series.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
@@ -190,11 +190,13 @@ mod tests {
 
     #[test]
     fn tick_labels() {
-        assert_eq!(tick(250_000.0, 1e6), "250k");
-        assert_eq!(tick(1_500_000.0, 2e6), "1.5M");
-        assert_eq!(tick(1_000_000.0, 2e6), "1M");
-        assert_eq!(tick(-656.2, 2000.0), "-656");
-        assert_eq!(tick(0.25, 1.0), "0.25");
+        // One unit along an axis.
+        assert_eq!(tick(200_000.0, 1.1e6, 1.1e6), "0.2M");
+        assert_eq!(tick(1_000_000.0, 1.1e6, 1.1e6), "1M");
+        assert_eq!(tick(8_000.0, 2e4, 2e4), "8k");
+        assert_eq!(tick(250_000.0, 3e5, 3e5), "250k");
+        assert_eq!(tick(-656.2, 2000.0, 2000.0), "-656");
+        assert_eq!(tick(0.25, 1.0, 1.0), "0.25");
     }
 
     #[test]

@@ -115,13 +115,13 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
             .spawn()
             .unwrap();
         let t0 = std::time::Instant::now();
-        while t0.elapsed().as_secs() < 120 {
-            let due = if stop_when == 0 { killed.join("data/Pendulum-v1/experts").exists() } else { cell_started(&killed) };
-            if due || runner.try_wait().unwrap().is_some() {
-                break;
-            }
+        let mut due = false;
+        while t0.elapsed().as_secs() < 120 && !due {
+            due = if stop_when == 0 { killed.join("data/Pendulum-v1/experts").exists() } else { cell_started(&killed) };
+            assert!(runner.try_wait().unwrap().is_none() || due, "the runner ended before it could be killed (stop {stop_when})");
             std::thread::sleep(std::time::Duration::from_millis(20));
         }
+        assert!(due, "stop {stop_when} never came");
         runner.kill().unwrap();
         runner.wait().unwrap();
         // Its cells go with it (once the system has reaped them).
@@ -149,8 +149,13 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
 
     // Each cell recorded the CPU and wall time of its one attempt.
     for cell in &plan.cells {
-        let (cpu, wall) = mgail::experiment::runner::cell_usage(&dir.join("cells").join(&cell.id)).expect("usage.csv");
-        assert!(cpu > 0.0 && wall > 0.0 && cpu < 4.0 * wall + 1.0, "{} {cpu} {wall}", cell.id);
+        let cdir = dir.join("cells").join(&cell.id);
+        let (cpu, wall) = mgail::experiment::runner::cell_usage(&cdir).expect("usage.csv");
+        // Two workers and two update threads: at most a few cores' worth.
+        assert!(cpu > 0.0 && wall > 0.0 && cpu < 4.0 * wall + 0.5, "{} {cpu} {wall}", cell.id);
+        let attempts = std::fs::read_to_string(cdir.join("usage.csv")).unwrap();
+        assert_eq!(attempts.lines().count(), 2, "a header and one attempt:\n{attempts}");
+        assert!(attempts.ends_with(",true\n"), "{attempts}");
     }
 
     // The report: both tables, intervals, tests against GAIL, a figure.
@@ -216,9 +221,9 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     std::fs::remove_dir_all(&broken).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "slurm", "--time", "1:00:00"]).arg(&dir).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let list = std::fs::read_to_string(dir.join("slurm/cells.txt")).unwrap();
-    assert_eq!(list.trim(), plan.cells[1].id);
     let script = std::fs::read_to_string(dir.join("slurm/cells.sbatch")).unwrap();
+    assert_eq!(script.matches("  'pendulum-v1_").count(), 1, "one cell left:\n{script}");
+    assert!(script.contains(&format!("'{}'", plan.cells[1].id)), "{script}");
     for needle in ["#SBATCH --array=0-0", "#SBATCH --requeue", "#SBATCH --time=1:00:00", "grid cell"] {
         assert!(script.contains(needle), "{needle}:\n{script}");
     }
@@ -310,5 +315,6 @@ fn a_tiny_grid_on_a_real_slurm_cluster_equals_the_local_runner() {
         Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "slurm", "--time", "0:10:00", "--submit"]).arg(&slurm).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stdout).contains("no cell left"), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(!slurm.join("slurm/cells.sbatch").exists(), "no array script without cells");
     std::fs::remove_dir_all(root).unwrap();
 }

@@ -275,6 +275,9 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>) -> Result<()> {
                 eprintln!("{env}: running {to_run} of {total} cells, {jobs} at a time");
             }
         }
+        RunnerEvent::DataFailed { env, error } => {
+            bar.println(format!("data build of {env} failed: {error}; its cells are not run"));
+        }
         RunnerEvent::CellDone { id, ok } => {
             bar.inc(1);
             if !ok {

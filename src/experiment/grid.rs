@@ -138,6 +138,7 @@ impl Grid {
             }],
             (false, false) => self.scenarios.clone(),
         };
+        let mut seen = std::collections::BTreeMap::new();
         for (i, s) in scenarios.iter().enumerate() {
             let at = if self.scenarios.is_empty() { String::new() } else { format!("scenarios[{i}].") };
             if s.n.is_empty() {
@@ -145,6 +146,14 @@ impl Grid {
             }
             if s.k.is_empty() {
                 return Err(format!("axis `{at}k` is empty"));
+            }
+            // A report row is (task, set, N, K): two budgets must not share one.
+            for &n in &s.n {
+                for &k in &s.k {
+                    if let Some(j) = seen.insert((n, k), i) {
+                        return Err(format!("scenarios[{j}] and scenarios[{i}] both have N = {n} with K = {k}"));
+                    }
+                }
             }
         }
         Ok(scenarios)
@@ -171,9 +180,15 @@ impl Grid {
     pub fn plan(&self) -> Result<Plan, String> {
         self.validate()?;
         let scenarios = self.resolved_scenarios()?;
-        let mut demo_sizes: Vec<usize> = scenarios.iter().flat_map(|s| s.n.iter().copied()).collect();
-        demo_sizes.sort_unstable();
-        demo_sizes.dedup();
+        // Every N once, in the order of first appearance (a one-scenario
+        // grid's `n` as written: the data build's config is part of each
+        // cell's id).
+        let mut demo_sizes: Vec<usize> = Vec::new();
+        for &n in scenarios.iter().flat_map(|s| &s.n) {
+            if !demo_sizes.contains(&n) {
+                demo_sizes.push(n);
+            }
+        }
         let mut data = BTreeMap::new();
         for env in &self.envs {
             let mut d = self.data.get(env).cloned().unwrap_or_else(|| DataBuildConfig::paper(env));
@@ -297,7 +312,7 @@ mod tests {
     fn shipped_presets_plan() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids");
         let mut count = BTreeMap::new();
-        for name in ["paper-small", "paper-large", "laptop"] {
+        for name in ["paper-small", "paper-large", "laptop", "reproduction"] {
             let text = std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap();
             let g: Grid = toml::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
             count.insert(name, g.plan().unwrap_or_else(|e| panic!("{name}: {e}")).cells.len());
@@ -306,6 +321,26 @@ mod tests {
         assert_eq!(count["paper-small"], 4 * 2 * 3 * 11 * 5);
         assert_eq!(count["paper-large"], 4 * 2 * 2 * 11 * 5);
         assert_eq!(count["laptop"], 6);
+        assert_eq!(count["reproduction"], 4 * 2 * 2 * 5 * 5);
+    }
+
+    /// Finished cells are found by id: a code change must not change the id
+    /// of an unchanged cell (these are the laptop grid's, planned in an
+    /// earlier version and committed with its results).
+    #[test]
+    fn cell_ids_are_stable_across_versions() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids");
+        let g: Grid = toml::from_str(&std::fs::read_to_string(dir.join("laptop.toml")).unwrap()).unwrap();
+        let ids: Vec<String> = g.plan().unwrap().cells.into_iter().map(|c| c.id).collect();
+        let expected = [
+            "hopper-v5_ne50_n100_k1000_gail_s0_aae9742f",
+            "hopper-v5_ne50_n100_k1000_gail_s1_1b5fda04",
+            "hopper-v5_ne50_n100_k1000_ugail_l0.01_s0_1c082970",
+            "hopper-v5_ne50_n100_k1000_ugail_l0.01_s1_388c4621",
+            "hopper-v5_ne50_n100_k1000_mgail_l0.5_s0_6e92046d",
+            "hopper-v5_ne50_n100_k1000_mgail_l0.5_s1_a4e75adf",
+        ];
+        assert_eq!(ids, expected);
     }
 
     #[test]
@@ -350,9 +385,13 @@ mod tests {
         let mut mixed = g.clone();
         mixed.iterations = Some(10);
         assert!(mixed.plan().unwrap_err().contains("not both"));
-        let mut empty = g;
+        let mut empty = g.clone();
         empty.scenarios[1].k.clear();
         assert!(empty.plan().unwrap_err().contains("scenarios[1].k"));
+        let mut overlapping = g;
+        overlapping.scenarios[1].n = vec![300];
+        overlapping.scenarios[1].k = vec![1000];
+        assert!(overlapping.plan().unwrap_err().contains("both have N = 300 with K = 1000"));
     }
 
     #[test]

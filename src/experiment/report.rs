@@ -201,7 +201,7 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
     let mut files = Vec::new();
     let mut md = format!("# Report: {}\n\n{done} of {} cells done", plan.grid.name, plan.cells.len());
     if with_usage > 0 {
-        let _ = write!(md, "; compute: {:.1} CPU-hours over the {with_usage} that recorded it", cpu_total / 3600.0);
+        let _ = write!(md, "; compute: at least {:.1} CPU-hours over the {with_usage} that recorded it", cpu_total / 3600.0);
     }
     md.push_str(".\n\n");
     let mut tex = String::new();

@@ -10,7 +10,7 @@
 //! - `data/<env>/`: each environment's data build;
 //! - `cells/<id>/`: a cell's run directory, with `log.txt`, `lock` while a
 //!   process runs it, and `FAILED` (its last error) if it failed;
-//! - `slurm/`: the job scripts of [`write_slurm`], the cell list, logs.
+//! - `slurm/`: the job scripts of [`write_slurm`] and their logs.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -72,14 +72,14 @@ pub fn run_cell(dir: &Path, id: &str) -> Result<(), RunnerError> {
         start.elapsed().as_secs_f64(),
         result.is_ok()
     );
-    std::fs::OpenOptions::new()
+    let written = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(&usage)
-        .and_then(|mut f| std::io::Write::write_all(&mut f, line.as_bytes()))
-        .map_err(|source| RunnerError::Io { path: usage.clone(), source })?;
+        .and_then(|mut f| std::io::Write::write_all(&mut f, line.as_bytes()));
+    // The run's own error matters more than the accounting's.
     result?;
-    Ok(())
+    written.map_err(|source| RunnerError::Io { path: usage, source })
 }
 
 /// CPU seconds (user + system, all threads) this process has used.
@@ -122,9 +122,18 @@ pub enum CellStatus {
     Pending,
 }
 
+/// Whether the process named in a cell's `lock` still runs that cell: it
+/// exists, is not a zombie, and is an `mgail grid cell` (a reused pid is
+/// another program).
 fn lock_holder_alive(lock: &Path) -> bool {
     let Ok(text) = std::fs::read_to_string(lock) else { return false };
-    text.trim().parse::<u32>().is_ok_and(|pid| Path::new(&format!("/proc/{pid}")).exists())
+    let Ok(pid) = text.trim().parse::<u32>() else { return false };
+    let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else { return false };
+    // The state follows the parenthesised command name.
+    let zombie = stat.rsplit_once(')').is_some_and(|(_, rest)| matches!(rest.trim_start().chars().next(), Some('Z' | 'X')));
+    let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+    let args: Vec<&[u8]> = cmdline.split(|&b| b == 0).collect();
+    !zombie && args.windows(2).any(|w| w[0] == b"grid" && w[1] == b"cell")
 }
 
 /// The state of cell `id` in `dir`.
@@ -148,6 +157,8 @@ pub enum RunnerEvent<'a> {
     Data(&'a str),
     /// A data-build event.
     Build(build::BuildEvent<'a>),
+    /// An environment's data build failed: its cells are not run.
+    DataFailed { env: &'a str, error: &'a str },
     /// The cells of an environment to run, of all of its cells.
     Cells { env: &'a str, to_run: usize, total: usize },
     /// A cell ended.
@@ -177,19 +188,18 @@ pub struct SlurmOptions {
 }
 
 /// Writes `DIR/slurm/data.sbatch` (the data builds) and
-/// `DIR/slurm/cells.sbatch` (a job array, one index per cell not yet done,
-/// listed in `DIR/slurm/cells.txt`), both requeueable: a requeued cell
-/// resumes from its checkpoint. Returns the two script paths and the
-/// number of array indices.
+/// `DIR/slurm/cells.sbatch` (a job array, one index per cell not yet done;
+/// the ids are in the script, which sbatch copies at submission, so a
+/// later `grid slurm` cannot change what a queued array runs), both
+/// requeueable: a requeued cell resumes from its checkpoint. Returns the
+/// two script paths and the number of array indices; with no cell left,
+/// no array script is written (and a stale one is removed).
 pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<(PathBuf, PathBuf, usize), RunnerError> {
     let plan = load_plan(dir)?;
     let dir = std::path::absolute(dir).map_err(|source| RunnerError::Io { path: dir.to_owned(), source })?;
     let slurm = dir.join("slurm");
     std::fs::create_dir_all(slurm.join("logs")).map_err(|source| RunnerError::Io { path: slurm.clone(), source })?;
     let todo: Vec<&str> = plan.cells.iter().filter(|c| cell_status(&dir, &c.id) != CellStatus::Done).map(|c| c.id.as_str()).collect();
-    let list = slurm.join("cells.txt");
-    std::fs::write(&list, todo.iter().map(|id| format!("{id}\n")).collect::<String>())
-        .map_err(|source| RunnerError::Io { path: list.clone(), source })?;
     let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', "'\\''"));
     let header = |name: &str, cpus: usize| {
         let mut h = format!(
@@ -210,18 +220,23 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<(Pa
         q(&dir)
     );
     let cells = slurm.join("cells.sbatch");
+    crate::io::write_atomic(&data, data_text.as_bytes()).map_err(|source| RunnerError::Io { path: data.clone(), source })?;
+    if todo.is_empty() {
+        match std::fs::remove_file(&cells) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(RunnerError::Io { path: cells, source: e }),
+            _ => return Ok((data, cells, 0)),
+        }
+    }
+    let ids: String = todo.iter().map(|id| format!("  {}\n", q(Path::new(id)))).collect();
     let cells_text = format!(
-        "{}#SBATCH --array=0-{}\n#SBATCH --output={}/cell-%A_%a.out\nset -euo pipefail\nID=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" {})\nexec {} grid cell {} \"$ID\"\n",
+        "{}#SBATCH --array=0-{}\n#SBATCH --output={}/cell-%A_%a.out\nset -euo pipefail\nIDS=(\n{ids})\nexec {} grid cell {} \"${{IDS[$SLURM_ARRAY_TASK_ID]}}\"\n",
         header("cells", options.cpus_per_task),
-        todo.len().saturating_sub(1),
+        todo.len() - 1,
         slurm.join("logs").display(),
-        q(&list),
         q(exe),
         q(&dir)
     );
-    for (path, text) in [(&data, data_text), (&cells, cells_text)] {
-        crate::io::write_atomic(path, text.as_bytes()).map_err(|source| RunnerError::Io { path: path.clone(), source })?;
-    }
+    crate::io::write_atomic(&cells, cells_text.as_bytes()).map_err(|source| RunnerError::Io { path: cells.clone(), source })?;
     Ok((data, cells, todo.len()))
 }
 
@@ -230,7 +245,8 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<(Pa
 /// is not done, `jobs` at a time, by spawning `exe grid cell DIR ID`, so
 /// that the first environment's results come in before the last one's
 /// data is built. Failed cells are retried once per invocation of the
-/// runner. Returns the ids of the cells that failed.
+/// runner. Returns the ids of the cells that failed, and a line for each
+/// data build that failed (whose cells were not run).
 pub fn run_grid(dir: &Path, jobs: usize, exe: &Path, observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Result<Vec<String>, RunnerError> {
     let plan = load_plan(dir)?;
     let mut failed = Vec::new();
@@ -244,7 +260,13 @@ pub fn run_grid(dir: &Path, jobs: usize, exe: &Path, observer: &mut dyn FnMut(Ru
                 .get(env)
                 .ok_or_else(|| RunnerError::Plan { path: dir.join("plan.json"), message: format!("no data build for `{env}`") })?;
             observer(RunnerEvent::Data(env));
-            build::build(config, &dir.join("data").join(env), &mut |e| observer(RunnerEvent::Build(e)))?;
+            if let Err(e) = build::build(config, &dir.join("data").join(env), &mut |e| observer(RunnerEvent::Build(e))) {
+                // The other environments go on; this one's cells wait.
+                let error = e.to_string();
+                observer(RunnerEvent::DataFailed { env, error: &error });
+                failed.push(format!("data build of {env}: {error}"));
+                continue;
+            }
         }
         observer(RunnerEvent::Cells { env, to_run: todo.len(), total: cells.len() });
         run_cells(dir, &todo, jobs, exe, observer, &mut failed)?;
@@ -282,10 +304,20 @@ fn run_cells(
             // A cell dies with its runner, however the runner is stopped, so
             // that a restarted runner resumes it instead of finding it still
             // running elsewhere.
-            // SAFETY: prctl is async-signal-safe and touches no memory of ours.
+            // If the runner died between fork and prctl, the parent is no
+            // longer the runner: do not start.
+            let runner = std::process::id();
+            // SAFETY: prctl and getppid are async-signal-safe and touch no
+            // memory of ours.
             unsafe {
-                std::os::unix::process::CommandExt::pre_exec(&mut command, || {
-                    if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
+                std::os::unix::process::CommandExt::pre_exec(&mut command, move || {
+                    if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) != 0 {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                    if libc::getppid() as u32 != runner {
+                        return Err(std::io::Error::other("the runner is gone"));
+                    }
+                    Ok(())
                 });
             }
             let child = command.spawn().map_err(|source| RunnerError::Io { path: exe.to_owned(), source })?;
@@ -339,6 +371,10 @@ pub fn export(dir: &Path, dest: &Path, all_rows: bool) -> Result<Exported, Runne
         let path = path.to_owned();
         move |source| RunnerError::Io { path, source }
     };
+    let same = |a: &Path, b: &Path| a.canonicalize().ok().zip(b.canonicalize().ok()).is_some_and(|(a, b)| a == b);
+    if same(dir, dest) {
+        return Err(RunnerError::Plan { path: dest.to_owned(), message: "the export would overwrite the grid it copies".into() });
+    }
     let copy = |from: &Path, to: &Path| -> Result<(), RunnerError> {
         let bytes = std::fs::read(from).map_err(io(from))?;
         if let Some(parent) = to.parent() {

@@ -70,7 +70,8 @@ fn run() -> Result<ExitCode> {
             // this machine (MGAIL_SKIP_SLURM=1 skips that test instead).
             let slurm = std::env::var_os("MGAIL_SKIP_SLURM").is_none();
             if slurm {
-                ensure_system_packages(SLURM_PACKAGES)?;
+                ensure_system_packages(SLURM_PACKAGES)
+                    .context("the Slurm test needs a local cluster (MGAIL_SKIP_SLURM=1 skips that test)")?;
                 let dir = root.join(".deps/slurm");
                 slurm_cluster(&root, "start", &dir)?;
                 // SAFETY: as above.
@@ -80,8 +81,8 @@ fn run() -> Result<ExitCode> {
                 }
             }
             let code = cargo(&root, &["test", "--release", "--workspace"], &rest);
-            if slurm {
-                slurm_cluster(&root, "stop", &root.join(".deps/slurm"))?;
+            if slurm && let Err(e) = slurm_cluster(&root, "stop", &root.join(".deps/slurm")) {
+                eprintln!("xtask: warning: stopping the test cluster: {e:#}");
             }
             code
         }
