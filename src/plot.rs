@@ -88,14 +88,34 @@ pub fn rasterise(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
     let size = tree.size().to_int_size().scale_by(scale).ok_or("empty figure")?;
     let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("figure too large")?;
     resvg::render(&tree, tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
-    pixmap.encode_png().map_err(|e| e.to_string())
+    // The figures are opaque: RGB at the best compression is about a
+    // third of tiny-skia's RGBA default.
+    let rgb: Vec<u8> = pixmap
+        .pixels()
+        .iter()
+        .flat_map(|p| {
+            let c = p.demultiply();
+            [c.red(), c.green(), c.blue()]
+        })
+        .collect();
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, pixmap.width(), pixmap.height());
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Best);
+    let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
+    writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
+    writer.finish().map_err(|e| e.to_string())?;
+    Ok(bytes)
 }
 
 /// A tick label, in one unit per axis (from the axis' largest magnitude
 /// `max_abs`): 0.25M when it reaches a million, 250k from ten thousand, else
 /// integers for spans above 20 and two decimals below.
 fn tick(v: f64, span: f64, max_abs: f64) -> String {
-    if max_abs >= 1e6 {
+    if v == 0.0 {
+        "0".into()
+    } else if max_abs >= 1e6 {
         format!("{}M", trim(v / 1e6))
     } else if max_abs >= 1e4 {
         format!("{}k", trim(v / 1e3))
@@ -152,6 +172,7 @@ fn draw(svg: &mut String, title: &str, x_label: &str, y_label: &str, series: &[S
     let y_span = y1 - y0;
     chart
         .configure_mesh()
+        .light_line_style(WHITE)
         .x_desc(x_label)
         .y_desc(y_label)
         .x_label_formatter(&|x| tick(*x, x_span, x0.abs().max(x1.abs())))
@@ -197,6 +218,7 @@ mod tests {
         assert_eq!(tick(250_000.0, 3e5, 3e5), "250k");
         assert_eq!(tick(-656.2, 2000.0, 2000.0), "-656");
         assert_eq!(tick(0.25, 1.0, 1.0), "0.25");
+        assert_eq!(tick(0.0, 1e6, 1e6), "0");
     }
 
     #[test]

@@ -403,10 +403,16 @@ pub fn export(dir: &Path, dest: &Path, all_rows: bool) -> Result<Exported, Runne
     }
     for env in plan.data.keys() {
         let (from, to) = (dir.join("data").join(env), dest.join("data").join(env));
-        for name in ["summary.md", "summary.json", "checkpoint-returns.csv", "figure3.svg", "figure3.png", "config.toml"] {
+        for name in ["summary.md", "summary.json", "checkpoint-returns.csv", "figure3.svg", "config.toml"] {
             if from.join(name).exists() {
                 copy(&from.join(name), &to.join(name))?;
             }
+        }
+        // Figure 3's PNG, drawn again from its SVG by this version.
+        if let Ok(svg) = std::fs::read_to_string(from.join("figure3.svg")) {
+            let png = to.join("figure3.png");
+            let bytes = crate::plot::rasterise(&svg, 2.0).map_err(|e| RunnerError::Plan { path: png.clone(), message: e })?;
+            crate::io::write_atomic(&png, &bytes).map_err(io(&png))?;
         }
     }
     Ok(out)
