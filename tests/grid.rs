@@ -170,6 +170,7 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
         "M-GAIL λ=0.5",
         "p vs GAIL",
         "95 % CI",
+        "## Final return: 95 % bootstrap interval",
         "leads",
         "curves-pendulum-v1-ne50-n200-k300.svg",
         "CPU h/run",

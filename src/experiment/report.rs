@@ -23,6 +23,8 @@ use crate::rng;
 /// A table row: one task, non-expert set, N and K.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 pub struct RowKey {
+    /// Position of the environment in the grid (rows follow the grid's order).
+    pub env_rank: usize,
     /// Environment.
     pub env_id: String,
     /// Non-expert set, percent of the expert's return targeted.
@@ -145,8 +147,15 @@ pub struct Report {
     pub files: Vec<PathBuf>,
 }
 
-fn row_key(c: &Cell) -> RowKey {
-    RowKey { env_id: c.env_id.clone(), non_expert_pct: (c.non_expert * 100.0).round() as u32, n: c.n, k: c.config.samples_per_iteration }
+fn row_key(plan: &Plan, c: &Cell) -> RowKey {
+    let env_rank = plan.grid.envs.iter().position(|e| *e == c.env_id).unwrap_or(usize::MAX);
+    RowKey {
+        env_rank,
+        env_id: c.env_id.clone(),
+        non_expert_pct: (c.non_expert * 100.0).round() as u32,
+        n: c.n,
+        k: c.config.samples_per_iteration,
+    }
 }
 
 fn col_key(c: &Cell) -> ColKey {
@@ -165,7 +174,7 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
     let mut done = 0;
     let (mut cpu_total, mut with_usage) = (0.0, 0);
     for cell in &plan.cells {
-        let (rk, ck) = (row_key(cell), col_key(cell));
+        let (rk, ck) = (row_key(plan, cell), col_key(cell));
         if !cols.contains(&ck) {
             cols.push(ck.clone());
         }
@@ -249,53 +258,59 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
         md.push('\n');
     }
 
-    // Intervals and tests against GAIL, on the total return.
-    let _ = writeln!(md, "## Total return: 95 % bootstrap interval of the mean, and p against GAIL\n");
-    let _ = writeln!(
-        md,
-        "Exact two-sided permutation test of equal means over seeds (a random 20 000 relabellings when there are more); p ≥ 0.05 reads \"not clearly different from GAIL\".\n"
-    );
-    let _ = writeln!(md, "| task | D_N | N | K | method | seeds | mean | 95 % CI | p vs GAIL | wall s/run | CPU h/run |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    // Intervals and tests against GAIL, on the total and the final return;
+    // who leads where, by total return.
     let mut leads = Vec::new();
-    for (rk, row) in &table {
-        let gail = row.iter().find(|(k, _)| k.method == Method::Gail).map(|(_, e)| e.total.clone()).unwrap_or_default();
-        let mut best: Option<(f64, String)> = None;
-        for (c, e) in row {
-            if e.total.is_empty() {
-                continue;
+    for (title, pick) in [("Total return", 0), ("Final return", 1)] {
+        let values = |e: &Entry| if pick == 0 { e.total.clone() } else { e.final_.clone() };
+        let _ = writeln!(md, "## {title}: 95 % bootstrap interval of the mean, and p against GAIL\n");
+        let _ = writeln!(
+            md,
+            "Exact two-sided permutation test of equal means over seeds (a random 20 000 relabellings when there are more); p ≥ 0.05 reads \"not clearly different from GAIL\".\n"
+        );
+        let _ = writeln!(md, "| task | D_N | N | K | method | seeds | mean | 95 % CI | p vs GAIL | wall s/run | CPU h/run |");
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+        for (rk, row) in &table {
+            let gail = row.iter().find(|(k, _)| k.method == Method::Gail).map(|(_, e)| values(e)).unwrap_or_default();
+            let mut best: Option<(f64, String)> = None;
+            for (c, e) in row {
+                let v = values(e);
+                if v.is_empty() {
+                    continue;
+                }
+                let (m, _) = mean_se(&v);
+                if best.as_ref().is_none_or(|(b, _)| m > *b) {
+                    best = Some((m, c.label()));
+                }
+                let ci = bootstrap_ci(&v, 2000, 7).map(|(l, h)| format!("[{l:.1}, {h:.1}]")).unwrap_or_else(|| "–".into());
+                let p = if c.method == Method::Gail {
+                    "–".into()
+                } else {
+                    permutation_p(&v, &gail, 11).map(|p| format!("{p:.3}")).unwrap_or_else(|| "–".into())
+                };
+                let wall = if e.wall_secs.is_empty() { "–".into() } else { format!("{:.0}", mean_se(&e.wall_secs).0) };
+                let cpu = if e.cpu_secs.is_empty() { "–".into() } else { format!("{:.3}", mean_se(&e.cpu_secs).0 / 3600.0) };
+                let _ = writeln!(
+                    md,
+                    "| {} | {} % | {} | {} | {} | {} | {m:.1} | {ci} | {p} | {wall} | {cpu} |",
+                    rk.env_id,
+                    rk.non_expert_pct,
+                    rk.n,
+                    rk.k,
+                    c.label(),
+                    v.len()
+                );
             }
-            let (m, _) = mean_se(&e.total);
-            if best.as_ref().is_none_or(|(b, _)| m > *b) {
-                best = Some((m, c.label()));
+            if let (0, Some((m, label))) = (pick, best) {
+                leads.push(format!(
+                    "- {} (D_N {} %, N = {}, K = {}): {label} leads with a total return of {m:.1}.",
+                    rk.env_id, rk.non_expert_pct, rk.n, rk.k
+                ));
             }
-            let ci = bootstrap_ci(&e.total, 2000, 7).map(|(l, h)| format!("[{l:.1}, {h:.1}]")).unwrap_or_else(|| "–".into());
-            let p = if c.method == Method::Gail {
-                "–".into()
-            } else {
-                permutation_p(&e.total, &gail, 11).map(|p| format!("{p:.3}")).unwrap_or_else(|| "–".into())
-            };
-            let wall = if e.wall_secs.is_empty() { "–".into() } else { format!("{:.0}", mean_se(&e.wall_secs).0) };
-            let cpu = if e.cpu_secs.is_empty() { "–".into() } else { format!("{:.3}", mean_se(&e.cpu_secs).0 / 3600.0) };
-            let _ = writeln!(
-                md,
-                "| {} | {} % | {} | {} | {} | {} | {m:.1} | {ci} | {p} | {wall} | {cpu} |",
-                rk.env_id,
-                rk.non_expert_pct,
-                rk.n,
-                rk.k,
-                c.label(),
-                e.total.len()
-            );
         }
-        if let Some((m, label)) = best {
-            leads.push(format!(
-                "- {} (D_N {} %, N = {}, K = {}): {label} leads with a total return of {m:.1}.",
-                rk.env_id, rk.non_expert_pct, rk.n, rk.k
-            ));
-        }
+        md.push('\n');
     }
-    let _ = writeln!(md, "\n## Who leads where\n\n{}\n", leads.join("\n"));
+    let _ = writeln!(md, "## Who leads where\n\n{}\n", leads.join("\n"));
 
     // One figure per row: the mean evaluation curve of every column.
     let _ = writeln!(md, "## Learning curves (mean ± SE over seeds)\n");
