@@ -16,6 +16,10 @@ cmd=${1:-}
 here=$(cd "$(dirname "$0")/../.." && pwd)
 dir=$(realpath -m "${2:-$here/.deps/slurm}")
 
+port_busy() {
+  (exec 3<>"/dev/tcp/127.0.0.1/$1") 2>/dev/null
+}
+
 stop() {
   for pidfile in "$dir/slurmd.pid" "$dir/slurmctld.pid" "$dir/munged.pid"; do
     if [[ -f $pidfile ]] && kill -0 "$(cat "$pidfile")" 2>/dev/null; then
@@ -44,8 +48,15 @@ start() {
   rm -rf "$dir/ctld" "$dir/spool"
   mkdir -p "$dir/ctld" "$dir/spool" "$dir/munge"
   chmod 700 "$dir/munge"
-  local node cpus mem
+  local node cpus mem ctld_port d_port
   node=$(hostname -s)
+  # Ports of our own, free on this machine (another checkout may run its
+  # cluster beside this one): from a hash of the directory, then upwards.
+  ctld_port=$((20000 + $(printf '%s' "$dir" | cksum | cut -d' ' -f1) % 20000))
+  while port_busy "$ctld_port" || port_busy $((ctld_port + 1)); do
+    ctld_port=$((ctld_port + 2))
+  done
+  d_port=$((ctld_port + 1))
   cpus=$(nproc)
   mem=$(($(awk '/MemTotal/ {print $2}' /proc/meminfo) / 1024 * 3 / 4))
 
@@ -72,8 +83,8 @@ SlurmctldPidFile=$dir/slurmctld.pid
 SlurmdPidFile=$dir/slurmd.pid
 SlurmctldLogFile=$dir/slurmctld.log
 SlurmdLogFile=$dir/slurmd.log
-SlurmctldPort=16817
-SlurmdPort=16818
+SlurmctldPort=$ctld_port
+SlurmdPort=$d_port
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 JobAcctGatherType=jobacct_gather/none
