@@ -165,15 +165,15 @@ pub fn run() -> Result<()> {
         Command::Grid(GridCommand::Run { dir, jobs }) => grid_run(&dir, jobs),
         Command::Grid(GridCommand::Status { dir, jobs }) => grid_status(&dir, jobs),
         Command::Grid(GridCommand::Export { dir, out, all_rows }) => {
-            let e = mgail::experiment::runner::export(&dir, &out, all_rows)?;
+            let e = mgail::experiment::export::export(&dir, &out, all_rows)?;
             println!("{}: {} finished cells exported, {} not finished", out.display(), e.cells, e.missing);
             Ok(())
         }
         Command::Grid(GridCommand::Cell { dir, id }) => Ok(mgail::experiment::runner::run_cell(&dir, &id)?),
         Command::Grid(GridCommand::Data { dir }) => Ok(mgail::experiment::runner::build_data(&dir, &mut |_| {})?),
         Command::Grid(GridCommand::Slurm { dir, partition, time, cpus_per_task, submit }) => {
-            let options = mgail::experiment::runner::SlurmOptions { partition, time, cpus_per_task };
-            let (data, cells, n) = mgail::experiment::runner::write_slurm(&dir, &std::env::current_exe()?, &options)?;
+            let options = mgail::experiment::slurm::SlurmOptions { partition, time, cpus_per_task };
+            let (data, cells, n) = mgail::experiment::slurm::write_slurm(&dir, &std::env::current_exe()?, &options)?;
             if n == 0 {
                 println!("wrote {} and {}; no cell left to run, nothing to submit", data.display(), cells.display());
                 return Ok(());

@@ -10,7 +10,7 @@
 //! - `data/<env>/`: each environment's data build;
 //! - `cells/<id>/`: a cell's run directory, with `log.txt`, `lock` while a
 //!   process runs it, and `FAILED` (its last error) if it failed;
-//! - `slurm/`: the job scripts of [`write_slurm`] and their logs.
+//! - `slurm/`: the job scripts of [`super::slurm::write_slurm`] and their logs.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -175,71 +175,6 @@ pub fn build_data(dir: &Path, observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Resu
     Ok(())
 }
 
-/// Slurm settings of [`write_slurm`].
-#[derive(Debug, Clone, Default)]
-pub struct SlurmOptions {
-    /// `--partition`, if any.
-    pub partition: Option<String>,
-    /// `--time` of each cell, e.g. `24:00:00`.
-    pub time: String,
-    /// `--cpus-per-task`; results do not depend on it (the worker count is
-    /// in each cell's config).
-    pub cpus_per_task: usize,
-}
-
-/// Writes `DIR/slurm/data.sbatch` (the data builds) and
-/// `DIR/slurm/cells.sbatch` (a job array, one index per cell not yet done;
-/// the ids are in the script, which sbatch copies at submission, so a
-/// later `grid slurm` cannot change what a queued array runs), both
-/// requeueable: a requeued cell resumes from its checkpoint. Returns the
-/// two script paths and the number of array indices; with no cell left,
-/// no array script is written (and a stale one is removed).
-pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<(PathBuf, PathBuf, usize), RunnerError> {
-    let plan = load_plan(dir)?;
-    let dir = std::path::absolute(dir).map_err(|source| RunnerError::Io { path: dir.to_owned(), source })?;
-    let slurm = dir.join("slurm");
-    std::fs::create_dir_all(slurm.join("logs")).map_err(|source| RunnerError::Io { path: slurm.clone(), source })?;
-    let todo: Vec<&str> = plan.cells.iter().filter(|c| cell_status(&dir, &c.id) != CellStatus::Done).map(|c| c.id.as_str()).collect();
-    let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', "'\\''"));
-    let header = |name: &str, cpus: usize| {
-        let mut h = format!(
-            "#!/bin/bash\n#SBATCH --job-name=mgail-{}-{name}\n#SBATCH --cpus-per-task={cpus}\n#SBATCH --time={}\n#SBATCH --requeue\n",
-            plan.grid.name, options.time
-        );
-        if let Some(p) = &options.partition {
-            h.push_str(&format!("#SBATCH --partition={p}\n"));
-        }
-        h
-    };
-    let data = slurm.join("data.sbatch");
-    let data_text = format!(
-        "{}#SBATCH --output={}/data-%j.out\nset -euo pipefail\nexec {} grid data {}\n",
-        header("data", options.cpus_per_task),
-        slurm.join("logs").display(),
-        q(exe),
-        q(&dir)
-    );
-    let cells = slurm.join("cells.sbatch");
-    crate::io::write_atomic(&data, data_text.as_bytes()).map_err(|source| RunnerError::Io { path: data.clone(), source })?;
-    if todo.is_empty() {
-        match std::fs::remove_file(&cells) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(RunnerError::Io { path: cells, source: e }),
-            _ => return Ok((data, cells, 0)),
-        }
-    }
-    let ids: String = todo.iter().map(|id| format!("  {}\n", q(Path::new(id)))).collect();
-    let cells_text = format!(
-        "{}#SBATCH --array=0-{}\n#SBATCH --output={}/cell-%A_%a.out\nset -euo pipefail\nIDS=(\n{ids})\nexec {} grid cell {} \"${{IDS[$SLURM_ARRAY_TASK_ID]}}\"\n",
-        header("cells", options.cpus_per_task),
-        todo.len() - 1,
-        slurm.join("logs").display(),
-        q(exe),
-        q(&dir)
-    );
-    crate::io::write_atomic(&cells, cells_text.as_bytes()).map_err(|source| RunnerError::Io { path: cells.clone(), source })?;
-    Ok((data, cells, todo.len()))
-}
-
 /// Runs the grid environment by environment, in the grid's order: builds
 /// (or resumes) the environment's data, then runs each of its cells that
 /// is not done, `jobs` at a time, by spawning `exe grid cell DIR ID`, so
@@ -346,94 +281,6 @@ fn run_cells(
             }
         }
     }
-}
-
-/// What [`export`] copied.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Exported {
-    /// Finished cells copied.
-    pub cells: usize,
-    /// Cells not finished (not copied).
-    pub missing: usize,
-}
-
-/// Copies the results of the grid in `dir` that reports read into `dest`,
-/// without checkpoints or datasets, to commit or share: `plan.json`; for
-/// each finished cell its `config.toml`, `summary.json`, `usage.csv`,
-/// `data.json` and `progress.csv` (only the rows with an evaluation, and
-/// the last row, unless `all_rows`); for each task the data build's
-/// summaries, checkpoint returns and Figure 3. `mgail report` reads the
-/// copy as it reads the grid. Files are written atomically; a cell already
-/// in `dest` is overwritten by the same content.
-pub fn export(dir: &Path, dest: &Path, all_rows: bool) -> Result<Exported, RunnerError> {
-    let plan = load_plan(dir)?;
-    let io = |path: &Path| {
-        let path = path.to_owned();
-        move |source| RunnerError::Io { path, source }
-    };
-    let same = |a: &Path, b: &Path| a.canonicalize().ok().zip(b.canonicalize().ok()).is_some_and(|(a, b)| a == b);
-    if same(dir, dest) {
-        return Err(RunnerError::Plan { path: dest.to_owned(), message: "the export would overwrite the grid it copies".into() });
-    }
-    let copy = |from: &Path, to: &Path| -> Result<(), RunnerError> {
-        let bytes = std::fs::read(from).map_err(io(from))?;
-        if let Some(parent) = to.parent() {
-            std::fs::create_dir_all(parent).map_err(io(parent))?;
-        }
-        crate::io::write_atomic(to, &bytes).map_err(io(to))
-    };
-    copy(&dir.join("plan.json"), &dest.join("plan.json"))?;
-    let mut out = Exported { cells: 0, missing: 0 };
-    for cell in &plan.cells {
-        if cell_status(dir, &cell.id) != CellStatus::Done {
-            out.missing += 1;
-            continue;
-        }
-        let (from, to) = (dir.join("cells").join(&cell.id), dest.join("cells").join(&cell.id));
-        for name in ["config.toml", "summary.json", "usage.csv", "data.json"] {
-            if from.join(name).exists() {
-                copy(&from.join(name), &to.join(name))?;
-            }
-        }
-        let progress = from.join("progress.csv");
-        let text = std::fs::read_to_string(&progress).map_err(io(&progress))?;
-        let kept = if all_rows { text } else { evaluated_rows(&text) };
-        crate::io::write_atomic(&to.join("progress.csv"), kept.as_bytes()).map_err(io(&to.join("progress.csv")))?;
-        out.cells += 1;
-    }
-    for env in plan.data.keys() {
-        let (from, to) = (dir.join("data").join(env), dest.join("data").join(env));
-        for name in ["summary.md", "summary.json", "checkpoint-returns.csv", "figure3.svg", "config.toml"] {
-            if from.join(name).exists() {
-                copy(&from.join(name), &to.join(name))?;
-            }
-        }
-        // Figure 3's PNG, drawn again from its SVG by this version.
-        if let Ok(svg) = std::fs::read_to_string(from.join("figure3.svg")) {
-            let png = to.join("figure3.png");
-            let bytes = crate::plot::rasterise(&svg, 2.0).map_err(|e| RunnerError::Plan { path: png.clone(), message: e })?;
-            crate::io::write_atomic(&png, &bytes).map_err(io(&png))?;
-        }
-    }
-    Ok(out)
-}
-
-/// The header, the rows with an `eval_return`, and the last row of a
-/// progress.csv.
-fn evaluated_rows(text: &str) -> String {
-    let mut lines = text.lines();
-    let Some(header) = lines.next() else { return String::new() };
-    let col = header.split(',').position(|h| h == "eval_return");
-    let rows: Vec<&str> = lines.collect();
-    let mut out = format!("{header}\n");
-    for (i, row) in rows.iter().enumerate() {
-        let evaluated = col.is_some_and(|c| row.split(',').nth(c).is_some_and(|v| !v.is_empty()));
-        if evaluated || i + 1 == rows.len() {
-            out.push_str(row);
-            out.push('\n');
-        }
-    }
-    out
 }
 
 /// Counts of each state, and an estimate of the time left.

@@ -1,0 +1,94 @@
+//! Exports a grid's results (what reports read, without checkpoints or
+//! datasets) into another folder, to commit or share.
+
+use std::path::Path;
+
+use super::runner::{CellStatus, RunnerError, cell_status, load_plan};
+
+/// What [`export`] copied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Exported {
+    /// Finished cells copied.
+    pub cells: usize,
+    /// Cells not finished (not copied).
+    pub missing: usize,
+}
+
+/// Copies the results of the grid in `dir` that reports read into `dest`,
+/// without checkpoints or datasets, to commit or share: `plan.json`; for
+/// each finished cell its `config.toml`, `summary.json`, `usage.csv`,
+/// `data.json` and `progress.csv` (only the rows with an evaluation, and
+/// the last row, unless `all_rows`); for each task the data build's
+/// summaries, checkpoint returns and Figure 3. `mgail report` reads the
+/// copy as it reads the grid. Files are written atomically; a cell already
+/// in `dest` is overwritten by the same content.
+pub fn export(dir: &Path, dest: &Path, all_rows: bool) -> Result<Exported, RunnerError> {
+    let plan = load_plan(dir)?;
+    let io = |path: &Path| {
+        let path = path.to_owned();
+        move |source| RunnerError::Io { path, source }
+    };
+    let same = |a: &Path, b: &Path| a.canonicalize().ok().zip(b.canonicalize().ok()).is_some_and(|(a, b)| a == b);
+    if same(dir, dest) {
+        return Err(RunnerError::Plan { path: dest.to_owned(), message: "the export would overwrite the grid it copies".into() });
+    }
+    let copy = |from: &Path, to: &Path| -> Result<(), RunnerError> {
+        let bytes = std::fs::read(from).map_err(io(from))?;
+        if let Some(parent) = to.parent() {
+            std::fs::create_dir_all(parent).map_err(io(parent))?;
+        }
+        crate::io::write_atomic(to, &bytes).map_err(io(to))
+    };
+    copy(&dir.join("plan.json"), &dest.join("plan.json"))?;
+    let mut out = Exported { cells: 0, missing: 0 };
+    for cell in &plan.cells {
+        if cell_status(dir, &cell.id) != CellStatus::Done {
+            out.missing += 1;
+            continue;
+        }
+        let (from, to) = (dir.join("cells").join(&cell.id), dest.join("cells").join(&cell.id));
+        for name in ["config.toml", "summary.json", "usage.csv", "data.json"] {
+            if from.join(name).exists() {
+                copy(&from.join(name), &to.join(name))?;
+            }
+        }
+        let progress = from.join("progress.csv");
+        let text = std::fs::read_to_string(&progress).map_err(io(&progress))?;
+        let kept = if all_rows { text } else { evaluated_rows(&text) };
+        crate::io::write_atomic(&to.join("progress.csv"), kept.as_bytes()).map_err(io(&to.join("progress.csv")))?;
+        out.cells += 1;
+    }
+    for env in plan.data.keys() {
+        let (from, to) = (dir.join("data").join(env), dest.join("data").join(env));
+        for name in ["summary.md", "summary.json", "checkpoint-returns.csv", "figure3.svg", "config.toml"] {
+            if from.join(name).exists() {
+                copy(&from.join(name), &to.join(name))?;
+            }
+        }
+        // Figure 3's PNG, drawn again from its SVG by this version.
+        if let Ok(svg) = std::fs::read_to_string(from.join("figure3.svg")) {
+            let png = to.join("figure3.png");
+            let bytes = crate::plot::rasterise(&svg, 2.0).map_err(|e| RunnerError::Plan { path: png.clone(), message: e })?;
+            crate::io::write_atomic(&png, &bytes).map_err(io(&png))?;
+        }
+    }
+    Ok(out)
+}
+
+/// The header, the rows with an `eval_return`, and the last row of a
+/// progress.csv.
+fn evaluated_rows(text: &str) -> String {
+    let mut lines = text.lines();
+    let Some(header) = lines.next() else { return String::new() };
+    let col = header.split(',').position(|h| h == "eval_return");
+    let rows: Vec<&str> = lines.collect();
+    let mut out = format!("{header}\n");
+    for (i, row) in rows.iter().enumerate() {
+        let evaluated = col.is_some_and(|c| row.split(',').nth(c).is_some_and(|v| !v.is_empty()));
+        if evaluated || i + 1 == rows.len() {
+            out.push_str(row);
+            out.push('\n');
+        }
+    }
+    out
+}
