@@ -28,6 +28,9 @@
 //! ```
 
 #![deny(missing_docs)]
+// Checks are written `!(x > 0.0)` on purpose: unlike `x <= 0.0`, they also
+// reject NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod data;
 pub mod env;

@@ -103,8 +103,11 @@ pub struct SummarizeArgs {
     runs: Vec<PathBuf>,
 }
 
+/// (iteration, evaluation return) points of a run.
+type Curve = Vec<(u64, f64)>;
+
 /// The learning curve, the iterations done and the run's config.
-fn read_run(dir: &std::path::Path) -> Result<(Vec<(u64, f64)>, u64, GailConfig)> {
+fn read_run(dir: &std::path::Path) -> Result<(Curve, u64, GailConfig)> {
     let path = dir.join("progress.csv");
     let curve = run::read_curve(&path).with_context(|| format!("reading {}", path.display()))?;
     let text = std::fs::read_to_string(&path)?;

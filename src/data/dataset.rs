@@ -314,6 +314,7 @@ pub(crate) mod tests {
     }
 
     #[test]
+    #[allow(clippy::type_complexity)]
     fn inconsistent_data_names_the_field() {
         let cases: Vec<(&str, Box<dyn Fn(&mut Arrays)>)> = vec![
             (

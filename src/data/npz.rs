@@ -150,7 +150,7 @@ mod tests {
         let good = std::fs::read(&path).unwrap();
         // Every truncation, and a byte flipped at many positions.
         for cut in (0..good.len()).step_by(7) {
-            let _ = from_bytes(&good[..cut]).err().expect("a truncated file must not load");
+            let _ = from_bytes(&good[..cut]).expect_err("a truncated file must not load");
         }
         let mut rng = crate::rng::from_seed(0);
         for _ in 0..300 {

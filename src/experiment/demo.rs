@@ -215,7 +215,7 @@ fn report_text(config: &DemoConfig, data: &BuildSummary, results: &[MethodResult
         t.push_str(&format!("| {} | {tm:.1} ± {tse:.1} | {fm:.1} ± {fse:.1} | {} |\n", method_label(r.method), runs.join(", ")));
     }
     let window = config.imitation.iterations.div_ceil(20);
-    let points = if config.imitation.eval_every > 0 { window / config.imitation.eval_every } else { 0 }.max(1);
+    let points = window.checked_div(config.imitation.eval_every).unwrap_or(0).max(1);
     t.push_str(&format!(
         "\nTotal return: area under the learning curve per iteration; final return: mean of the evaluations in the last 5 % of the iterations (Appendix E), here the last {window} iterations, i.e. {points} evaluation(s) of {} episodes per run.\n\n![learning curves](learning-curves.svg)\n",
         config.imitation.eval_episodes

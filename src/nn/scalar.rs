@@ -51,7 +51,9 @@ pub trait Scalar:
 const SMALL_M: usize = 4;
 
 /// `C ← α·A·B + β·C` for a few rows of `A`, `B` not transposed: each row of
-/// C is a sum of rows of B (contiguous, so it vectorises).
+/// C is a sum of rows of B (contiguous, so it vectorises). The arguments
+/// are BLAS's, in BLAS's order.
+#[allow(clippy::too_many_arguments)]
 fn small_gemm<T: Scalar>(m: usize, k: usize, n: usize, alpha: T, a: &[T], a_t: bool, b: &[T], beta: T, c: &mut [T]) {
     for r in 0..m {
         let row = &mut c[r * n..(r + 1) * n];
@@ -174,8 +176,10 @@ fn exp_neg_f32(y: f32) -> f32 {
 #[inline(always)]
 fn exp_neg_f64(y: f64) -> f64 {
     const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5·2^52
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    // fdlibm's split of ln 2 (its high part has zeros in the low bits, so
+    // n·LN2_HI is exact); written as the f64 values themselves.
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     let n = (y * std::f64::consts::LOG2_E + ROUND) - ROUND;
     let r = (y - n * LN2_HI) - n * LN2_LO;
     // Horner over 1/k!, k = 13 down to 0.

@@ -163,7 +163,9 @@ mod tests {
         let samples: Vec<f64> = (0..n).map(|_| f64::from(p.act(&obs, 1, true, &mut rng, &mut tape)[0] - mean)).collect();
         let var = samples.iter().map(|x| x * x).sum::<f64>() / n as f64;
         assert!((var.sqrt() - 0.5).abs() < 0.01, "sd {}", var.sqrt());
-        p.params.last_mut().map(|l| *l = -30.0);
+        if let Some(l) = p.params.last_mut() {
+            *l = -30.0;
+        }
         assert!((p.act(&obs, 1, true, &mut rng, &mut tape)[0] - mean).abs() < 1e-6);
     }
 }
