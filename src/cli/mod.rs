@@ -278,6 +278,10 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>) -> Result<()> {
         RunnerEvent::DataFailed { env, error } => {
             bar.println(format!("data build of {env} failed: {error}; its cells are not run"));
         }
+        RunnerEvent::CellSkipped { id } => {
+            bar.inc(1);
+            bar.println(format!("cell {id} is running in another process: left to it"));
+        }
         RunnerEvent::CellDone { id, ok } => {
             bar.inc(1);
             if !ok {

@@ -163,6 +163,8 @@ pub enum RunnerEvent<'a> {
     Cells { env: &'a str, to_run: usize, total: usize },
     /// A cell ended.
     CellDone { id: &'a str, ok: bool },
+    /// A cell was left alone: another live process runs it.
+    CellSkipped { id: &'a str },
 }
 
 /// Builds (or resumes) every environment's data build of the plan.
@@ -187,8 +189,10 @@ pub fn run_grid(dir: &Path, jobs: usize, exe: &Path, observer: &mut dyn FnMut(Ru
     let mut failed = Vec::new();
     for env in &plan.grid.envs {
         let cells: Vec<&Cell> = plan.cells.iter().filter(|c| &c.env_id == env).collect();
-        let todo: Vec<&Cell> =
-            cells.iter().copied().filter(|c| !matches!(cell_status(dir, &c.id), CellStatus::Done | CellStatus::Running)).collect();
+        // A cell another process runs now stays in the queue: that process
+        // may be on its way out (a runner just killed, its cells dying), so
+        // the cell's state is looked at again when its turn comes.
+        let todo: Vec<&Cell> = cells.iter().copied().filter(|c| cell_status(dir, &c.id) != CellStatus::Done).collect();
         if !todo.is_empty() {
             let config = plan
                 .data
@@ -224,6 +228,17 @@ fn run_cells(
     loop {
         while running.len() < jobs.max(1) {
             let Some(cell) = queue.next() else { break };
+            match cell_status(dir, &cell.id) {
+                CellStatus::Done => {
+                    observer(RunnerEvent::CellDone { id: &cell.id, ok: true });
+                    continue;
+                }
+                CellStatus::Running => {
+                    observer(RunnerEvent::CellSkipped { id: &cell.id });
+                    continue;
+                }
+                CellStatus::Failed | CellStatus::Pending => {}
+            }
             let cdir = dir.join("cells").join(&cell.id);
             std::fs::create_dir_all(&cdir).map_err(|source| RunnerError::Io { path: cdir.clone(), source })?;
             let _ = std::fs::remove_file(cdir.join("FAILED"));
