@@ -169,6 +169,7 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
         "GAIL",
         "M-GAIL λ=0.5",
         "p vs GAIL",
+        "p vs M-GAIL",
         "95 % CI",
         "## Final return: 95 % bootstrap interval",
         "leads",

@@ -266,12 +266,14 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
         let _ = writeln!(md, "## {title}: 95 % bootstrap interval of the mean, and p against GAIL\n");
         let _ = writeln!(
             md,
-            "Exact two-sided permutation test of equal means over seeds (a random 20 000 relabellings when there are more); p ≥ 0.05 reads \"not clearly different from GAIL\".\n"
+            "Exact two-sided permutation test of equal means over seeds (a random 20 000 relabellings when there are more); p ≥ 0.05 reads \"not clearly different from GAIL\". The second test is against M-GAIL (at the paper's λ = 0.5 when the row has it, else its smallest λ).\n"
         );
-        let _ = writeln!(md, "| task | D_N | N | K | method | seeds | mean | 95 % CI | p vs GAIL | wall s/run | CPU h/run |");
-        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(md, "| task | D_N | N | K | method | seeds | mean | 95 % CI | p vs GAIL | p vs M-GAIL | wall s/run | CPU h/run |");
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
         for (rk, row) in &table {
             let gail = row.iter().find(|(k, _)| k.method == Method::Gail).map(|(_, e)| values(e)).unwrap_or_default();
+            let mgails: Vec<&(ColKey, Entry)> = row.iter().filter(|(k, _)| k.method == Method::MGail).collect();
+            let mgail = mgails.iter().find(|(k, _)| k.lambda == 0.5).or(mgails.first()).map(|(k, e)| (k.clone(), values(e)));
             let mut best: Option<(f64, String)> = None;
             for (c, e) in row {
                 let v = values(e);
@@ -288,11 +290,16 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
                 } else {
                     permutation_p(&v, &gail, 11).map(|p| format!("{p:.3}")).unwrap_or_else(|| "–".into())
                 };
+                let p_m = match &mgail {
+                    Some((k, _)) if k == c => "–".into(),
+                    Some((_, m)) => permutation_p(&v, m, 13).map(|p| format!("{p:.3}")).unwrap_or_else(|| "–".into()),
+                    None => "–".into(),
+                };
                 let wall = if e.wall_secs.is_empty() { "–".into() } else { format!("{:.0}", mean_se(&e.wall_secs).0) };
                 let cpu = if e.cpu_secs.is_empty() { "–".into() } else { format!("{:.3}", mean_se(&e.cpu_secs).0 / 3600.0) };
                 let _ = writeln!(
                     md,
-                    "| {} | {} % | {} | {} | {} | {} | {m:.1} | {ci} | {p} | {wall} | {cpu} |",
+                    "| {} | {} % | {} | {} | {} | {} | {m:.1} | {ci} | {p} | {p_m} | {wall} | {cpu} |",
                     rk.env_id,
                     rk.non_expert_pct,
                     rk.n,
