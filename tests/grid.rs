@@ -320,3 +320,29 @@ fn a_tiny_grid_on_a_real_slurm_cluster_equals_the_local_runner() {
     assert!(!slurm.join("slurm/cells.sbatch").exists(), "no array script without cells");
     std::fs::remove_dir_all(root).unwrap();
 }
+
+#[test]
+fn a_failed_data_build_stops_only_its_own_task() {
+    let root = std::env::temp_dir().join(format!("mgail-grid-datafail-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    // Hopper first, with a data build that cannot work (no expert seed);
+    // the Pendulum cells after it must still run.
+    let grid = GRID.replacen(r#"envs = ["Pendulum-v1"]"#, r#"envs = ["Hopper-v5", "Pendulum-v1"]"#, 1)
+        + "\n[data.\"Hopper-v5\"]\nexpert_seeds = []\n";
+    let grid_file = root.join("two.toml");
+    std::fs::write(&grid_file, grid).unwrap();
+    let dir = root.join("grid");
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "plan"]).arg(&grid_file).arg("--out").arg(&dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&dir).output().unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(!out.status.success(), "the failed build makes the run fail");
+    assert!(stderr.contains("data build of Hopper-v5") && stderr.contains("expert_seeds is empty"), "{stderr}");
+    assert!(stdout.contains("4 done"), "the Pendulum cells ran:\n{stdout}");
+    let plan = mgail::experiment::runner::load_plan(&dir).unwrap();
+    for cell in plan.cells.iter().filter(|c| c.env_id == "Pendulum-v1") {
+        assert!(dir.join("cells").join(&cell.id).join("summary.json").exists(), "{}", cell.id);
+    }
+    std::fs::remove_dir_all(root).unwrap();
+}
