@@ -344,5 +344,10 @@ fn a_failed_data_build_stops_only_its_own_task() {
     for cell in plan.cells.iter().filter(|c| c.env_id == "Pendulum-v1") {
         assert!(dir.join("cells").join(&cell.id).join("summary.json").exists(), "{}", cell.id);
     }
+    // The status counts each task apart.
+    let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
+    assert!(status.starts_with("4 done, 0 running, 0 failed, 4 pending"), "{status}");
+    assert!(status.contains("  Hopper-v5: 0 done, 0 running, 0 failed, 4 pending\n"), "{status}");
+    assert!(status.contains("  Pendulum-v1: 4 done, 0 running, 0 failed, 0 pending\n"), "{status}");
     std::fs::remove_dir_all(root).unwrap();
 }

@@ -309,33 +309,70 @@ pub struct GridStatus {
     pub failed: Vec<String>,
     /// Cells pending.
     pub pending: usize,
-    /// Estimated seconds left with `jobs` parallel cells, from the mean wall
-    /// time of the finished cells (None before any is done).
+    /// Estimated seconds left with `jobs` parallel cells (None before any
+    /// cell is done): each task's cells left times the mean wall time of its
+    /// finished cells, or of all finished cells for a task with none yet.
     pub eta_secs: Option<f64>,
+    /// The same counts per task, in the grid's order: (task, done, running,
+    /// failed, pending).
+    pub per_env: Vec<(String, usize, usize, usize, usize)>,
+}
+
+/// The wall seconds in the last row of a finished cell's progress.csv.
+fn cell_wall_secs(dir: &Path, id: &str) -> Option<f64> {
+    let csv = std::fs::read_to_string(dir.join("cells").join(id).join("progress.csv")).ok()?;
+    csv.lines().last()?.rsplit(',').next()?.parse().ok()
 }
 
 /// The grid's status (`jobs` for the time estimate).
 pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
     let plan = load_plan(dir)?;
-    let mut s = GridStatus { done: 0, running: 0, failed: Vec::new(), pending: 0, eta_secs: None };
-    let mut walls = Vec::new();
+    let mut s = GridStatus { done: 0, running: 0, failed: Vec::new(), pending: 0, eta_secs: None, per_env: Vec::new() };
+    let mut walls: Vec<(usize, f64)> = Vec::new();
+    let mut left = vec![0usize; plan.grid.envs.len()];
+    for env in &plan.grid.envs {
+        s.per_env.push((env.clone(), 0, 0, 0, 0));
+    }
     for c in &plan.cells {
+        let e = plan.grid.envs.iter().position(|x| *x == c.env_id).unwrap_or(0);
+        let row = &mut s.per_env[e];
         match cell_status(dir, &c.id) {
             CellStatus::Done => {
                 s.done += 1;
-                let csv = std::fs::read_to_string(dir.join("cells").join(&c.id).join("progress.csv")).unwrap_or_default();
-                if let Some(w) = csv.lines().last().and_then(|l| l.rsplit(',').next()).and_then(|w| w.parse::<f64>().ok()) {
-                    walls.push(w);
+                row.1 += 1;
+                if let Some(w) = cell_wall_secs(dir, &c.id) {
+                    walls.push((e, w));
                 }
             }
-            CellStatus::Running => s.running += 1,
-            CellStatus::Failed => s.failed.push(c.id.clone()),
-            CellStatus::Pending => s.pending += 1,
+            CellStatus::Running => {
+                s.running += 1;
+                row.2 += 1;
+                left[e] += 1;
+            }
+            CellStatus::Failed => {
+                s.failed.push(c.id.clone());
+                row.3 += 1;
+                left[e] += 1;
+            }
+            CellStatus::Pending => {
+                s.pending += 1;
+                row.4 += 1;
+                left[e] += 1;
+            }
         }
     }
     if !walls.is_empty() {
-        let mean = walls.iter().sum::<f64>() / walls.len() as f64;
-        s.eta_secs = Some(mean * (s.pending + s.running + s.failed.len()) as f64 / jobs.max(1) as f64);
+        let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
+        let all: Vec<f64> = walls.iter().map(|w| w.1).collect();
+        let total: f64 = left
+            .iter()
+            .enumerate()
+            .map(|(e, &n)| {
+                let own: Vec<f64> = walls.iter().filter(|w| w.0 == e).map(|w| w.1).collect();
+                n as f64 * if own.is_empty() { mean(&all) } else { mean(&own) }
+            })
+            .sum();
+        s.eta_secs = Some(total / jobs.max(1) as f64);
     }
     Ok(s)
 }
