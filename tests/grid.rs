@@ -223,14 +223,14 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     std::fs::remove_dir_all(&broken).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "slurm", "--time", "1:00:00"]).arg(&dir).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let script = std::fs::read_to_string(dir.join("slurm/cells.sbatch")).unwrap();
+    let script = std::fs::read_to_string(dir.join("slurm/cells-0.sbatch")).unwrap();
     assert_eq!(script.matches("  'pendulum-v1_").count(), 1, "one cell left:\n{script}");
     assert!(script.contains(&format!("'{}'", plan.cells[1].id)), "{script}");
     for needle in ["#SBATCH --array=0-0", "#SBATCH --requeue", "#SBATCH --time=1:00:00", "grid cell"] {
         assert!(script.contains(needle), "{needle}:\n{script}");
     }
     assert!(std::fs::read_to_string(dir.join("slurm/data.sbatch")).unwrap().contains("grid data"));
-    let ok = Command::new("bash").arg(dir.join("slurm/cells.sbatch")).env("SLURM_ARRAY_TASK_ID", "0").status().unwrap();
+    let ok = Command::new("bash").arg(dir.join("slurm/cells-0.sbatch")).env("SLURM_ARRAY_TASK_ID", "0").status().unwrap();
     assert!(ok.success());
     let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
     assert!(status.starts_with("4 done"), "{status}");
@@ -287,14 +287,19 @@ fn a_tiny_grid_on_a_real_slurm_cluster_equals_the_local_runner() {
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(out.status.success(), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("submitted data job"), "{stdout}");
+    // Until every cell is done, or the queue has stayed empty for a few
+    // seconds (a failed job; squeue can briefly show nothing while an array
+    // task ends).
     let t0 = std::time::Instant::now();
     let mut status = String::new();
-    while t0.elapsed().as_secs() < 600 {
+    let mut empty_polls = 0;
+    while t0.elapsed().as_secs() < 600 && empty_polls < 10 {
         status = String::from_utf8_lossy(&mgail(&["grid", "status"], &slurm).stdout).into_owned();
-        let queue = Command::new("squeue").args(["-h", "-n", "mgail-tiny-data,mgail-tiny-cells"]).output().unwrap();
-        if status.starts_with("4 done") || (queue.status.success() && queue.stdout.is_empty()) {
+        if status.starts_with("4 done") {
             break;
         }
+        let queue = Command::new("squeue").args(["-h", "-n", "mgail-tiny-data,mgail-tiny-cells"]).output().unwrap();
+        empty_polls = if queue.status.success() && queue.stdout.is_empty() { empty_polls + 1 } else { 0 };
         std::thread::sleep(std::time::Duration::from_millis(500));
     }
     let logs: String = std::fs::read_dir(slurm.join("slurm/logs"))
@@ -317,7 +322,7 @@ fn a_tiny_grid_on_a_real_slurm_cluster_equals_the_local_runner() {
         Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "slurm", "--time", "0:10:00", "--submit"]).arg(&slurm).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stdout).contains("no cell left"), "{}", String::from_utf8_lossy(&out.stdout));
-    assert!(!slurm.join("slurm/cells.sbatch").exists(), "no array script without cells");
+    assert!(!slurm.join("slurm/cells-0.sbatch").exists(), "no array script without cells");
     std::fs::remove_dir_all(root).unwrap();
 }
 

@@ -114,6 +114,10 @@ enum GridCommand {
         /// CPUs per task (results do not depend on it).
         #[arg(long, default_value_t = 2)]
         cpus_per_task: usize,
+        /// Most tasks per job array (the cluster's MaxArraySize − 1; Slurm's
+        /// default allows 1000); more cells get several arrays.
+        #[arg(long, default_value_t = 1000)]
+        max_array_size: usize,
         /// Submit with sbatch, the cells depending on the data job.
         #[arg(long)]
         submit: bool,
@@ -171,21 +175,24 @@ pub fn run() -> Result<()> {
         }
         Command::Grid(GridCommand::Cell { dir, id }) => Ok(mgail::experiment::runner::run_cell(&dir, &id)?),
         Command::Grid(GridCommand::Data { dir }) => Ok(mgail::experiment::runner::build_data(&dir, &mut |_| {})?),
-        Command::Grid(GridCommand::Slurm { dir, partition, time, cpus_per_task, submit }) => {
-            let options = mgail::experiment::slurm::SlurmOptions { partition, time, cpus_per_task };
-            let (data, cells, n) = mgail::experiment::slurm::write_slurm(&dir, &std::env::current_exe()?, &options)?;
-            if n == 0 {
-                println!("wrote {} and {}; no cell left to run, nothing to submit", data.display(), cells.display());
+        Command::Grid(GridCommand::Slurm { dir, partition, time, cpus_per_task, max_array_size, submit }) => {
+            let options = mgail::experiment::slurm::SlurmOptions { partition, time, cpus_per_task, max_array_size };
+            let s = mgail::experiment::slurm::write_slurm(&dir, &std::env::current_exe()?, &options)?;
+            if s.cells == 0 {
+                println!("wrote {}; no cell left to run, nothing to submit", s.data.display());
                 return Ok(());
             }
-            println!("wrote {} and {} ({n} array tasks)", data.display(), cells.display());
+            println!("wrote {} and {} job array(s) of {} tasks in all", s.data.display(), s.arrays.len(), s.cells);
             if submit {
-                let out = std::process::Command::new("sbatch").arg("--parsable").arg(&data).output()?;
-                anyhow::ensure!(out.status.success(), "sbatch {}: {}", data.display(), String::from_utf8_lossy(&out.stderr));
+                let out = std::process::Command::new("sbatch").arg("--parsable").arg(&s.data).output()?;
+                anyhow::ensure!(out.status.success(), "sbatch {}: {}", s.data.display(), String::from_utf8_lossy(&out.stderr));
                 let job = String::from_utf8_lossy(&out.stdout).trim().split(';').next().unwrap_or_default().to_owned();
-                let out = std::process::Command::new("sbatch").arg(format!("--dependency=afterok:{job}")).arg(&cells).output()?;
-                anyhow::ensure!(out.status.success(), "sbatch {}: {}", cells.display(), String::from_utf8_lossy(&out.stderr));
-                println!("submitted data job {job} and the cells: {}", String::from_utf8_lossy(&out.stdout).trim());
+                println!("submitted data job {job}");
+                for array in &s.arrays {
+                    let out = std::process::Command::new("sbatch").arg(format!("--dependency=afterok:{job}")).arg(array).output()?;
+                    anyhow::ensure!(out.status.success(), "sbatch {}: {}", array.display(), String::from_utf8_lossy(&out.stderr));
+                    println!("submitted {}: {}", array.display(), String::from_utf8_lossy(&out.stdout).trim());
+                }
             }
             Ok(())
         }
