@@ -175,11 +175,15 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
         "leads",
         "curves-pendulum-v1-ne50-n200-k300.svg",
         "CPU h/run",
+        "## Compute per cell",
         "CPU-hours over the 4 that recorded it",
     ] {
         assert!(md.contains(needle), "report lacks `{needle}`:\n{md}");
     }
     assert!(md.contains("**"), "the best two are in bold");
+    for cell in &plan.cells {
+        assert!(md.contains(&format!("| {} | ", cell.id)), "{} missing from the compute per cell", cell.id);
+    }
     assert!(!md.contains("Missing cells"));
     assert!(std::fs::read_to_string(rep.join("tables.tex")).unwrap().contains("\\begin{tabular}"));
     assert!(rep.join("curves-pendulum-v1-ne50-n200-k300.svg").exists());

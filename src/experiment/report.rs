@@ -173,6 +173,8 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
     let mut missing = Vec::new();
     let mut done = 0;
     let (mut cpu_total, mut with_usage) = (0.0, 0);
+    // (id, wall seconds, CPU seconds) of each finished cell.
+    let mut per_cell: Vec<(String, Option<f64>, Option<f64>)> = Vec::new();
     for cell in &plan.cells {
         let (rk, ck) = (row_key(plan, cell), col_key(cell));
         if !cols.contains(&ck) {
@@ -195,14 +197,17 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
             entry.curve.entry(it).or_default().push(r);
         }
         let text = std::fs::read_to_string(cdir.join("progress.csv")).unwrap_or_default();
-        if let Some(w) = text.lines().last().and_then(|l| l.rsplit(',').next()).and_then(|w| w.parse::<f64>().ok()) {
+        let wall = text.lines().last().and_then(|l| l.rsplit(',').next()).and_then(|w| w.parse::<f64>().ok());
+        if let Some(w) = wall {
             entry.wall_secs.push(w);
         }
-        if let Some((cpu, _)) = super::runner::cell_usage(&cdir) {
+        let cpu = super::runner::cell_usage(&cdir).map(|(cpu, _)| cpu);
+        if let Some(cpu) = cpu {
             entry.cpu_secs.push(cpu);
             cpu_total += cpu;
             with_usage += 1;
         }
+        per_cell.push((cell.id.clone(), wall, cpu));
         done += 1;
     }
     cols.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
@@ -338,6 +343,14 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
         line_chart(&out.join(&name), &title, "agent samples", "evaluation return", &series, &[])?;
         let _ = writeln!(md, "![{title}]({name})\n");
         files.push(out.join(name));
+    }
+    if !per_cell.is_empty() {
+        let _ = writeln!(md, "## Compute per cell\n\n| cell | wall s | CPU h |\n|---|---|---|");
+        let show = |v: Option<f64>, scale: f64, digits: usize| v.map(|v| format!("{:.*}", digits, v / scale)).unwrap_or_else(|| "–".into());
+        for (id, wall, cpu) in &per_cell {
+            let _ = writeln!(md, "| {id} | {} | {} |", show(*wall, 1.0, 0), show(*cpu, 3600.0, 4));
+        }
+        md.push('\n');
     }
     if !missing.is_empty() {
         let _ = writeln!(
