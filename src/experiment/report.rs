@@ -196,8 +196,7 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
         for &(it, r) in &curve {
             entry.curve.entry(it).or_default().push(r);
         }
-        let text = std::fs::read_to_string(cdir.join("progress.csv")).unwrap_or_default();
-        let wall = text.lines().last().and_then(|l| l.rsplit(',').next()).and_then(|w| w.parse::<f64>().ok());
+        let wall = super::runner::cell_wall_secs(dir, &cell.id);
         if let Some(w) = wall {
             entry.wall_secs.push(w);
         }

@@ -319,7 +319,7 @@ pub struct GridStatus {
 }
 
 /// The wall seconds in the last row of a finished cell's progress.csv.
-fn cell_wall_secs(dir: &Path, id: &str) -> Option<f64> {
+pub fn cell_wall_secs(dir: &Path, id: &str) -> Option<f64> {
     let csv = std::fs::read_to_string(dir.join("cells").join(id).join("progress.csv")).ok()?;
     csv.lines().last()?.rsplit(',').next()?.parse().ok()
 }
