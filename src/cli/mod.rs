@@ -71,6 +71,7 @@ enum GridCommand {
     },
     /// Builds the missing data, then runs the missing or unfinished cells
     /// of a planned grid, JOBS at a time, each resuming from its checkpoint.
+    /// Within a task, cells run seed by seed.
     Run {
         /// Grid directory (with plan.json).
         dir: std::path::PathBuf,
@@ -78,6 +79,10 @@ enum GridCommand {
         /// depend on it).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Only the cells whose id matches this glob (repeatable; any
+        /// match selects), e.g. `'ant-v5_*_n100_*'` or `'*_s[0-2]_*'`.
+        #[arg(long, value_name = "GLOB")]
+        only: Vec<String>,
     },
     /// Copies the finished cells' results (what reports read, without
     /// checkpoints or datasets) into another folder, to commit or share.
@@ -118,6 +123,10 @@ enum GridCommand {
         /// default allows 1000); more cells get several arrays.
         #[arg(long, default_value_t = 1000)]
         max_array_size: usize,
+        /// Only the cells whose id matches this glob (repeatable; any
+        /// match selects), e.g. `'ant-v5_*_n100_*'` or `'*_s[0-2]_*'`.
+        #[arg(long, value_name = "GLOB")]
+        only: Vec<String>,
         /// Submit with sbatch, the cells depending on the data job.
         #[arg(long)]
         submit: bool,
@@ -126,6 +135,10 @@ enum GridCommand {
     Data {
         /// Grid directory.
         dir: std::path::PathBuf,
+        /// Only the tasks of the cells whose id matches this glob (repeatable; any
+        /// match selects), e.g. `'ant-v5_*_n100_*'` or `'*_s[0-2]_*'`.
+        #[arg(long, value_name = "GLOB")]
+        only: Vec<String>,
     },
     /// Runs one cell (what `grid run` starts for each cell).
     #[command(hide = true)]
@@ -166,7 +179,7 @@ pub fn run() -> Result<()> {
         Command::Expert(cmd) => train::expert(cmd),
         Command::Data(cmd) => data::run(cmd),
         Command::Grid(GridCommand::Plan { grid, out }) => grid_plan(&grid, &out),
-        Command::Grid(GridCommand::Run { dir, jobs }) => grid_run(&dir, jobs),
+        Command::Grid(GridCommand::Run { dir, jobs, only }) => grid_run(&dir, jobs, &only),
         Command::Grid(GridCommand::Status { dir, jobs }) => grid_status(&dir, jobs),
         Command::Grid(GridCommand::Export { dir, out, all_rows }) => {
             let e = mgail::experiment::export::export(&dir, &out, all_rows)?;
@@ -174,9 +187,9 @@ pub fn run() -> Result<()> {
             Ok(())
         }
         Command::Grid(GridCommand::Cell { dir, id }) => Ok(mgail::experiment::runner::run_cell(&dir, &id)?),
-        Command::Grid(GridCommand::Data { dir }) => Ok(mgail::experiment::runner::build_data(&dir, &mut |_| {})?),
-        Command::Grid(GridCommand::Slurm { dir, partition, time, cpus_per_task, max_array_size, submit }) => {
-            let options = mgail::experiment::slurm::SlurmOptions { partition, time, cpus_per_task, max_array_size };
+        Command::Grid(GridCommand::Data { dir, only }) => Ok(mgail::experiment::runner::build_data(&dir, &only, &mut |_| {})?),
+        Command::Grid(GridCommand::Slurm { dir, partition, time, cpus_per_task, max_array_size, only, submit }) => {
+            let options = mgail::experiment::slurm::SlurmOptions { partition, time, cpus_per_task, max_array_size, only };
             let s = mgail::experiment::slurm::write_slurm(&dir, &std::env::current_exe()?, &options)?;
             if s.cells == 0 {
                 println!("wrote {}; no cell left to run, nothing to submit", s.data.display());
@@ -248,8 +261,9 @@ fn grid_plan(grid: &std::path::Path, out: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
-fn grid_run(dir: &std::path::Path, jobs: Option<usize>) -> Result<()> {
-    use mgail::experiment::runner::{RunnerEvent, run_grid};
+fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Result<()> {
+    use mgail::experiment::runner::{RunnerEvent, Selection, load_plan, run_grid};
+    let selection = Selection::new(&load_plan(dir)?, &dir.join("plan.json"), only)?;
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let exe = std::env::current_exe()?;
     let bar = indicatif::ProgressBar::new(0);
@@ -258,7 +272,7 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>) -> Result<()> {
             .expect("valid template"),
     );
     let start = std::time::Instant::now();
-    let failed = run_grid(dir, jobs, &exe, &mut |e| match e {
+    let failed = run_grid(dir, jobs, &exe, &selection, &mut |e| match e {
         RunnerEvent::Data(env) => {
             bar.reset();
             bar.set_prefix(format!("data {env}"));

@@ -36,6 +36,62 @@ pub enum RunnerError {
     Io { path: PathBuf, source: std::io::Error },
 }
 
+/// The cells a command acts on: every cell of the plan, or those whose id
+/// matches at least one glob pattern (`*`, `?`, `[...]`), e.g.
+/// `ant-v5_*_n100_*` for Ant's N = 100 cells. Cell ids spell out the task,
+/// the non-expert set, N, K, the method with its λ and ω, and the seed.
+#[derive(Debug, Clone, Default)]
+pub struct Selection {
+    patterns: Vec<glob::Pattern>,
+}
+
+impl Selection {
+    /// Every cell.
+    pub fn all() -> Self {
+        Self::default()
+    }
+
+    /// The cells of `plan` whose id matches one of `patterns` (every cell if
+    /// there are none). A pattern that does not parse, or that matches no
+    /// cell of the plan (a typo would otherwise run nothing, quietly), is an
+    /// error that names it.
+    pub fn new(plan: &Plan, plan_path: &Path, patterns: &[String]) -> Result<Self, RunnerError> {
+        let mut parsed = Vec::with_capacity(patterns.len());
+        for p in patterns {
+            let pattern = glob::Pattern::new(p)
+                .map_err(|e| RunnerError::Plan { path: plan_path.to_owned(), message: format!("--only `{p}`: {e}") })?;
+            if !plan.cells.iter().any(|c| pattern.matches(&c.id)) {
+                return Err(RunnerError::Plan {
+                    path: plan_path.to_owned(),
+                    message: format!(
+                        "--only `{p}` matches none of the plan's {} cells (ids look like `{}`)",
+                        plan.cells.len(),
+                        plan.cells.first().map_or("", |c| c.id.as_str())
+                    ),
+                });
+            }
+            parsed.push(pattern);
+        }
+        Ok(Self { patterns: parsed })
+    }
+
+    /// Whether `cell` is selected.
+    pub fn contains(&self, cell: &Cell) -> bool {
+        self.patterns.is_empty() || self.patterns.iter().any(|p| p.matches(&cell.id))
+    }
+}
+
+/// The order in which a task's cells are run: seed by seed, and within a
+/// seed in the plan's order, so that a grid stopped early has every
+/// configuration at the same number of seeds (or one fewer), which is what
+/// its report can compare, rather than some configurations at every seed and
+/// others at none.
+pub fn schedule<'a>(cells: impl IntoIterator<Item = &'a Cell>) -> Vec<&'a Cell> {
+    let mut cells: Vec<&Cell> = cells.into_iter().collect();
+    cells.sort_by_key(|c| c.config.seed);
+    cells
+}
+
 /// Reads `DIR/plan.json`.
 pub fn load_plan(dir: &Path) -> Result<Plan, RunnerError> {
     let path = dir.join("plan.json");
@@ -167,28 +223,44 @@ pub enum RunnerEvent<'a> {
     CellSkipped { id: &'a str },
 }
 
-/// Builds (or resumes) every environment's data build of the plan.
-pub fn build_data(dir: &Path, observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Result<(), RunnerError> {
+/// Builds (or resumes) the data build of every environment that has a
+/// selected cell.
+pub fn build_data(dir: &Path, only: &[String], observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Result<(), RunnerError> {
     let plan = load_plan(dir)?;
+    let selection = Selection::new(&plan, &dir.join("plan.json"), only)?;
     for (env, config) in &plan.data {
+        if !plan.cells.iter().any(|c| &c.env_id == env && selection.contains(c)) {
+            continue;
+        }
         observer(RunnerEvent::Data(env));
         build::build(config, &dir.join("data").join(env), &mut |e| observer(RunnerEvent::Build(e)))?;
     }
     Ok(())
 }
 
-/// Runs the grid environment by environment, in the grid's order: builds
-/// (or resumes) the environment's data, then runs each of its cells that
-/// is not done, `jobs` at a time, by spawning `exe grid cell DIR ID`, so
-/// that the first environment's results come in before the last one's
-/// data is built. Failed cells are retried once per invocation of the
-/// runner. Returns the ids of the cells that failed, and a line for each
-/// data build that failed (whose cells were not run).
-pub fn run_grid(dir: &Path, jobs: usize, exe: &Path, observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Result<Vec<String>, RunnerError> {
+/// Runs the selected cells environment by environment, in the grid's order:
+/// builds (or resumes) the environment's data, then runs each of its
+/// selected cells that is not done, in the order of [`schedule`], `jobs` at
+/// a time, by spawning `exe grid cell DIR ID`, so that the first
+/// environment's results come in before the last one's data is built. An
+/// environment without selected cells is left alone, data included. Failed
+/// cells are retried once per invocation of the runner. Returns the ids of
+/// the cells that failed, and a line for each data build that failed (whose
+/// cells were not run).
+pub fn run_grid(
+    dir: &Path,
+    jobs: usize,
+    exe: &Path,
+    selection: &Selection,
+    observer: &mut dyn FnMut(RunnerEvent<'_>),
+) -> Result<Vec<String>, RunnerError> {
     let plan = load_plan(dir)?;
     let mut failed = Vec::new();
     for env in &plan.grid.envs {
-        let cells: Vec<&Cell> = plan.cells.iter().filter(|c| &c.env_id == env).collect();
+        let cells = schedule(plan.cells.iter().filter(|c| &c.env_id == env && selection.contains(c)));
+        if cells.is_empty() {
+            continue;
+        }
         // A cell another process runs now stays in the queue: that process
         // may be on its way out (a runner just killed, its cells dying), so
         // the cell's state is looked at again when its turn comes.
@@ -375,4 +447,51 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
         s.eta_secs = Some(total / jobs.max(1) as f64);
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reproduction_plan() -> Plan {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/reproduction.toml");
+        let grid: super::super::grid::Grid = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        grid.plan().unwrap()
+    }
+
+    #[test]
+    fn selections_match_cell_ids_and_reject_patterns_that_select_nothing() {
+        let plan = reproduction_plan();
+        let path = Path::new("g/plan.json");
+        let count = |patterns: &[&str]| {
+            let patterns: Vec<String> = patterns.iter().map(|p| p.to_string()).collect();
+            let s = Selection::new(&plan, path, &patterns).unwrap();
+            plan.cells.iter().filter(|c| s.contains(c)).count()
+        };
+        assert_eq!(count(&[]), 400);
+        assert_eq!(count(&["ant-v5_*_n100_*"]), 50);
+        assert_eq!(count(&["walker2d-v5_ne50_n100_*"]), 25);
+        assert_eq!(count(&["*_s[0-2]_*"]), 240);
+        // Any match selects; overlapping patterns do not count twice.
+        assert_eq!(count(&["ant-v5_*", "*_mgail_*"]), 100 + 60);
+        let e = Selection::new(&plan, path, &["ant_*".to_string()]).unwrap_err().to_string();
+        assert!(e.contains("g/plan.json") && e.contains("`ant_*` matches none of the plan's 400 cells"), "{e}");
+        let e = Selection::new(&plan, path, &["ant-v5_[".to_string()]).unwrap_err().to_string();
+        assert!(e.contains("--only `ant-v5_[`"), "{e}");
+    }
+
+    #[test]
+    fn a_task_runs_seed_by_seed_in_plan_order_within_a_seed() {
+        let plan = reproduction_plan();
+        let hopper: Vec<&Cell> = plan.cells.iter().filter(|c| c.env_id == "Hopper-v5").collect();
+        let order = schedule(hopper.iter().copied());
+        assert_eq!(order.len(), hopper.len());
+        // The first 20 are every configuration of the task at seed 0.
+        assert!(order[..20].iter().all(|c| c.config.seed == 0));
+        assert!(order.windows(2).all(|w| w[0].config.seed <= w[1].config.seed));
+        for seed in 0..5 {
+            let of_seed = |cells: &[&Cell]| cells.iter().filter(|c| c.config.seed == seed).map(|c| c.id.clone()).collect::<Vec<_>>();
+            assert_eq!(of_seed(&order), of_seed(&hopper));
+        }
+    }
 }

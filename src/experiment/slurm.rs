@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::runner::{CellStatus, RunnerError, cell_status, load_plan};
+use super::runner::{CellStatus, RunnerError, Selection, cell_status, load_plan, schedule};
 
 /// Slurm settings of [`write_slurm`].
 #[derive(Debug, Clone)]
@@ -20,11 +20,14 @@ pub struct SlurmOptions {
     /// Most tasks in one job array; larger grids get several arrays (Slurm's
     /// default `MaxArraySize` of 1001 allows indices up to 1000).
     pub max_array_size: usize,
+    /// Glob patterns of the cell ids to run (all cells if empty), as in
+    /// [`Selection`]; the data job builds only the selected cells' tasks.
+    pub only: Vec<String>,
 }
 
 impl Default for SlurmOptions {
     fn default() -> Self {
-        Self { partition: None, time: "24:00:00".into(), cpus_per_task: 2, max_array_size: 1000 }
+        Self { partition: None, time: "24:00:00".into(), cpus_per_task: 2, max_array_size: 1000, only: Vec::new() }
     }
 }
 
@@ -60,7 +63,18 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<Slu
             std::fs::remove_file(entry.path()).map_err(io(&entry.path()))?;
         }
     }
-    let todo: Vec<&str> = plan.cells.iter().filter(|c| cell_status(&dir, &c.id) != CellStatus::Done).map(|c| c.id.as_str()).collect();
+    let selection = Selection::new(&plan, &dir.join("plan.json"), &options.only)?;
+    // Task by task, each in the local runner's order, so that the arrays'
+    // first tasks (which a busy cluster starts first) cover every
+    // configuration at the first seeds.
+    let todo: Vec<&str> = plan
+        .grid
+        .envs
+        .iter()
+        .flat_map(|env| schedule(plan.cells.iter().filter(|c| &c.env_id == env && selection.contains(c))))
+        .filter(|c| cell_status(&dir, &c.id) != CellStatus::Done)
+        .map(|c| c.id.as_str())
+        .collect();
     let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', "'\\''"));
     // Job names and #SBATCH values are not shell-quoted: keep them plain.
     let name: String = plan.grid.name.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
@@ -76,8 +90,9 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<Slu
     };
     let logs = slurm.join("logs");
     let data = slurm.join("data.sbatch");
+    let only: String = options.only.iter().map(|p| format!(" --only {}", q(Path::new(p)))).collect();
     let data_text = format!(
-        "{}#SBATCH --output={}/data-%j.out\nset -euo pipefail\nexec {} grid data {}\n",
+        "{}#SBATCH --output={}/data-%j.out\nset -euo pipefail\nexec {} grid data {}{only}\n",
         header("data"),
         logs.display(),
         q(exe),
@@ -122,12 +137,37 @@ mod tests {
         let second = std::fs::read_to_string(&s.arrays[1]).unwrap();
         assert!(first.contains("#SBATCH --array=0-999\n") && second.contains("#SBATCH --array=0-319\n"));
         assert!(first.contains("--job-name=mgail-paper-small-cells"));
-        // Every cell exactly once, in plan order.
-        let ids: Vec<String> = [first, second]
-            .iter()
-            .flat_map(|t| t.lines().filter(|l| l.starts_with("  '")).map(|l| l.trim().trim_matches('\'').to_owned()).collect::<Vec<_>>())
-            .collect();
-        assert_eq!(ids, plan.cells.iter().map(|c| c.id.clone()).collect::<Vec<_>>());
+        // Every cell exactly once: task by task in the grid's order, and
+        // within a task seed by seed.
+        let ids_of = |texts: &[String]| -> Vec<String> {
+            texts
+                .iter()
+                .flat_map(|t| {
+                    t.lines().filter(|l| l.starts_with("  '")).map(|l| l.trim().trim_matches('\'').to_owned()).collect::<Vec<_>>()
+                })
+                .collect()
+        };
+        let ids = ids_of(&[first, second]);
+        let mut sorted = ids.clone();
+        sorted.sort();
+        let mut all: Vec<String> = plan.cells.iter().map(|c| c.id.clone()).collect();
+        all.sort();
+        assert_eq!(sorted, all);
+        let cell = |id: &str| plan.cells.iter().find(|c| c.id == id).unwrap();
+        let keys: Vec<(usize, u64)> =
+            ids.iter().map(|id| (plan.grid.envs.iter().position(|e| *e == cell(id).env_id).unwrap(), cell(id).config.seed)).collect();
+        assert!(keys.windows(2).all(|w| w[0] <= w[1]), "not task by task, seed by seed");
+        // A selection: only seed 0, and the data job is told so.
+        let only = SlurmOptions { only: vec!["*_s0_*".into()], ..SlurmOptions::default() };
+        let s = write_slurm(&dir, Path::new("/bin/mgail"), &only).unwrap();
+        let ids = ids_of(&[std::fs::read_to_string(&s.arrays[0]).unwrap()]);
+        assert_eq!(s.arrays.len(), 1);
+        assert_eq!(ids.len(), plan.cells.iter().filter(|c| c.config.seed == 0).count());
+        assert!(ids.iter().all(|id| cell(id).config.seed == 0));
+        assert!(
+            std::fs::read_to_string(&s.data).unwrap().contains(" grid data ")
+                && std::fs::read_to_string(&s.data).unwrap().contains(" --only '*_s0_*'\n")
+        );
         // A smaller limit splits further, and stale scripts go.
         let s = write_slurm(&dir, Path::new("/bin/mgail"), &SlurmOptions { max_array_size: 700, ..SlurmOptions::default() }).unwrap();
         assert_eq!(s.arrays.len(), 2);
