@@ -78,6 +78,10 @@ pub struct BenchTrainArgs {
     /// TOML file overriding the paper's ExpertConfig (e.g. trpo.fisher_fraction).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Interleaved rounds (physics, 1 worker, 2 workers in each); more
+    /// rounds give steadier figures on a noisy machine.
+    #[arg(long, default_value_t = 3)]
+    rounds: usize,
 }
 
 /// `defaults` overlaid with the TOML file at `path`, if any: the file
@@ -175,10 +179,12 @@ pub fn policy(cmd: PolicyCommand) -> Result<()> {
 }
 
 pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
-    // Three rounds, each timing the physics and both worker counts in turn;
-    // the best of each kind counts, so that a noisy neighbour or frequency
-    // drift during one measurement biases no ratio.
-    const ROUNDS: usize = 3;
+    // Rounds, each timing the physics and both worker counts in turn; the
+    // best of each kind counts, so that a noisy neighbour or frequency drift
+    // during one measurement biases no ratio. The median over rounds of the
+    // ratios within a round is printed as well: the two agree on a quiet
+    // machine.
+    let rounds = args.rounds.max(1);
     let k = args.samples_per_iteration;
     let mut trainers = Vec::new();
     for workers in [1, 2] {
@@ -190,8 +196,12 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
     }
     let mut best_raw: f64 = 0.0;
     let mut best: Vec<(f64, f64, f64)> = vec![(0.0, 0.0, 0.0); trainers.len()];
-    for _ in 0..ROUNDS {
-        best_raw = best_raw.max(bench::bench(&args.env, 5_000, 0)?.env_steps_per_sec);
+    // Per round: raw rate, then each worker count's rate.
+    let mut per_round: Vec<Vec<f64>> = Vec::new();
+    for _ in 0..rounds {
+        let raw = bench::bench(&args.env, 5_000, 0)?.env_steps_per_sec;
+        best_raw = best_raw.max(raw);
+        let mut round = vec![raw];
         for (trainer, b) in trainers.iter_mut().zip(&mut best) {
             let start = Instant::now();
             let (mut collect, mut update) = (0.0, 0.0);
@@ -201,13 +211,15 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
                 update += s.seconds.1;
             }
             let rate = (args.iterations as usize * k) as f64 / start.elapsed().as_secs_f64();
+            round.push(rate);
             if rate > b.0 {
                 let n = args.iterations as f64;
                 *b = (rate, collect / n * 1e3, update / n * 1e3);
             }
         }
+        per_round.push(round);
     }
-    println!("{}: K = {k}, best of {ROUNDS} rounds of {} iterations (evaluation excluded)", args.env, args.iterations);
+    println!("{}: K = {k}, best of {rounds} rounds of {} iterations (evaluation excluded)", args.env, args.iterations);
     println!("{:<28} {:>12} {:>16}", "", "samples/s", "vs raw physics");
     println!("{:<28} {:>12.0} {:>16}", "environment steps, 1 core", best_raw, "1.00");
     for (i, (rate, collect, update)) in best.iter().enumerate() {
@@ -218,6 +230,17 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
             rate,
             rate / best_raw
         );
+    }
+    if rounds > 1 {
+        let median = |mut xs: Vec<f64>| {
+            xs.sort_by(f64::total_cmp);
+            let m = xs.len() / 2;
+            if xs.len() % 2 == 1 { xs[m] } else { 0.5 * (xs[m - 1] + xs[m]) }
+        };
+        let one_vs_raw = median(per_round.iter().map(|r| r[1] / r[0]).collect());
+        let two_vs_one = median(per_round.iter().map(|r| r[2] / r[1]).collect());
+        let rows: Vec<String> = per_round.iter().map(|r| format!("{:.2}/{:.2}", r[1] / r[0], r[2] / r[1])).collect();
+        println!("median over rounds: 1 worker {one_vs_raw:.2} of raw, 2 workers {two_vs_one:.2}× one (per round: {})", rows.join(" "));
     }
     Ok(())
 }

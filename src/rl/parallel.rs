@@ -23,20 +23,29 @@ pub fn split(n: usize, parts: usize) -> Vec<Range<usize>> {
         .collect()
 }
 
-/// Runs `f` on every element of `states`, one thread each, and returns
-/// the results in order.
+/// Runs `f` on every element of `states`, the first on the calling thread
+/// and the others on rayon's pool, and returns the results in order.
+///
+/// A TRPO update calls this about 15 times (the old policy's forward pass,
+/// the gradient, every Fisher-vector product, the line search), a few
+/// milliseconds apart: spawning a thread per call cost 60–75 µs on the
+/// project's VM, a persistent pool 16–29 µs. Which thread runs which part
+/// changes no number: the parts and the order of their results are fixed.
 pub fn par_map<S: Send, R: Send>(states: &mut [S], f: impl Fn(&mut S) -> R + Sync) -> Vec<R> {
     if states.len() <= 1 {
         return states.iter_mut().map(&f).collect();
     }
-    std::thread::scope(|scope| {
+    let mut out: Vec<Option<R>> = std::iter::repeat_with(|| None).take(states.len()).collect();
+    rayon::in_place_scope(|scope| {
         let f = &f;
-        let (first, rest) = states.split_first_mut().expect("non-empty");
-        let handles: Vec<_> = rest.iter_mut().map(|s| scope.spawn(move || f(s))).collect();
-        let mut out = vec![f(first)];
-        out.extend(handles.into_iter().map(|h| h.join().expect("worker thread panicked")));
-        out
-    })
+        let mut pairs = states.iter_mut().zip(out.iter_mut());
+        let (first, first_out) = pairs.next().expect("non-empty");
+        for (s, o) in pairs {
+            scope.spawn(move |_| *o = Some(f(s)));
+        }
+        *first_out = Some(f(first));
+    });
+    out.into_iter().map(|r| r.expect("every part ran")).collect()
 }
 
 #[cfg(test)]
