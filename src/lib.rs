@@ -15,6 +15,7 @@
 //! - [`experiment`]: pipelines over the stages, and their reports (the demo).
 //! - [`il`]: the GAIL family: discriminator, methods, adversarial loop.
 //! - [`io`]: atomic file writes.
+//! - [`config`]: partial TOML tables overlaid on task defaults.
 //! - [`rng`]: the seeded generators every random draw comes from.
 //!
 //! ```no_run
@@ -32,6 +33,7 @@
 // reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod config;
 pub mod data;
 pub mod env;
 pub mod eval;

@@ -92,7 +92,7 @@ pub(crate) fn overlay<T: serde::Serialize + serde::de::DeserializeOwned>(default
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let mut base: toml::Table = toml::to_string(&defaults)?.parse()?;
     let file: toml::Table = text.parse().with_context(|| format!("{}", path.display()))?;
-    merge(&mut base, file);
+    mgail::config::merge(&mut base, file);
     toml::Value::Table(base).try_into::<T>().with_context(|| format!("{}", path.display()))
 }
 
@@ -115,18 +115,6 @@ fn resolve(args: &TrainArgs) -> Result<ExpertConfig> {
         config.workers = w;
     }
     Ok(config)
-}
-
-/// Overlays `top` on `base`, table by table.
-fn merge(base: &mut toml::Table, top: toml::Table) {
-    for (k, v) in top {
-        match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(t)) => merge(b, t),
-            (_, v) => {
-                base.insert(k, v);
-            }
-        }
-    }
 }
 
 pub fn expert(cmd: ExpertCommand) -> Result<()> {

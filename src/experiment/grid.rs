@@ -67,10 +67,13 @@ pub struct Grid {
     /// eval_every are set per cell).
     #[serde(default)]
     pub imitation: Option<GailConfig>,
-    /// Data build per environment (default: the paper's for the env); its
-    /// `demo_sizes` and `non_expert_fractions` are set from the axes.
+    /// Changes to an environment's data build, over the paper's build for
+    /// that environment: a table names only the fields it changes, e.g.
+    /// `[data."Ant-v5".expert]` with `iterations = 1500`. Its `demo_sizes`
+    /// and `non_expert_fractions` are set from the axes.
     #[serde(default)]
-    pub data: BTreeMap<String, DataBuildConfig>,
+    #[schemars(with = "BTreeMap<String, DataBuildConfig>")]
+    pub data: BTreeMap<String, toml::Table>,
 }
 
 /// A block of a grid: N × K at one budget.
@@ -191,7 +194,11 @@ impl Grid {
         }
         let mut data = BTreeMap::new();
         for env in &self.envs {
-            let mut d = self.data.get(env).cloned().unwrap_or_else(|| DataBuildConfig::paper(env));
+            let paper = DataBuildConfig::paper(env);
+            let mut d = match self.data.get(env) {
+                Some(changes) => crate::config::overlay(&paper, changes.clone()).map_err(|e| format!("data.{env}: {e}"))?,
+                None => paper,
+            };
             d.env_id.clone_from(env);
             d.expert.env_id.clone_from(env);
             d.demo_sizes.clone_from(&demo_sizes);
@@ -287,6 +294,38 @@ mod tests {
             "#,
         )
         .unwrap()
+    }
+
+    #[test]
+    fn data_tables_change_only_their_task_over_its_paper_build() {
+        let base = r#"
+            name = "d"
+            envs = ["Hopper-v5", "Walker2d-v5"]
+            non_expert = [0.5]
+            n = [100]
+            k = [1000]
+            seeds = [0]
+            iterations = 10
+            eval_every = 5
+            [[methods]]
+            method = "gail"
+        "#;
+        let plain: Grid = toml::from_str(base).unwrap();
+        let tuned: Grid = toml::from_str(&format!("{base}\n[data.\"Walker2d-v5\".expert]\niterations = 7\n")).unwrap();
+        let (p, q) = (plain.plan().unwrap(), tuned.plan().unwrap());
+        assert_eq!(q.data["Walker2d-v5"].expert.iterations, 7);
+        // The rest of Walker2d's paper build stays, its entropy bonus included.
+        assert_eq!(q.data["Walker2d-v5"].expert.trpo.entropy_coef, 1e-4);
+        assert_eq!(q.data["Hopper-v5"], p.data["Hopper-v5"]);
+        let ids = |p: &Plan, env: &str| p.cells.iter().filter(|c| c.env_id == env).map(|c| c.id.clone()).collect::<Vec<_>>();
+        assert_eq!(ids(&q, "Hopper-v5"), ids(&p, "Hopper-v5"));
+        assert_ne!(ids(&q, "Walker2d-v5"), ids(&p, "Walker2d-v5"));
+        // A plan with tables survives its JSON round trip.
+        let back: Plan = serde_json::from_str(&serde_json::to_string(&q).unwrap()).unwrap();
+        assert_eq!(back, q);
+        let typo: Grid = toml::from_str(&format!("{base}\n[data.\"Walker2d-v5\".expert]\niteration = 7\n")).unwrap();
+        let e = typo.plan().unwrap_err();
+        assert!(e.contains("data.Walker2d-v5") && e.contains("iteration"), "{e}");
     }
 
     #[test]
