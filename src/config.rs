@@ -21,7 +21,8 @@ pub fn overlay<T: serde::Serialize + serde::de::DeserializeOwned>(defaults: &T, 
     let mut base: toml::Table =
         toml::to_string(defaults).map_err(|e| e.to_string())?.parse().map_err(|e: toml::de::Error| e.to_string())?;
     merge(&mut base, changes);
-    toml::Value::Table(base).try_into::<T>().map_err(|e| e.to_string().trim_end().to_owned())
+    // toml's messages span lines ("unknown field ...\nin `expert`"): one line.
+    toml::Value::Table(base).try_into::<T>().map_err(|e| e.to_string().split_whitespace().collect::<Vec<_>>().join(" "))
 }
 
 #[cfg(test)]

@@ -77,6 +77,19 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stdout).contains("4 cells"));
 
+    // A pattern that selects nothing is an error naming it; a slice runs
+    // only its cells (ids are lower case, patterns match either case); the
+    // full run then does the rest.
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--only", "hopper*"]).arg(&dir).output().unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("`hopper*` matches none"));
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2", "--only", "*_S1_*"]).arg(&dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
+    assert!(status.starts_with("2 done, 0 running, 0 failed, 2 pending"), "{status}");
+    for id in plan_ids(&dir) {
+        assert_eq!(dir.join("cells").join(&id).join("summary.json").exists(), id.contains("_s1_"), "{id}");
+    }
     let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&dir).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
@@ -358,5 +371,12 @@ fn a_failed_data_build_stops_only_its_own_task() {
     assert!(status.starts_with("4 done, 0 running, 0 failed, 4 pending"), "{status}");
     assert!(status.contains("  Hopper-v5: 0 done, 0 running, 0 failed, 4 pending\n"), "{status}");
     assert!(status.contains("  Pendulum-v1: 4 done, 0 running, 0 failed, 0 pending\n"), "{status}");
+    // A selection without Hopper cells leaves Hopper's data build alone.
+    let _ = std::fs::remove_dir_all(dir.join("data/Hopper-v5"));
+    for command in ["run", "data"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", command, "--only", "pendulum-v1_*"]).arg(&dir).output().unwrap();
+        assert!(out.status.success(), "grid {command}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(!dir.join("data/Hopper-v5").exists(), "grid {command} touched Hopper's data");
+    }
     std::fs::remove_dir_all(root).unwrap();
 }

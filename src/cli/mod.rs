@@ -313,7 +313,7 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Resu
     bar.finish_and_clear();
     let s = mgail::experiment::runner::status(dir, jobs)?;
     println!(
-        "{}: {} done, {} failed, {} pending ({:.0} s)",
+        "{} (whole grid): {} done, {} failed, {} pending ({:.0} s)",
         dir.display(),
         s.done,
         s.failed.len(),

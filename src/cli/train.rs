@@ -80,8 +80,8 @@ pub struct BenchTrainArgs {
     config: Option<PathBuf>,
     /// Interleaved rounds (physics, 1 worker, 2 workers in each); more
     /// rounds give steadier figures on a noisy machine.
-    #[arg(long, default_value_t = 3)]
-    rounds: usize,
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
+    rounds: u64,
 }
 
 /// `defaults` overlaid with the TOML file at `path`, if any: the file
@@ -90,10 +90,8 @@ pub struct BenchTrainArgs {
 pub(crate) fn overlay<T: serde::Serialize + serde::de::DeserializeOwned>(defaults: T, path: Option<&std::path::Path>) -> Result<T> {
     let Some(path) = path else { return Ok(defaults) };
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut base: toml::Table = toml::to_string(&defaults)?.parse()?;
     let file: toml::Table = text.parse().with_context(|| format!("{}", path.display()))?;
-    mgail::config::merge(&mut base, file);
-    toml::Value::Table(base).try_into::<T>().with_context(|| format!("{}", path.display()))
+    mgail::config::overlay(&defaults, file).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
 /// The paper's config for `env`, overlaid with the TOML file at `path`.
@@ -172,7 +170,7 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
     // during one measurement biases no ratio. The median over rounds of the
     // ratios within a round is printed as well: the two agree on a quiet
     // machine.
-    let rounds = args.rounds.max(1);
+    let rounds = args.rounds as usize;
     let k = args.samples_per_iteration;
     let mut trainers = Vec::new();
     for workers in [1, 2] {

@@ -195,6 +195,22 @@ impl Grid {
         let mut data = BTreeMap::new();
         for env in &self.envs {
             let paper = DataBuildConfig::paper(env);
+            if let Some(changes) = self.data.get(env) {
+                // What the plan sets itself would be overwritten silently.
+                let expert = changes.get("expert").and_then(|e| e.as_table());
+                let set = ["env_id", "demo_sizes", "non_expert_fractions"]
+                    .into_iter()
+                    .find(|k| changes.contains_key(*k))
+                    .map(str::to_owned)
+                    .or_else(|| {
+                        ["env_id", "seed"].into_iter().find(|k| expert.is_some_and(|e| e.contains_key(*k))).map(|k| format!("expert.{k}"))
+                    });
+                if let Some(field) = set {
+                    return Err(format!(
+                        "data.{env}.{field} is set by the grid (the task, its axes n and non_expert, and expert_seeds), not in a data table"
+                    ));
+                }
+            }
             let mut d = match self.data.get(env) {
                 Some(changes) => crate::config::overlay(&paper, changes.clone()).map_err(|e| format!("data.{env}: {e}"))?,
                 None => paper,
@@ -325,7 +341,15 @@ mod tests {
         assert_eq!(back, q);
         let typo: Grid = toml::from_str(&format!("{base}\n[data.\"Walker2d-v5\".expert]\niteration = 7\n")).unwrap();
         let e = typo.plan().unwrap_err();
-        assert!(e.contains("data.Walker2d-v5") && e.contains("iteration"), "{e}");
+        assert!(e.contains("data.Walker2d-v5") && e.contains("unknown field `iteration`") && !e.contains('\n'), "{e}");
+        for (table, field) in
+            [("", "demo_sizes = [5]"), ("", "non_expert_fractions = [0.3]"), (".expert", "seed = 3"), (".expert", "env_id = \"Ant-v5\"")]
+        {
+            let g: Grid = toml::from_str(&format!("{base}\n[data.\"Walker2d-v5\"{table}]\n{field}\n")).unwrap();
+            let e = g.plan().unwrap_err();
+            let name = field.split(' ').next().unwrap();
+            assert!(e.contains(&format!("data.Walker2d-v5{table}.{name} is set by the grid")), "{e}");
+        }
     }
 
     #[test]

@@ -37,8 +37,8 @@ pub enum RunnerError {
 }
 
 /// The cells a command acts on: every cell of the plan, or those whose id
-/// matches at least one glob pattern (`*`, `?`, `[...]`), e.g.
-/// `ant-v5_*_n100_*` for Ant's N = 100 cells. Cell ids spell out the task,
+/// matches at least one glob pattern (`*`, `?`, `[...]`; case does not
+/// matter), e.g. `ant-v5_*_n100_*` for Ant's N = 100 cells. Cell ids spell out the task,
 /// the non-expert set, N, K, the method with its λ and ω, and the seed.
 #[derive(Debug, Clone, Default)]
 pub struct Selection {
@@ -60,7 +60,7 @@ impl Selection {
         for p in patterns {
             let pattern = glob::Pattern::new(p)
                 .map_err(|e| RunnerError::Plan { path: plan_path.to_owned(), message: format!("--only `{p}`: {e}") })?;
-            if !plan.cells.iter().any(|c| pattern.matches(&c.id)) {
+            if !plan.cells.iter().any(|c| pattern.matches_with(&c.id, MATCH)) {
                 return Err(RunnerError::Plan {
                     path: plan_path.to_owned(),
                     message: format!(
@@ -77,9 +77,13 @@ impl Selection {
 
     /// Whether `cell` is selected.
     pub fn contains(&self, cell: &Cell) -> bool {
-        self.patterns.is_empty() || self.patterns.iter().any(|p| p.matches(&cell.id))
+        self.patterns.is_empty() || self.patterns.iter().any(|p| p.matches_with(&cell.id, MATCH))
     }
 }
+
+/// Ids are lower case; `Ant-v5_*` selects them too.
+const MATCH: glob::MatchOptions =
+    glob::MatchOptions { case_sensitive: false, require_literal_separator: false, require_literal_leading_dot: false };
 
 /// The order in which a task's cells are run: seed by seed, and within a
 /// seed in the plan's order, so that a grid stopped early has every
@@ -470,6 +474,7 @@ mod tests {
         };
         assert_eq!(count(&[]), 400);
         assert_eq!(count(&["ant-v5_*_n100_*"]), 50);
+        assert_eq!(count(&["Ant-v5_*_N100_*"]), 50);
         assert_eq!(count(&["walker2d-v5_ne50_n100_*"]), 25);
         assert_eq!(count(&["*_s[0-2]_*"]), 240);
         // Any match selects; overlapping patterns do not count twice.

@@ -193,6 +193,7 @@ impl GailTrainer {
     /// A fresh run imitating `expert`, with the non-expert sets in order.
     pub fn new(config: GailConfig, expert: &Dataset, non_experts: &[Dataset]) -> Result<Self, GailError> {
         config.validate(non_experts.len()).map_err(GailError::Config)?;
+        crate::rl::parallel::reserve(config.workers.max(config.update_threads));
         if config.method.method != Method::Gail && non_experts.is_empty() {
             return Err(GailError::Config(format!("{:?} needs at least one non-expert set", config.method.method)));
         }

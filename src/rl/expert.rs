@@ -187,6 +187,7 @@ const RECENT: usize = 10;
 impl ExpertTrainer {
     /// A fresh run.
     pub fn new(config: ExpertConfig) -> Result<Self, EnvError> {
+        super::parallel::reserve(config.workers.max(config.update_threads));
         let workers = (0..config.workers).map(|i| Worker::new(&config.env_id, config.seed, i)).collect::<Result<Vec<_>, _>>()?;
         let spec = workers[0].spec().clone();
         let learner = Learner::new(spec.obs_dim, spec.action_dim(), &config.learner(), config.seed);

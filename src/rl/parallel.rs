@@ -1,9 +1,10 @@
-//! Deterministic data parallelism over a fixed number of threads.
+//! Deterministic data parallelism over a fixed number of parts.
 //!
 //! Work is split into contiguous parts by a rule that depends only on the
-//! sizes, each part runs on its own scoped thread (the first on the
-//! calling thread), and results come back in part order, so sums over
-//! parts are the same whatever the scheduling.
+//! sizes (and the configured worker or thread count), the first part runs
+//! on the calling thread and the others on a persistent pool, and results
+//! come back in part order, so sums over parts are the same whatever the
+//! scheduling and however many threads the pool has.
 
 use std::ops::Range;
 
@@ -21,6 +22,16 @@ pub fn split(n: usize, parts: usize) -> Vec<Range<usize>> {
             r
         })
         .collect()
+}
+
+/// Sizes the process's pool for `parts` parts at a time (`parts − 1` pool
+/// threads beside the caller), unless the pool already exists: the first
+/// trainer of a process sizes it (otherwise rayon would start one thread per
+/// core of the node in every process, e.g. 128 per cell on a large cluster
+/// node). More parts than that still work, some of them in turn.
+pub fn reserve(parts: usize) {
+    // An error only means that the pool exists already.
+    let _ = rayon::ThreadPoolBuilder::new().num_threads(parts.saturating_sub(1).max(1)).build_global();
 }
 
 /// Runs `f` on every element of `states`, the first on the calling thread
@@ -68,5 +79,29 @@ mod tests {
         });
         assert_eq!(out, vec![1, 11, 21, 31, 41]);
         assert_eq!(xs, vec![0, 10, 20, 30, 40]);
+    }
+
+    #[test]
+    fn par_map_nests_and_takes_more_parts_than_threads() {
+        reserve(2);
+        // 64 parts, each mapping 8 parts of its own: nested calls from pool
+        // threads must neither deadlock nor reorder.
+        let mut outer: Vec<u64> = (0..64).collect();
+        let out = par_map(&mut outer, |x| {
+            let mut inner: Vec<u64> = (0..8).map(|j| *x * 8 + j).collect();
+            par_map(&mut inner, |y| *y * *y).into_iter().sum::<u64>()
+        });
+        let expected: Vec<u64> = (0..64u64).map(|x| (0..8).map(|j| (x * 8 + j) * (x * 8 + j)).sum()).collect();
+        assert_eq!(out, expected);
+    }
+
+    #[test]
+    #[should_panic(expected = "part 3 failed")]
+    fn a_panic_in_a_part_reaches_the_caller() {
+        let mut xs: Vec<u32> = (0..4).collect();
+        par_map(&mut xs, |x| {
+            assert!(*x != 3, "part 3 failed");
+            *x
+        });
     }
 }
