@@ -217,6 +217,16 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
             rate / best_raw
         );
     }
+    // The physics of two workers alone, in parallel and one after the
+    // other (same workers, same policy): how far the machine's two cores
+    // scale before any learning is added.
+    let (parallel, serial) = parallel_collection(&args.env, k, rounds)?;
+    println!(
+        "collection alone, 2 × {} steps: {parallel:.1} ms in parallel, {serial:.1} ms one after the other ({:.2}×, best of {})",
+        k / 2,
+        serial / parallel,
+        rounds * 5
+    );
     if rounds > 1 {
         let median = |mut xs: Vec<f64>| {
             xs.sort_by(f64::total_cmp);
@@ -229,6 +239,26 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
         println!("median over rounds: 1 worker {one_vs_raw:.2} of raw, 2 workers {two_vs_one:.2}× one (per round: {})", rows.join(" "));
     }
     Ok(())
+}
+
+/// Best times (ms) of two workers collecting `k / 2` steps each, in
+/// parallel and one after the other, over `5 × rounds` interleaved tries.
+fn parallel_collection(env: &str, k: usize, rounds: usize) -> Result<(f64, f64)> {
+    use mgail::rl::rollout::{Worker, collect};
+    let mut workers = vec![Worker::new(env, 0, 0)?, Worker::new(env, 0, 1)?];
+    let spec = workers[0].spec().clone();
+    let policy = mgail::rl::gaussian::GaussianPolicy::new(spec.obs_dim, &[100, 100], spec.action_dim(), 0.0, &mut mgail::rng::from_seed(0));
+    let (mut parallel, mut serial) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..5 * rounds {
+        let t = Instant::now();
+        collect(&mut workers, &policy, k)?;
+        parallel = parallel.min(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        collect(&mut workers[..1], &policy, k / 2)?;
+        collect(&mut workers[1..], &policy, k - k / 2)?;
+        serial = serial.min(t.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok((parallel, serial))
 }
 
 #[derive(Debug, Args)]
