@@ -76,6 +76,8 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "plan"]).arg(&grid_file).arg("--out").arg(&dir).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stdout).contains("4 cells"));
+    let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
+    assert!(status.contains("  Pendulum-v1: 0 done, 0 running, 0 failed, 4 pending; data not built yet\n"), "{status}");
 
     // A pattern that selects nothing is an error naming it; a slice runs
     // only its cells (ids are lower case, patterns match either case); the
@@ -148,6 +150,9 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
             std::thread::sleep(std::time::Duration::from_millis(100));
         }
         assert!(status.contains(" 0 running"), "{status}");
+        if stop_when == 0 {
+            assert!(status.contains("; data partly built ("), "{status}");
+        }
     }
     let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&killed).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -369,8 +374,8 @@ fn a_failed_data_build_stops_only_its_own_task() {
     // The status counts each task apart.
     let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
     assert!(status.starts_with("4 done, 0 running, 0 failed, 4 pending"), "{status}");
-    assert!(status.contains("  Hopper-v5: 0 done, 0 running, 0 failed, 4 pending\n"), "{status}");
-    assert!(status.contains("  Pendulum-v1: 4 done, 0 running, 0 failed, 0 pending\n"), "{status}");
+    assert!(status.contains("  Hopper-v5: 0 done, 0 running, 0 failed, 4 pending; data not built yet\n"), "{status}");
+    assert!(status.contains("  Pendulum-v1: 4 done, 0 running, 0 failed, 0 pending; data ready\n"), "{status}");
     // A selection without Hopper cells leaves Hopper's data build alone.
     let _ = std::fs::remove_dir_all(dir.join("data/Hopper-v5"));
     for command in ["run", "data"] {

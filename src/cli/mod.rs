@@ -330,10 +330,8 @@ fn grid_status(dir: &std::path::Path, jobs: usize) -> Result<()> {
     let s = mgail::experiment::runner::status(dir, jobs)?;
     let eta = s.eta_secs.map(|e| format!(", about {:.0} min left at {jobs} at a time", e / 60.0)).unwrap_or_default();
     println!("{} done, {} running, {} failed, {} pending{eta}", s.done, s.running, s.failed.len(), s.pending);
-    if s.per_env.len() > 1 {
-        for (env, done, running, failed, pending) in &s.per_env {
-            println!("  {env}: {done} done, {running} running, {failed} failed, {pending} pending");
-        }
+    for ((env, done, running, failed, pending), data) in s.per_env.iter().zip(&s.data) {
+        println!("  {env}: {done} done, {running} running, {failed} failed, {pending} pending; {data}");
     }
     for id in &s.failed {
         println!("failed: {id} (log: {})", dir.join("cells").join(id).join("log.txt").display());

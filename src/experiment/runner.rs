@@ -392,6 +392,58 @@ pub struct GridStatus {
     /// The same counts per task, in the grid's order: (task, done, running,
     /// failed, pending).
     pub per_env: Vec<(String, usize, usize, usize, usize)>,
+    /// Each task's data build, in the same order.
+    pub data: Vec<DataState>,
+}
+
+/// How far a task's data build has got, read from its files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(tag = "state", rename_all = "snake_case")]
+pub enum DataState {
+    /// Nothing written yet.
+    NotStarted,
+    /// Started, not complete.
+    Partial {
+        /// Expert candidates that have finished training.
+        experts_trained: usize,
+        /// Expert candidates in all.
+        experts: usize,
+    },
+    /// Complete (its `summary.json` is written last).
+    Ready,
+}
+
+impl std::fmt::Display for DataState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DataState::NotStarted => write!(f, "data not built yet"),
+            DataState::Partial { experts_trained, experts } => {
+                write!(f, "data partly built ({experts_trained} of {experts} experts trained)")
+            }
+            DataState::Ready => write!(f, "data ready"),
+        }
+    }
+}
+
+/// The state of `env`'s data build in the grid at `dir`.
+pub fn data_state(dir: &Path, env: &str, config: &build::DataBuildConfig) -> DataState {
+    let data = dir.join("data").join(env);
+    if data.join("summary.json").exists() {
+        return DataState::Ready;
+    }
+    if !data.exists() {
+        return DataState::NotStarted;
+    }
+    let trained = config
+        .expert_seeds
+        .iter()
+        .filter(|seed| {
+            let csv = std::fs::read_to_string(data.join("experts").join(format!("seed-{seed}")).join("progress.csv")).unwrap_or_default();
+            let last = csv.lines().last().and_then(|l| l.split(',').next()).and_then(|i| i.parse::<u64>().ok());
+            last == Some(config.expert.iterations)
+        })
+        .count();
+    DataState::Partial { experts_trained: trained, experts: config.expert_seeds.len() }
 }
 
 /// The wall seconds in the last row of a finished cell's progress.csv.
@@ -403,7 +455,9 @@ pub fn cell_wall_secs(dir: &Path, id: &str) -> Option<f64> {
 /// The grid's status (`jobs` for the time estimate).
 pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
     let plan = load_plan(dir)?;
-    let mut s = GridStatus { done: 0, running: 0, failed: Vec::new(), pending: 0, eta_secs: None, per_env: Vec::new() };
+    let data =
+        plan.grid.envs.iter().map(|env| plan.data.get(env).map_or(DataState::NotStarted, |config| data_state(dir, env, config))).collect();
+    let mut s = GridStatus { done: 0, running: 0, failed: Vec::new(), pending: 0, eta_secs: None, per_env: Vec::new(), data };
     let mut walls: Vec<(usize, f64)> = Vec::new();
     let mut left = vec![0usize; plan.grid.envs.len()];
     for env in &plan.grid.envs {
