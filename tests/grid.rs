@@ -376,6 +376,16 @@ fn a_failed_data_build_stops_only_its_own_task() {
     assert!(status.starts_with("4 done, 0 running, 0 failed, 4 pending"), "{status}");
     assert!(status.contains("  Hopper-v5: 0 done, 0 running, 0 failed, 4 pending; data not built yet\n"), "{status}");
     assert!(status.contains("  Pendulum-v1: 4 done, 0 running, 0 failed, 0 pending; data ready\n"), "{status}");
+    // A data folder built with another config does not count as ready.
+    let config = dir.join("data/Pendulum-v1/config.toml");
+    let text = std::fs::read_to_string(&config).unwrap();
+    std::fs::write(&config, text.replacen("non_expert_transitions = 1000", "non_expert_transitions = 999", 1)).unwrap();
+    let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
+    assert!(
+        status.contains("  Pendulum-v1: 4 done, 0 running, 0 failed, 0 pending; data partly built (1 of 1 experts trained)\n"),
+        "{status}"
+    );
+    std::fs::write(&config, text).unwrap();
     // A selection without Hopper cells leaves Hopper's data build alone.
     let _ = std::fs::remove_dir_all(dir.join("data/Hopper-v5"));
     for command in ["run", "data"] {

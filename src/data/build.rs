@@ -234,6 +234,19 @@ pub fn subsample_file(
     Ok(dataset)
 }
 
+/// The summary of a build of `config` that completed in `out`, if there is
+/// one: `summary.json` is written last and removed when a build starts, so
+/// with the same `config.toml` and every file it names it says the build is
+/// complete.
+pub fn completed(config: &DataBuildConfig, out: &Path) -> Option<BuildSummary> {
+    let config_text = toml::to_string(config).expect("config serialises");
+    if !std::fs::read_to_string(out.join("config.toml")).is_ok_and(|t| t == config_text) {
+        return None;
+    }
+    let summary = std::fs::read_to_string(out.join("summary.json")).ok().and_then(|t| serde_json::from_str::<BuildSummary>(&t).ok())?;
+    summary.files().iter().all(|f| out.join(f).is_file()).then_some(summary)
+}
+
 /// Runs the whole build into `out` (see the module doc). Expert training
 /// resumes where a previous build left off; a build that completed with
 /// the same config returns its summary at once.
@@ -251,17 +264,12 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     let env_id = &config.env_id;
     let threads = config.expert.workers.max(1);
     std::fs::create_dir_all(out).map_err(|source| DataError::Io { path: out.to_owned(), source })?;
+    if let Some(s) = completed(config, out) {
+        return Ok(s);
+    }
     let config_path = out.join("config.toml");
     let config_text = toml::to_string(config).expect("config serialises");
-    // `summary.json` is written last and removed when a build starts, so
-    // with the same `config.toml` it says the build is complete.
     let summary_path = out.join("summary.json");
-    if std::fs::read_to_string(&config_path).is_ok_and(|t| t == config_text) {
-        let done = std::fs::read_to_string(&summary_path).ok().and_then(|t| serde_json::from_str::<BuildSummary>(&t).ok());
-        if let Some(s) = done.filter(|s| s.files().iter().all(|f| out.join(f).is_file())) {
-            return Ok(s);
-        }
-    }
     match std::fs::remove_file(&summary_path) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(DataError::Io { path: summary_path, source: e }.into()),
         _ => {}

@@ -409,7 +409,7 @@ pub enum DataState {
         /// Expert candidates in all.
         experts: usize,
     },
-    /// Complete (its `summary.json` is written last).
+    /// Complete, with the plan's config ([`build::completed`]).
     Ready,
 }
 
@@ -428,7 +428,7 @@ impl std::fmt::Display for DataState {
 /// The state of `env`'s data build in the grid at `dir`.
 pub fn data_state(dir: &Path, env: &str, config: &build::DataBuildConfig) -> DataState {
     let data = dir.join("data").join(env);
-    if data.join("summary.json").exists() {
+    if build::completed(config, &data).is_some() {
         return DataState::Ready;
     }
     if !data.exists() {
