@@ -46,9 +46,23 @@ pub fn truncate_csv_rows(path: &Path, max_first: u64) -> std::io::Result<()> {
     write_atomic(path, kept.as_bytes())
 }
 
+/// The first column of the last row of CSV `text`, as an integer: the last
+/// iteration a run's `progress.csv` logged (None for a header alone or an
+/// unreadable row).
+pub fn last_iteration(text: &str) -> Option<u64> {
+    text.lines().last()?.split(',').next()?.parse().ok()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn last_iteration_reads_the_last_row() {
+        assert_eq!(last_iteration("iteration,x\n1,0.5\n12,0.25\n"), Some(12));
+        assert_eq!(last_iteration("iteration,x\n"), None);
+        assert_eq!(last_iteration(""), None);
+    }
 
     #[test]
     fn replaces_the_whole_file_and_leaves_no_temporary() {

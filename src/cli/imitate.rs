@@ -111,7 +111,7 @@ fn read_run(dir: &std::path::Path) -> Result<(Curve, u64, GailConfig)> {
     let path = dir.join("progress.csv");
     let curve = run::read_curve(&path).with_context(|| format!("reading {}", path.display()))?;
     let text = std::fs::read_to_string(&path)?;
-    let done = text.lines().last().and_then(|l| l.split(',').next()).and_then(|x| x.parse().ok()).unwrap_or(0);
+    let done = mgail::io::last_iteration(&text).unwrap_or(0);
     let config_path = dir.join("config.toml");
     let config: GailConfig =
         toml::from_str(&std::fs::read_to_string(&config_path).with_context(|| format!("reading {}", config_path.display()))?)

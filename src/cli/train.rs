@@ -220,7 +220,8 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
     // The physics of two workers alone, in parallel and one after the
     // other (same workers, same policy): how far the machine's two cores
     // scale before any learning is added.
-    let (parallel, serial) = parallel_collection(&args.env, k, rounds)?;
+    let policy = load_config(&args.env, args.config.as_deref())?.policy;
+    let (parallel, serial) = parallel_collection(&args.env, &policy, k, rounds)?;
     println!(
         "collection alone, 2 × {} steps: {parallel:.1} ms in parallel, {serial:.1} ms one after the other ({:.2}×, best of {})",
         k / 2,
@@ -241,13 +242,20 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
     Ok(())
 }
 
-/// Best times (ms) of two workers collecting `k / 2` steps each, in
-/// parallel and one after the other, over `5 × rounds` interleaved tries.
-fn parallel_collection(env: &str, k: usize, rounds: usize) -> Result<(f64, f64)> {
+/// Best times (ms) of two workers collecting `k / 2` steps each with a
+/// fresh policy of the run's shape, in parallel and one after the other,
+/// over `5 × rounds` interleaved tries.
+fn parallel_collection(env: &str, config: &mgail::rl::learner::PolicyConfig, k: usize, rounds: usize) -> Result<(f64, f64)> {
     use mgail::rl::rollout::{Worker, collect};
     let mut workers = vec![Worker::new(env, 0, 0)?, Worker::new(env, 0, 1)?];
     let spec = workers[0].spec().clone();
-    let policy = mgail::rl::gaussian::GaussianPolicy::new(spec.obs_dim, &[100, 100], spec.action_dim(), 0.0, &mut mgail::rng::from_seed(0));
+    let policy = mgail::rl::gaussian::GaussianPolicy::new(
+        spec.obs_dim,
+        &config.hidden,
+        spec.action_dim(),
+        config.init_log_std,
+        &mut mgail::rng::from_seed(0),
+    );
     let (mut parallel, mut serial) = (f64::INFINITY, f64::INFINITY);
     for _ in 0..5 * rounds {
         let t = Instant::now();

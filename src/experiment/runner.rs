@@ -439,8 +439,7 @@ pub fn data_state(dir: &Path, env: &str, config: &build::DataBuildConfig) -> Dat
         .iter()
         .filter(|seed| {
             let csv = std::fs::read_to_string(data.join("experts").join(format!("seed-{seed}")).join("progress.csv")).unwrap_or_default();
-            let last = csv.lines().last().and_then(|l| l.split(',').next()).and_then(|i| i.parse::<u64>().ok());
-            last == Some(config.expert.iterations)
+            crate::io::last_iteration(&csv) == Some(config.expert.iterations)
         })
         .count();
     DataState::Partial { experts_trained: trained, experts: config.expert_seeds.len() }

@@ -137,9 +137,7 @@ pub fn run(
         }
         crate::io::truncate_csv_rows(&progress_path, trainer.iteration()).map_err(io(&progress_path))?;
         // The log must reach the saved state, or the curve would have a gap.
-        let logged = std::fs::read_to_string(&progress_path)
-            .ok()
-            .and_then(|t| t.lines().last().and_then(|l| l.split(',').next()).and_then(|x| x.parse::<u64>().ok()));
+        let logged = std::fs::read_to_string(&progress_path).ok().and_then(|t| crate::io::last_iteration(&t));
         if logged != Some(trainer.iteration()) {
             return Err(RunError::Exists {
                 path: progress_path.clone(),
