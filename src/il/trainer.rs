@@ -11,7 +11,7 @@ use super::method::{Method, MethodConfig};
 use crate::data::Dataset;
 use crate::env::EnvError;
 use crate::rl::checkpoint::{CheckpointError, TensorFile, save_tensors};
-use crate::rl::learner::{GaeConfig, Learner, LearnerConfig, LearnerState, PendingFit, PolicyConfig, UpdateStats, ValueConfig};
+use crate::rl::learner::{GaeConfig, Learner, LearnerConfig, LearnerState, PolicyConfig, UpdateStats, ValueConfig};
 use crate::rl::rollout::WorkerState;
 use crate::rl::{EvalStats, TrpoConfig, Worker, evaluate};
 use crate::rng::{self, SeededRng};
@@ -170,7 +170,6 @@ pub struct GailTrainer {
     expert: Source,
     non_experts: Vec<Source>,
     agent_rng: SeededRng,
-    pending_fit: Option<PendingFit>,
     iteration: u64,
     total_samples: u64,
 }
@@ -224,7 +223,6 @@ impl GailTrainer {
             learner,
             workers,
             disc,
-            pending_fit: None,
             iteration: 0,
             total_samples: 0,
         })
@@ -243,9 +241,7 @@ impl GailTrainer {
     /// Writes the full state to `path` (the pending value fit is completed
     /// first, which changes no number).
     pub fn save(&mut self, path: &std::path::Path) -> Result<(), CheckpointError> {
-        if let Some(fit) = self.pending_fit.take() {
-            fit.run(&mut self.learner.value, &mut self.learner.rng, &self.config.value);
-        }
+        self.learner.finish_fit(&self.config.value);
         let saved = SavedState {
             iteration: self.iteration,
             total_samples: self.total_samples,
@@ -300,7 +296,6 @@ impl GailTrainer {
         self.agent_rng = saved.agent_rng;
         self.iteration = saved.iteration;
         self.total_samples = saved.total_samples;
-        self.pending_fit = None;
         Ok(())
     }
 
@@ -309,45 +304,22 @@ impl GailTrainer {
         &self.learner.policy
     }
 
-    /// One iteration of Algorithm 1.
+    /// One iteration of Algorithm 1. The previous iteration's value fit
+    /// runs on another thread, beside the collection with one worker and
+    /// beside the discriminator's steps with several.
     pub fn iterate(&mut self) -> Result<GailStats, EnvError> {
         let c = &self.config;
-        let pending = self.pending_fit.take();
-        let batch = self.learner.collect_while_fitting(&mut self.workers, c.samples_per_iteration, pending, &c.value)?;
+        let batch = self.learner.collect(&mut self.workers, c.samples_per_iteration, &c.value)?;
         let agent = Inputs::from_pairs(&batch.obs, &batch.actions, batch.obs_dim, batch.act_dim);
-        let g = self.disc.g_outputs();
-        let class_weights = c.method.class_weights(g);
-        let mb = c.discriminator.minibatch;
-
-        let mut loss = 0.0;
-        for _ in 0..c.discriminator.steps {
-            let expert_rows = self.expert.inputs.sample(mb, &mut self.expert.rng);
-            let mut ne_rows = Vec::new();
-            for (j, s) in self.non_experts.iter_mut().enumerate() {
-                let (class, weight) = c.method.non_expert_target(j);
-                if weight > 0.0 {
-                    ne_rows.push((s.inputs.sample(mb, &mut s.rng), class, weight));
-                }
-            }
-            let agent_rows = agent.sample(mb, &mut self.agent_rng);
-            let mut batches = vec![Minibatch { rows: &expert_rows, class: Class::Expert, weight: 1.0 }];
-            batches.extend(ne_rows.iter().map(|(rows, class, weight)| Minibatch { rows, class: *class, weight: *weight }));
-            batches.push(Minibatch { rows: &agent_rows, class: Class::Agent, weight: 1.0 });
-            loss += self.disc.step(&batches, &class_weights);
-        }
-        let rewards = self.disc.rewards(&agent, &c.method.reward_weights(g));
-        let mut posteriors = vec![self.disc.mean_posteriors(&self.expert.logged, &class_weights)];
-        posteriors.extend(self.non_experts.iter().map(|s| self.disc.mean_posteriors(&s.logged, &class_weights)));
-        posteriors.push(self.disc.mean_posteriors(&agent.rows, &class_weights));
-
-        let (update, fit) = self.learner.update_policy(&batch, &rewards, &c.learner(), c.update_threads);
-        self.pending_fit = Some(fit);
+        let GailTrainer { learner, disc, expert, non_experts, agent_rng, .. } = self;
+        let (loss, rewards, posteriors) = learner.beside_fit(&c.value, || discriminate(c, disc, expert, non_experts, agent_rng, &agent));
+        let update = self.learner.update(&batch, &rewards, &c.learner(), c.update_threads);
         self.iteration += 1;
         self.total_samples += batch.len() as u64;
         Ok(GailStats {
             iteration: self.iteration,
             total_samples: self.total_samples,
-            disc_loss: loss / c.discriminator.steps.max(1) as f64,
+            disc_loss: loss,
             mean_reward: rewards.iter().sum::<f64>() / rewards.len().max(1) as f64,
             posteriors,
             update,
@@ -361,4 +333,41 @@ impl GailTrainer {
         let seed = rand::Rng::next_u64(&mut rng::derive(self.config.seed, 6));
         evaluate(&self.learner.policy, &self.config.env_id, self.config.eval_episodes, false, seed, self.config.workers)
     }
+}
+
+/// The discriminator's steps on the agent's batch, then the method's
+/// rewards for it and the mean posteriors of every source: `(mean
+/// loss, rewards, posteriors)`.
+fn discriminate(
+    c: &GailConfig,
+    disc: &mut Discriminator,
+    expert: &mut Source,
+    non_experts: &mut [Source],
+    agent_rng: &mut SeededRng,
+    agent: &Inputs,
+) -> (f64, Vec<f64>, Vec<Vec<f64>>) {
+    let g = disc.g_outputs();
+    let class_weights = c.method.class_weights(g);
+    let mb = c.discriminator.minibatch;
+    let mut loss = 0.0;
+    for _ in 0..c.discriminator.steps {
+        let expert_rows = expert.inputs.sample(mb, &mut expert.rng);
+        let mut ne_rows = Vec::new();
+        for (j, s) in non_experts.iter_mut().enumerate() {
+            let (class, weight) = c.method.non_expert_target(j);
+            if weight > 0.0 {
+                ne_rows.push((s.inputs.sample(mb, &mut s.rng), class, weight));
+            }
+        }
+        let agent_rows = agent.sample(mb, agent_rng);
+        let mut batches = vec![Minibatch { rows: &expert_rows, class: Class::Expert, weight: 1.0 }];
+        batches.extend(ne_rows.iter().map(|(rows, class, weight)| Minibatch { rows, class: *class, weight: *weight }));
+        batches.push(Minibatch { rows: &agent_rows, class: Class::Agent, weight: 1.0 });
+        loss += disc.step(&batches, &class_weights);
+    }
+    let rewards = disc.rewards(agent, &c.method.reward_weights(g));
+    let mut posteriors = vec![disc.mean_posteriors(&expert.logged, &class_weights)];
+    posteriors.extend(non_experts.iter().map(|s| disc.mean_posteriors(&s.logged, &class_weights)));
+    posteriors.push(disc.mean_posteriors(&agent.rows, &class_weights));
+    (loss / c.discriminator.steps.max(1) as f64, rewards, posteriors)
 }

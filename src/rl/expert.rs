@@ -20,7 +20,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::checkpoint::{CheckpointError, PolicyFile, TensorFile, save_tensors};
-use super::learner::{GaeConfig, Learner, LearnerConfig, LearnerState, PendingFit, PolicyConfig, UpdateStats, ValueConfig};
+use super::learner::{GaeConfig, Learner, LearnerConfig, LearnerState, PolicyConfig, UpdateStats, ValueConfig};
 use super::rollout::{Worker, WorkerState};
 use super::{EvalStats, TrpoConfig, evaluate};
 use crate::env::{self, EnvError};
@@ -167,8 +167,6 @@ pub struct ExpertTrainer {
     iteration: u64,
     total_samples: u64,
     recent_returns: VecDeque<f64>,
-    /// The last update's value fit, run during the next collection.
-    pending_fit: Option<PendingFit>,
 }
 
 /// The non-tensor part of a saved trainer state.
@@ -191,7 +189,7 @@ impl ExpertTrainer {
         let workers = (0..config.workers).map(|i| Worker::new(&config.env_id, config.seed, i)).collect::<Result<Vec<_>, _>>()?;
         let spec = workers[0].spec().clone();
         let learner = Learner::new(spec.obs_dim, spec.action_dim(), &config.learner(), config.seed);
-        Ok(Self { config, learner, workers, iteration: 0, total_samples: 0, recent_returns: VecDeque::new(), pending_fit: None })
+        Ok(Self { config, learner, workers, iteration: 0, total_samples: 0, recent_returns: VecDeque::new() })
     }
 
     /// The run's config.
@@ -207,7 +205,7 @@ impl ExpertTrainer {
     /// The current policy and value function (with the value fit of the
     /// last iteration done).
     pub fn learner(&mut self) -> &Learner {
-        self.finish_value_fit();
+        self.learner.finish_fit(&self.config.value);
         &self.learner
     }
 
@@ -216,24 +214,15 @@ impl ExpertTrainer {
         &self.learner.policy
     }
 
-    fn finish_value_fit(&mut self) {
-        if let Some(fit) = self.pending_fit.take() {
-            fit.run(&mut self.learner.value, &mut self.learner.rng, &self.config.value);
-        }
-    }
-
-    /// One iteration: collect K transitions (while the previous
-    /// iteration's value fit runs on another thread), then update the
-    /// policy and schedule the value fit.
+    /// One iteration: collect K transitions, then update the policy. With
+    /// one worker the previous value fit runs beside the collection on the
+    /// other core; with several (which occupy the cores) it runs at the
+    /// start of the update.
     pub fn iterate(&mut self) -> Result<IterationStats, EnvError> {
         let t0 = Instant::now();
-        let pending = self.pending_fit.take();
-        let batch =
-            self.learner.collect_while_fitting(&mut self.workers, self.config.samples_per_iteration, pending, &self.config.value)?;
+        let batch = self.learner.collect(&mut self.workers, self.config.samples_per_iteration, &self.config.value)?;
         let t1 = Instant::now();
-        let learner_config = self.config.learner();
-        let (update, fit) = self.learner.update_policy(&batch, &batch.rewards, &learner_config, self.config.update_threads);
-        self.pending_fit = Some(fit);
+        let update = self.learner.update(&batch, &batch.rewards, &self.config.learner(), self.config.update_threads);
         let seconds = ((t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64());
         self.iteration += 1;
         self.total_samples += batch.len() as u64;
@@ -266,7 +255,7 @@ impl ExpertTrainer {
     /// Writes the full state to `path` (completing the pending value fit
     /// first, which changes no number).
     pub fn save(&mut self, path: &Path) -> Result<(), CheckpointError> {
-        self.finish_value_fit();
+        self.learner.finish_fit(&self.config.value);
         let saved = SavedState {
             iteration: self.iteration,
             total_samples: self.total_samples,

@@ -97,11 +97,11 @@ pub struct UpdateStats {
 }
 
 /// A value fit that is due: the batch's observations and λ-returns. It
-/// only has to be done before the next update's advantages, so a trainer
-/// may run it while the next batch is collected (the collection reads only
-/// the policy), which changes no number.
+/// only has to be done before the next update's advantages, and it shares
+/// nothing with the collection, the discriminator or the policy step, so
+/// where it runs changes no number, only which core would otherwise idle.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct PendingFit {
+struct PendingFit {
     obs: Vec<f32>,
     returns: Vec<f64>,
 }
@@ -109,9 +109,20 @@ pub struct PendingFit {
 impl PendingFit {
     /// Fits `value` (epochs and minibatches of `config`, shuffles from
     /// `rng`).
-    pub fn run(self, value: &mut ValueFunction, rng: &mut SeededRng, config: &ValueConfig) {
+    fn run(self, value: &mut ValueFunction, rng: &mut SeededRng, config: &ValueConfig) {
         value.fit(&self.obs, &self.returns, config.epochs, config.minibatch, rng);
     }
+}
+
+/// Runs `work` on this thread while `fit`, if any, runs on another.
+fn beside<R>(fit: Option<PendingFit>, value: &mut ValueFunction, rng: &mut SeededRng, config: &ValueConfig, work: impl FnOnce() -> R) -> R {
+    let Some(fit) = fit else { return work() };
+    std::thread::scope(|scope| {
+        let handle = scope.spawn(move || fit.run(value, rng, config));
+        let out = work();
+        handle.join().expect("value fit thread panicked");
+        out
+    })
 }
 
 /// The non-tensor part of a learner's checkpoint.
@@ -124,15 +135,18 @@ pub struct LearnerState {
     pub rng: SeededRng,
 }
 
-/// Policy, value function and the generator of the value fit's shuffles.
+/// Policy, value function, the generator of the value fit's shuffles, and
+/// the value fit still to run, if any.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Learner {
     /// The policy being learned.
     pub policy: GaussianPolicy,
-    /// Its value function.
+    /// Its value function (call [`Learner::finish_fit`] before reading it
+    /// between iterations).
     pub value: ValueFunction,
     /// Draws of the value fit.
     pub rng: SeededRng,
+    pending: Option<PendingFit>,
 }
 
 impl Learner {
@@ -141,17 +155,27 @@ impl Learner {
     pub fn new(obs_dim: usize, act_dim: usize, config: &LearnerConfig, seed: u64) -> Self {
         let policy = GaussianPolicy::new(obs_dim, &config.policy.hidden, act_dim, config.policy.init_log_std, &mut rng::derive(seed, 3));
         let value = ValueFunction::new(obs_dim, &config.value.hidden, config.value.adam, &mut rng::derive(seed, 4));
-        Self { policy, value, rng: rng::derive(seed, 5) }
+        Self { policy, value, rng: rng::derive(seed, 5), pending: None }
     }
 
-    /// The learner's tensors for a checkpoint, by name.
+    /// Runs the pending value fit, if any.
+    pub fn finish_fit(&mut self, config: &ValueConfig) {
+        if let Some(fit) = self.pending.take() {
+            fit.run(&mut self.value, &mut self.rng, config);
+        }
+    }
+
+    /// The learner's tensors for a checkpoint, by name (after
+    /// [`Learner::finish_fit`]).
     pub fn tensors(&self) -> [(&'static str, &[f32]); 4] {
+        assert!(self.pending.is_none(), "checkpoint taken with a value fit pending");
         let v = &self.value;
         [("policy", &self.policy.params), ("value", &v.params), ("value_adam_m", &v.adam.m), ("value_adam_v", &v.adam.v)]
     }
 
-    /// The rest of the learner's checkpoint.
+    /// The rest of the learner's checkpoint (after [`Learner::finish_fit`]).
     pub fn state(&self) -> LearnerState {
+        assert!(self.pending.is_none(), "checkpoint taken with a value fit pending");
         LearnerState { value_adam_t: self.value.adam.t, rng: self.rng.clone() }
     }
 
@@ -164,54 +188,38 @@ impl Learner {
         self.value.adam.v = file.tensor("value_adam_v", n)?;
         self.value.adam.t = state.value_adam_t;
         self.rng = state.rng;
+        self.pending = None;
         Ok(())
     }
 
-    /// Collects `k` transitions with the policy on `workers`, and runs the
-    /// previous iteration's value fit, if any: beside a single worker on
-    /// another thread, before several (which occupy the cores; a fit beside
-    /// them delays one, and the batch waits for the slowest). The
-    /// collection reads only the policy, so this changes no number.
-    pub fn collect_while_fitting(
-        &mut self,
-        workers: &mut [Worker],
-        k: usize,
-        pending: Option<PendingFit>,
-        value_config: &ValueConfig,
-    ) -> Result<Batch, EnvError> {
-        let Learner { policy, value, rng } = self;
-        if workers.len() > 1 {
-            // The workers use the cores already: a fit beside them would
-            // only delay one of them (and the batch waits for the slowest),
-            // so fit first. The numbers are the same either way.
-            if let Some(fit) = pending {
-                fit.run(value, rng, value_config);
-            }
-            return collect(workers, policy, k);
-        }
-        std::thread::scope(|scope| {
-            let fit = pending.map(|fit| scope.spawn(move || fit.run(value, rng, value_config)));
-            let batch = collect(workers, policy, k);
-            if let Some(handle) = fit {
-                handle.join().expect("value fit thread panicked");
-            }
-            batch
-        })
+    /// Collects `k` transitions with the policy on `workers`. With a single
+    /// worker the pending value fit runs beside it on another thread; with
+    /// several it stays pending (the workers use the cores already, a fit
+    /// beside them would delay one, and the batch waits for the slowest).
+    pub fn collect(&mut self, workers: &mut [Worker], k: usize, value_config: &ValueConfig) -> Result<Batch, EnvError> {
+        let fit = if workers.len() == 1 { self.pending.take() } else { None };
+        let Learner { policy, value, rng, .. } = self;
+        beside(fit, value, rng, value_config, || collect(workers, policy, k))
     }
 
-    /// One iteration of learning on `batch` with per-step `rewards`:
-    /// GAE from the current value function, the TRPO step, the value fit.
-    /// The batch is split over `threads` inside the TRPO step.
+    /// Runs `work` on this thread while the pending value fit, if any, runs
+    /// on another (e.g. the discriminator's steps, which leave the second
+    /// core idle).
+    pub fn beside_fit<R>(&mut self, value_config: &ValueConfig, work: impl FnOnce() -> R) -> R {
+        beside(self.pending.take(), &mut self.value, &mut self.rng, value_config, work)
+    }
+
+    /// One iteration of learning on `batch` with per-step `rewards`: the
+    /// value fit still pending, if any (advantages need it), GAE from the
+    /// value function, the TRPO step (its batch split over `threads`). This
+    /// batch's value fit is left pending: it runs beside the next
+    /// collection if that has a single worker, beside what the trainer
+    /// passes to [`Learner::beside_fit`], or at the start of the next
+    /// update. (Beside the policy step itself it gained nothing on two
+    /// cores: the step uses both.)
     pub fn update(&mut self, batch: &Batch, rewards: &[f64], config: &LearnerConfig, threads: usize) -> UpdateStats {
-        let (stats, fit) = self.update_policy(batch, rewards, config, threads);
-        fit.run(&mut self.value, &mut self.rng, &config.value);
-        stats
-    }
-
-    /// [`Learner::update`] without the value fit, which is returned to be
-    /// run before the next update.
-    pub fn update_policy(&mut self, batch: &Batch, rewards: &[f64], config: &LearnerConfig, threads: usize) -> (UpdateStats, PendingFit) {
         assert_eq!(rewards.len(), batch.len(), "one reward per transition");
+        self.finish_fit(&config.value);
         let values = self.value.predict(&batch.obs, batch.len());
         let bootstrap = self.value.predict(&batch.bootstrap_obs, batch.bootstrap_index.len());
         let next_values = batch.next_values(&values, &bootstrap);
@@ -221,6 +229,7 @@ impl Learner {
             standardize(&mut adv);
         }
         let trpo = trpo::update(&mut self.policy, &batch.obs, &batch.actions, &adv, &config.trpo, threads);
-        (UpdateStats { value_loss, trpo }, PendingFit { obs: batch.obs.clone(), returns })
+        self.pending = Some(PendingFit { obs: batch.obs.clone(), returns });
+        UpdateStats { value_loss, trpo }
     }
 }
