@@ -229,17 +229,19 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
         rounds * 5
     );
     if rounds > 1 {
-        let median = |mut xs: Vec<f64>| {
-            xs.sort_by(f64::total_cmp);
-            let m = xs.len() / 2;
-            if xs.len() % 2 == 1 { xs[m] } else { 0.5 * (xs[m - 1] + xs[m]) }
-        };
         let one_vs_raw = median(per_round.iter().map(|r| r[1] / r[0]).collect());
         let two_vs_one = median(per_round.iter().map(|r| r[2] / r[1]).collect());
         let rows: Vec<String> = per_round.iter().map(|r| format!("{:.2}/{:.2}", r[1] / r[0], r[2] / r[1])).collect();
         println!("median over rounds: 1 worker {one_vs_raw:.2} of raw, 2 workers {two_vs_one:.2}× one (per round: {})", rows.join(" "));
     }
     Ok(())
+}
+
+/// The median of `xs` (the mean of the middle two for an even count).
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    let m = xs.len() / 2;
+    if xs.len() % 2 == 1 { xs[m] } else { 0.5 * (xs[m - 1] + xs[m]) }
 }
 
 /// Best times (ms) of two workers collecting `k / 2` steps each with a
@@ -280,6 +282,9 @@ pub struct BenchGailArgs {
     /// Agent transitions per iteration.
     #[arg(long, default_value_t = 1000)]
     samples_per_iteration: usize,
+    /// Interleaved rounds (TRPO, then M-GAIL, in each).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
+    rounds: u64,
 }
 
 /// The imitation loop's own cost (discriminator steps, reward relabelling,
@@ -290,7 +295,7 @@ pub fn bench_gail(args: BenchGailArgs) -> Result<()> {
     use mgail::data::{Dataset, DatasetMeta};
     use mgail::il::{GailConfig, GailTrainer, Method};
     use mgail::rl::GaussianPolicy;
-    const ROUNDS: usize = 3;
+    let rounds = args.rounds as usize;
     let k = args.samples_per_iteration;
     let expert_cfg = ExpertConfig { env_id: args.env.clone(), samples_per_iteration: k, ..ExpertConfig::paper(&args.env) };
     let mut expert = ExpertTrainer::new(expert_cfg)?;
@@ -307,21 +312,28 @@ pub fn bench_gail(args: BenchGailArgs) -> Result<()> {
     expert.iterate()?;
     gail.iterate()?;
     let (mut best_rl, mut best_il): (f64, f64) = (0.0, 0.0);
-    for _ in 0..ROUNDS {
+    let mut overheads = Vec::new();
+    for _ in 0..rounds {
         let t = Instant::now();
         for _ in 0..args.iterations {
             expert.iterate()?;
         }
-        best_rl = best_rl.max((args.iterations as usize * k) as f64 / t.elapsed().as_secs_f64());
+        let rl = (args.iterations as usize * k) as f64 / t.elapsed().as_secs_f64();
         let t = Instant::now();
         for _ in 0..args.iterations {
             gail.iterate()?;
         }
-        best_il = best_il.max((args.iterations as usize * k) as f64 / t.elapsed().as_secs_f64());
+        let il = (args.iterations as usize * k) as f64 / t.elapsed().as_secs_f64();
+        (best_rl, best_il) = (best_rl.max(rl), best_il.max(il));
+        overheads.push((rl / il - 1.0) * 100.0);
     }
-    println!("{}: K = {k}, best of {ROUNDS} rounds of {} iterations, 2 workers", args.env, args.iterations);
+    println!("{}: K = {k}, best of {rounds} rounds of {} iterations, 2 workers", args.env, args.iterations);
     println!("{:<36} {:>10.0} samples/s", "TRPO on the environment reward", best_rl);
     println!("{:<36} {:>10.0} samples/s", "M-GAIL (1 non-expert set, 10 steps)", best_il);
-    println!("imitation overhead: {:.1} %", (best_rl / best_il - 1.0) * 100.0);
+    println!("imitation overhead: {:.1} % (best against best)", (best_rl / best_il - 1.0) * 100.0);
+    if rounds > 1 {
+        let rows: Vec<String> = overheads.iter().map(|o| format!("{o:.1}")).collect();
+        println!("median over rounds: {:.1} % (per round: {})", median(overheads), rows.join(" "));
+    }
     Ok(())
 }
