@@ -457,6 +457,28 @@ mod tests {
         assert!(overlapping.plan().unwrap_err().contains("both have N = 300 with K = 1000"));
     }
 
+    /// Every preset in `grids/` parses and plans, with the number of cells
+    /// its comments promise.
+    #[test]
+    fn preset_grids_plan() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids");
+        let expected = [("ablation-lambda", 50), ("laptop", 6), ("paper-large", 880), ("paper-small", 1320), ("reproduction", 400)];
+        let mut names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, expected.iter().map(|(n, _)| n.to_string()).collect::<Vec<_>>(), "a preset without an expected count");
+        for (name, cells) in expected {
+            let path = dir.join(format!("{name}.toml"));
+            let g: Grid = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let plan = g.plan().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            assert_eq!(plan.cells.len(), cells, "{name}");
+        }
+    }
+
     #[test]
     fn bad_grids_are_errors() {
         let mut g = grid();
