@@ -69,8 +69,12 @@ pub struct Grid {
     pub imitation: Option<GailConfig>,
     /// Changes to an environment's data build, over the paper's build for
     /// that environment: a table names only the fields it changes, e.g.
-    /// `[data."Ant-v5".expert]` with `iterations = 1500`. Its `demo_sizes`
-    /// and `non_expert_fractions` are set from the axes.
+    /// `[data."Ant-v5".expert]` with `iterations = 1500`. Its
+    /// `non_expert_fractions` are set from the axis `non_expert` and its
+    /// `demo_sizes` from the N values, unless the table lists them: a list
+    /// that holds every N of the grid and more makes the same data build,
+    /// and so the same cell ids, as a grid with those N values (e.g. an
+    /// ablation that shares the data and cells of a larger grid).
     #[serde(default)]
     #[schemars(with = "BTreeMap<String, DataBuildConfig>")]
     pub data: BTreeMap<String, toml::Table>,
@@ -198,7 +202,7 @@ impl Grid {
             if let Some(changes) = self.data.get(env) {
                 // What the plan sets itself would be overwritten silently.
                 let expert = changes.get("expert").and_then(|e| e.as_table());
-                let set = ["env_id", "demo_sizes", "non_expert_fractions"]
+                let set = ["env_id", "non_expert_fractions"]
                     .into_iter()
                     .find(|k| changes.contains_key(*k))
                     .map(str::to_owned)
@@ -217,7 +221,13 @@ impl Grid {
             };
             d.env_id.clone_from(env);
             d.expert.env_id.clone_from(env);
-            d.demo_sizes.clone_from(&demo_sizes);
+            if self.data.get(env).is_some_and(|t| t.contains_key("demo_sizes")) {
+                if let Some(n) = demo_sizes.iter().find(|n| !d.demo_sizes.contains(n)) {
+                    return Err(format!("data.{env}.demo_sizes = {:?} lacks N = {n}, one of the grid's N values", d.demo_sizes));
+                }
+            } else {
+                d.demo_sizes.clone_from(&demo_sizes);
+            }
             d.non_expert_fractions = if self.non_expert.is_empty() { vec![0.5] } else { self.non_expert.clone() };
             data.insert(env.clone(), d);
         }
@@ -342,14 +352,43 @@ mod tests {
         let typo: Grid = toml::from_str(&format!("{base}\n[data.\"Walker2d-v5\".expert]\niteration = 7\n")).unwrap();
         let e = typo.plan().unwrap_err();
         assert!(e.contains("data.Walker2d-v5") && e.contains("unknown field `iteration`") && !e.contains('\n'), "{e}");
-        for (table, field) in
-            [("", "demo_sizes = [5]"), ("", "non_expert_fractions = [0.3]"), (".expert", "seed = 3"), (".expert", "env_id = \"Ant-v5\"")]
-        {
+        for (table, field) in [("", "non_expert_fractions = [0.3]"), (".expert", "seed = 3"), (".expert", "env_id = \"Ant-v5\"")] {
             let g: Grid = toml::from_str(&format!("{base}\n[data.\"Walker2d-v5\"{table}]\n{field}\n")).unwrap();
             let e = g.plan().unwrap_err();
             let name = field.split(' ').next().unwrap();
             assert!(e.contains(&format!("data.Walker2d-v5{table}.{name} is set by the grid")), "{e}");
         }
+    }
+
+    /// A grid that lists more demonstration sizes than its N values shares
+    /// the data build and the cell ids of a grid with those N values.
+    #[test]
+    fn a_data_table_can_name_more_demo_sizes() {
+        let base = r#"
+            name = "d"
+            envs = ["Hopper-v5"]
+            non_expert = [0.5]
+            k = [1000]
+            seeds = [0, 1]
+            iterations = 10
+            eval_every = 5
+            [[methods]]
+            method = "gail"
+            [[methods]]
+            method = "m-gail"
+        "#;
+        let large: Grid = toml::from_str(&format!("n = [100, 1000]\n{base}")).unwrap();
+        let slice: Grid = toml::from_str(&format!("n = [100]\n{base}\n[data.\"Hopper-v5\"]\ndemo_sizes = [100, 1000]\n")).unwrap();
+        let plain: Grid = toml::from_str(&format!("n = [100]\n{base}")).unwrap();
+        let (large, slice, plain) = (large.plan().unwrap(), slice.plan().unwrap(), plain.plan().unwrap());
+        assert_eq!(slice.data, large.data);
+        let ids = |p: &Plan| p.cells.iter().filter(|c| c.n == 100).map(|c| c.id.clone()).collect::<Vec<_>>();
+        assert_eq!(slice.cells.len(), 4);
+        assert_eq!(ids(&slice), ids(&large));
+        assert_ne!(ids(&slice), ids(&plain), "the data build is part of a cell's id");
+        let short: Grid = toml::from_str(&format!("n = [100]\n{base}\n[data.\"Hopper-v5\"]\ndemo_sizes = [1000]\n")).unwrap();
+        let e = short.plan().unwrap_err();
+        assert!(e.contains("data.Hopper-v5.demo_sizes = [1000] lacks N = 100"), "{e}");
     }
 
     #[test]
@@ -375,16 +414,20 @@ mod tests {
     fn shipped_presets_plan() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids");
         let mut count = BTreeMap::new();
-        for name in ["paper-small", "paper-large", "laptop", "reproduction"] {
-            let text = std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap();
-            let g: Grid = toml::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
-            count.insert(name, g.plan().unwrap_or_else(|e| panic!("{name}: {e}")).cells.len());
+        for path in std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "toml")) {
+            let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+            let g: Grid = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap_or_else(|e| panic!("{name}: {e}"));
+            count.insert(name.clone(), g.plan().unwrap_or_else(|e| panic!("{name}: {e}")).cells.len());
         }
         // 4 tasks × 2 sets × N values × 11 method settings × 5 seeds.
-        assert_eq!(count["paper-small"], 4 * 2 * 3 * 11 * 5);
-        assert_eq!(count["paper-large"], 4 * 2 * 2 * 11 * 5);
-        assert_eq!(count["laptop"], 6);
-        assert_eq!(count["reproduction"], 4 * 2 * 2 * 5 * 5);
+        let expected = [
+            ("ablation-lambda", 2 * 5 * 5),
+            ("laptop", 6),
+            ("paper-large", 4 * 2 * 2 * 11 * 5),
+            ("paper-small", 4 * 2 * 3 * 11 * 5),
+            ("reproduction", 4 * 2 * 2 * 5 * 5),
+        ];
+        assert_eq!(count, expected.into_iter().map(|(n, c)| (n.to_string(), c)).collect(), "every preset, with its cell count");
     }
 
     /// Finished cells are found by id: a code change must not change the id
@@ -455,28 +498,6 @@ mod tests {
         overlapping.scenarios[1].n = vec![300];
         overlapping.scenarios[1].k = vec![1000];
         assert!(overlapping.plan().unwrap_err().contains("both have N = 300 with K = 1000"));
-    }
-
-    /// Every preset in `grids/` parses and plans, with the number of cells
-    /// its comments promise.
-    #[test]
-    fn preset_grids_plan() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("grids");
-        let expected = [("ablation-lambda", 50), ("laptop", 6), ("paper-large", 880), ("paper-small", 1320), ("reproduction", 400)];
-        let mut names: Vec<String> = std::fs::read_dir(&dir)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
-            .collect();
-        names.sort();
-        assert_eq!(names, expected.iter().map(|(n, _)| n.to_string()).collect::<Vec<_>>(), "a preset without an expected count");
-        for (name, cells) in expected {
-            let path = dir.join(format!("{name}.toml"));
-            let g: Grid = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            let plan = g.plan().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            assert_eq!(plan.cells.len(), cells, "{name}");
-        }
     }
 
     #[test]
