@@ -202,11 +202,8 @@ impl Grid {
             if let Some(changes) = self.data.get(env) {
                 // What the plan sets itself would be overwritten silently.
                 let expert = changes.get("expert").and_then(|e| e.as_table());
-                let set = ["env_id", "non_expert_fractions"]
-                    .into_iter()
-                    .find(|k| changes.contains_key(*k))
-                    .map(str::to_owned)
-                    .or_else(|| {
+                let set =
+                    ["env_id", "non_expert_fractions"].into_iter().find(|k| changes.contains_key(*k)).map(str::to_owned).or_else(|| {
                         ["env_id", "seed"].into_iter().find(|k| expert.is_some_and(|e| e.contains_key(*k))).map(|k| format!("expert.{k}"))
                     });
                 if let Some(field) = set {
