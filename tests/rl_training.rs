@@ -90,13 +90,11 @@ fn resume_after_interruption_gives_identical_progress() {
     let summary = expert::run(&config, &broken, &mut |_| {}).unwrap();
     assert_eq!(summary.resumed_from, Some(3));
     assert_eq!(deterministic_progress(&broken), deterministic_progress(&straight));
-    let policy = |d: &Path| std::fs::read(d.join("checkpoints/policy-000007.safetensors")).unwrap();
-    let (pa, pb) = (policy(&straight), policy(&broken));
-    assert_eq!(
-        mgail::rl::checkpoint::PolicyFile::load(&straight.join("checkpoints/policy-000007.safetensors")).unwrap().policy,
-        mgail::rl::checkpoint::PolicyFile::load(&broken.join("checkpoints/policy-000007.safetensors")).unwrap().policy
-    );
-    assert_eq!(pa.len(), pb.len());
+    // The resumed run's files are the uninterrupted run's, byte for byte.
+    for file in ["checkpoints/policy-000007.safetensors", "state.safetensors"] {
+        let (pa, pb) = (std::fs::read(straight.join(file)).unwrap(), std::fs::read(broken.join(file)).unwrap());
+        assert!(pa == pb, "{file} differs after the resume");
+    }
     for d in [straight, broken] {
         std::fs::remove_dir_all(d).unwrap();
     }

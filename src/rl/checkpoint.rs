@@ -33,9 +33,29 @@ pub fn save_tensors(path: &Path, tensors: &[(&str, &[f32])], metadata: BTreeMap<
     let views: Vec<(String, TensorView<'_>)> =
         bytes.iter().map(|(name, b, n)| (name.clone(), TensorView::new(Dtype::F32, vec![*n], b).expect("sizes agree"))).collect();
     let info: HashMap<String, String> = metadata.into_iter().collect();
-    let data =
+    let mut data =
         safetensors::serialize(views, Some(info)).map_err(|e| CheckpointError::Format { path: path.into(), message: e.to_string() })?;
+    sort_header(&mut data);
     write_atomic(path, &data).map_err(|source| CheckpointError::Io { path: path.into(), source })
+}
+
+/// Rewrites a safetensors file's JSON header with its keys in sorted order,
+/// in place. safetensors writes the metadata from a `HashMap`, whose order
+/// changes from one map to the next, so the same state gave files that
+/// differed in their header bytes; sorted, the same content gives the same
+/// bytes. The header's length, and so every data offset, is unchanged: the
+/// same entries in another order serialise to as many bytes (any slack is
+/// padding, which the format allows as trailing spaces).
+fn sort_header(data: &mut [u8]) {
+    let Some(len) = data.get(..8).map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize) else { return };
+    let Some(header) = data.get(8..8 + len) else { return };
+    // serde_json's map is ordered by key (the crate's `preserve_order` is off).
+    let Ok(value) = serde_json::from_slice::<serde_json::Value>(header) else { return };
+    let sorted = serde_json::to_vec(&value).expect("serialises");
+    if sorted.len() <= len {
+        data[8..8 + sorted.len()].copy_from_slice(&sorted);
+        data[8 + sorted.len()..8 + len].fill(b' ');
+    }
 }
 
 /// A tensor file read back.
@@ -168,6 +188,29 @@ mod tests {
         std::fs::write(&bad, b"garbage").unwrap();
         let err = PolicyFile::load(&bad).unwrap_err().to_string();
         assert!(err.contains("bad.safetensors"), "{err}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// The same tensors and metadata give the same bytes (the metadata's
+    /// order in the header would otherwise follow a `HashMap`'s).
+    #[test]
+    fn same_content_same_bytes() {
+        let dir = std::env::temp_dir().join(format!("mgail-ckpt-bytes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let meta: BTreeMap<String, String> = (0..12).map(|i| (format!("key{i}"), format!("\"value {i}\""))).collect();
+        let tensors: [(&str, &[f32]); 3] = [("b", &[1.0, 2.0]), ("a", &[3.0]), ("c", &[4.0, 5.0, 6.0])];
+        let files: Vec<Vec<u8>> = (0..4)
+            .map(|i| {
+                let path = dir.join(format!("{i}.safetensors"));
+                save_tensors(&path, &tensors, meta.clone()).unwrap();
+                std::fs::read(path).unwrap()
+            })
+            .collect();
+        assert!(files.iter().all(|f| f == &files[0]), "files of the same content differ");
+        let back = TensorFile::read(&dir.join("0.safetensors")).unwrap();
+        assert_eq!(back.tensor("c", 3).unwrap(), vec![4.0, 5.0, 6.0]);
+        assert_eq!(back.metadata.len(), 12);
+        assert_eq!(back.metadata["key7"], "\"value 7\"");
         std::fs::remove_dir_all(dir).unwrap();
     }
 }
