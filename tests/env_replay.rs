@@ -92,6 +92,7 @@ fn replays_match_gymnasium() {
 /// steps after termination, truncation.
 #[test]
 fn fixtures_cover_the_hard_cases() {
+    let mut covered = std::collections::BTreeSet::new();
     for path in fixtures() {
         let text = std::fs::read_to_string(&path).unwrap();
         let input = parse_input(&text).unwrap();
@@ -113,6 +114,10 @@ fn fixtures_cover_the_hard_cases() {
                 assert!(steps.len() > first + 20, "{name}: too few steps after termination");
             }
         }
+        covered.insert(input.env_id.clone());
+    }
+    for id in mgail::env::ENV_IDS {
+        assert!(covered.contains(*id), "no reference trajectory of {id} (tools/gym_reference.py generate)");
     }
 }
 

@@ -28,7 +28,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 VENV = ROOT / ".deps" / "reference-venv"
 REQUIREMENTS = ROOT / "tools" / "deps" / "reference-requirements.txt"
-ENVS = ["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5"]
+ENVS = ["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5",
+        "Ant-v5:include_cfrc_ext_in_observation=False"]
+
+
+def make(env_id):
+    """gym.make for mgail's id: `ID:key=Value,...` is ID with keyword arguments."""
+    import gymnasium as gym
+
+    base, _, args = env_id.partition(":")
+    literal = {"True": True, "False": False}
+    kwargs = {k: literal.get(v, v) for k, v in (kv.split("=", 1) for kv in args.split(",") if kv)}
+    return gym.make(base, **kwargs)
 
 
 def ensure_venv():
@@ -52,7 +63,7 @@ def trajectory(env_id, seed, steps, style):
     assert mujoco.__version__ == "3.17.0", mujoco.__version__
     assert gym.__version__ == "1.4.0", gym.__version__
     rng = np.random.default_rng(seed)
-    env = gym.make(env_id)
+    env = make(env_id)
     env.reset(seed=seed)
     raw = env.unwrapped
     if env_id == "Pendulum-v1":
@@ -115,7 +126,7 @@ def generate(out_dir, seed):
         steps = 230 if env_id == "Pendulum-v1" else 200
         for j, style in enumerate(["uniform", "bang"]):
             traj = trajectory(env_id, seed + 10 * k + j, steps, style)
-            path = out_dir / f"{env_id}-{style}.json"
+            path = out_dir / f"{env_id.replace(':', '_')}-{style}.json"
             tmp = path.with_suffix(".tmp")
             tmp.write_text(json.dumps(traj, separators=(",", ":")))
             tmp.replace(path)

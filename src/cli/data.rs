@@ -1,4 +1,4 @@
-//! `mgail data ...`: build, collect, subsample, info.
+//! `mgail data ...`: build, collect, subsample, convert, info, Minari.
 
 use std::path::PathBuf;
 
@@ -71,6 +71,19 @@ pub enum DataCommand {
         #[arg(long)]
         dataset_id: Option<String>,
     },
+    /// Rewrites a dataset as one of an environment that observes a prefix
+    /// of its environment's observation (Ant-v5 →
+    /// `Ant-v5:include_cfrc_ext_in_observation=False`).
+    Convert {
+        /// Source dataset (.npz).
+        file: PathBuf,
+        /// Target environment id.
+        #[arg(long)]
+        env: String,
+        /// Output file (.npz).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Shapes, return statistics and metadata of a dataset file.
     Info {
         /// Dataset file (.npz).
@@ -108,6 +121,12 @@ pub fn run(cmd: DataCommand) -> Result<()> {
             let source = npz::load(&input)?;
             let d = build::subsample_file(&source, &input, n, &SubsampleConfig::default(), seed, &out)?;
             println!("{}: {} transitions in {} pieces", out.display(), d.len(), d.episodes().len());
+            Ok(())
+        }
+        DataCommand::Convert { file, env, out } => {
+            let d = npz::load(&file)?.with_env(&env).map_err(|e| e.in_file(&file))?;
+            npz::save(&d, &out)?;
+            println!("{}: {} transitions of {env}, observation width {}", out.display(), d.len(), d.obs_dim());
             Ok(())
         }
         DataCommand::Info { file } => info(&file),

@@ -51,11 +51,12 @@ pub fn run(cmd: EnvCommand) -> Result<()> {
 }
 
 fn list() -> Result<()> {
-    println!("{:<16} {:>7} {:>6} {:>4} {:>4} {:>7} {:>6}", "id", "obs", "action", "nq", "nv", "dt", "limit");
+    let w = env::ENV_IDS.iter().map(|id| id.len()).max().unwrap_or(2);
+    println!("{:<w$} {:>7} {:>6} {:>4} {:>4} {:>7} {:>6}", "id", "obs", "action", "nq", "nv", "dt", "limit");
     for id in env::ENV_IDS {
         let e = env::make(id)?;
         let s = e.spec();
-        println!("{:<16} {:>7} {:>6} {:>4} {:>4} {:>7} {:>6}", s.id, s.obs_dim, s.action_dim(), s.nq, s.nv, s.dt, s.max_episode_steps);
+        println!("{:<w$} {:>7} {:>6} {:>4} {:>4} {:>7} {:>6}", s.id, s.obs_dim, s.action_dim(), s.nq, s.nv, s.dt, s.max_episode_steps);
     }
     println!("MuJoCo {} (loaded library checked), model files of Gymnasium 1.4.0", env::MUJOCO_VERSION);
     Ok(())

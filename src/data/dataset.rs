@@ -206,6 +206,34 @@ impl Dataset {
         })
     }
 
+    /// The same transitions as a dataset of environment `env_id`, whose
+    /// observation is the first components of this dataset's
+    /// ([`crate::env::observation_prefix`]): e.g. Ant-v5 demonstrations for
+    /// Ant-v5 without contact forces in the observation. Rewards, actions
+    /// and the source policy's returns stay (the reward is the same).
+    pub fn with_env(&self, env_id: &str) -> Result<Self, DataError> {
+        let k = crate::env::observation_prefix(&self.meta.env_id, env_id).ok_or_else(|| DataError::Invalid {
+            field: "metadata.env_id".into(),
+            message: format!("a dataset of {} cannot be read as one of {env_id} (its observation is not a prefix)", self.meta.env_id),
+        })?;
+        let cut = |rows: &[f64]| -> Vec<f64> { rows.chunks_exact(self.obs_dim).flat_map(|r| r[..k].iter().copied()).collect() };
+        let mut meta = self.meta.clone();
+        meta.env_id = env_id.to_owned();
+        meta.sampling = serde_json::json!({ "kind": "observation-prefix", "from_env": self.meta.env_id, "components": k, "parent": self.meta.sampling });
+        let arrays = Arrays {
+            obs_dim: k,
+            act_dim: self.act_dim,
+            observations: cut(&self.observations),
+            actions: self.actions.clone(),
+            rewards: self.rewards.clone(),
+            next_observations: cut(&self.next_observations),
+            terminated: self.terminated.clone(),
+            truncated: self.truncated.clone(),
+            episode_id: self.episode_id.clone(),
+        };
+        Dataset::new(meta, arrays)
+    }
+
     /// Number of transitions.
     pub fn len(&self) -> usize {
         self.rewards.len()
@@ -281,6 +309,26 @@ pub(crate) mod tests {
 
     pub(crate) fn meta(env_id: &str) -> DatasetMeta {
         DatasetMeta::new(env_id, "test", 0, serde_json::json!({}))
+    }
+
+    #[test]
+    fn ant_data_reads_as_the_variant_without_contact_forces() {
+        use crate::data::collect::{Budget, collect};
+        let policy = crate::rl::GaussianPolicy::new(105, &[8], 8, 0.0, &mut crate::rng::from_seed(0));
+        let full = Dataset::new(meta("Ant-v5"), collect(&policy, "Ant-v5", Budget::Transitions(120), true, 5).unwrap()).unwrap();
+        let variant = crate::env::ANT_NO_CONTACT_OBS;
+        let cut = full.with_env(variant).unwrap();
+        assert_eq!((cut.obs_dim(), cut.len(), cut.meta.env_id.as_str()), (27, full.len(), variant));
+        for t in 0..full.len() {
+            assert_eq!(cut.observations[t * 27..(t + 1) * 27], full.observations[t * 105..t * 105 + 27]);
+            assert_eq!(cut.next_observations[t * 27..(t + 1) * 27], full.next_observations[t * 105..t * 105 + 27]);
+        }
+        assert_eq!((&cut.actions, &cut.rewards, &cut.episode_id), (&full.actions, &full.rewards, &full.episode_id));
+        assert_eq!(cut.meta.sampling["from_env"], "Ant-v5");
+        // Only where the observation is a prefix.
+        let e = full.with_env("Hopper-v5").unwrap_err().to_string();
+        assert!(e.contains("metadata.env_id") && e.contains("Hopper-v5"), "{e}");
+        assert!(cut.with_env("Ant-v5").is_err());
     }
 
     /// Two episodes of a 1-d "environment" whose state is the step count.

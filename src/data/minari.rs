@@ -62,7 +62,21 @@ pub fn import(dir: &Path) -> Result<Dataset, DataError> {
         serde_json::from_str::<Value>(&text).or_else(|_| python_json(&text)).map_err(|e| bad(&meta_path, "metadata", e.to_string()))?;
     let spec_text = meta.get("env_spec").and_then(Value::as_str).ok_or_else(|| bad(&meta_path, "env_spec", "missing"))?;
     let spec = python_json(spec_text).map_err(|e| bad(&meta_path, "env_spec", e.to_string()))?;
-    let env_id = spec.get("id").and_then(Value::as_str).ok_or_else(|| bad(&meta_path, "env_spec.id", "missing"))?.to_owned();
+    let gym_id = spec.get("id").and_then(Value::as_str).ok_or_else(|| bad(&meta_path, "env_spec.id", "missing"))?;
+    // A dataset recorded with keyword arguments is of another environment
+    // than the id's default one.
+    let kwargs = spec.get("kwargs").cloned().unwrap_or_else(|| json!({}));
+    let env_id = match env::from_gymnasium_call(gym_id, &kwargs) {
+        Some(id) => id.to_owned(),
+        None if kwargs.as_object().is_none_or(|m| m.is_empty()) => gym_id.to_owned(),
+        None => {
+            return Err(bad(
+                &meta_path,
+                "env_spec.kwargs",
+                format!("{gym_id} with keyword arguments {kwargs} is not an environment of ours"),
+            ));
+        }
+    };
     let obs_dim = box_width(&meta, "observation_space", &meta_path)?;
     let act_dim = box_width(&meta, "action_space", &meta_path)?;
 
@@ -136,6 +150,7 @@ pub fn import(dir: &Path) -> Result<Dataset, DataError> {
 
 /// Gymnasium's registration of our environments, as Minari stores it.
 fn env_spec_json(env_id: &str, max_episode_steps: usize) -> Value {
+    let (env_id, kwargs) = env::gymnasium_call(env_id);
     let (entry, threshold) = match env_id {
         "Pendulum-v1" => ("gymnasium.envs.classic_control.pendulum:PendulumEnv", Value::Null),
         "HalfCheetah-v5" => ("gymnasium.envs.mujoco.half_cheetah_v5:HalfCheetahEnv", json!(4800.0)),
@@ -147,7 +162,7 @@ fn env_spec_json(env_id: &str, max_episode_steps: usize) -> Value {
     json!({
         "id": env_id, "entry_point": entry, "reward_threshold": threshold, "nondeterministic": false,
         "max_episode_steps": max_episode_steps, "order_enforce": true, "disable_env_checker": false,
-        "kwargs": {}, "additional_wrappers": [], "vector_entry_point": null,
+        "kwargs": kwargs, "additional_wrappers": [], "vector_entry_point": null,
     })
 }
 
@@ -272,6 +287,36 @@ mod tests {
         // policy's actions are f32 already, so nothing is lost.
         assert_eq!(back.actions, d.actions);
         assert!(export(&d, &target, "again").is_err(), "never overwrites");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// An environment made with keyword arguments is written as Gymnasium's
+    /// id with those arguments, and read back as ours from them alone.
+    #[test]
+    fn keyword_arguments_name_the_environment() {
+        let dir = std::env::temp_dir().join(format!("mgail-minari-kwargs-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let id = env::ANT_NO_CONTACT_OBS;
+        let p = GaussianPolicy::new(27, &[8], 8, 0.0, &mut rng::from_seed(0));
+        let d = Dataset::new(meta(id), collect(&p, id, Budget::Transitions(50), true, 3).unwrap()).unwrap();
+        let target = dir.join("ant-test-v0");
+        export(&d, &target, "ant/test-v0").unwrap();
+        let path = target.join("data/metadata.json");
+        let mut m: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let spec: Value = serde_json::from_str(m["env_spec"].as_str().unwrap()).unwrap();
+        assert_eq!(spec["id"], "Ant-v5");
+        assert_eq!(spec["kwargs"], json!({ "include_cfrc_ext_in_observation": false }));
+        // As if made elsewhere: without our metadata, the spec alone names it.
+        m.as_object_mut().unwrap().remove("mgail_metadata");
+        std::fs::write(&path, m.to_string()).unwrap();
+        assert_eq!(import(&target).unwrap().meta.env_id, id);
+        // Arguments we do not have are an error naming the field.
+        let other = m["env_spec"].as_str().unwrap().replace("include_cfrc_ext_in_observation", "frame_skip");
+        m["env_spec"] = Value::String(other);
+        std::fs::write(&path, m.to_string()).unwrap();
+        let e = import(&target).unwrap_err().to_string();
+        assert!(e.contains("metadata.json") && e.contains("env_spec.kwargs") && e.contains("frame_skip"), "{e}");
         std::fs::remove_dir_all(dir).unwrap();
     }
 }

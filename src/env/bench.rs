@@ -57,6 +57,7 @@ pub fn bench(env_id: &str, steps: usize, seed: u64) -> Result<BenchResult, EnvEr
         "Walker2d-v5" => bench_mujoco::<Walker2dTask>(steps, seed),
         "HalfCheetah-v5" => bench_mujoco::<HalfCheetahTask>(steps, seed),
         "Ant-v5" => bench_mujoco::<AntTask>(steps, seed),
+        super::ANT_NO_CONTACT_OBS => bench_mujoco::<super::AntNoContactObsTask>(steps, seed),
         _ => {
             let mut env = make(env_id)?;
             let mut rng = seeding::derive(seed, 0);

@@ -352,6 +352,40 @@ impl Task for AntTask {
     }
 }
 
+/// Gymnasium's `Ant-v5` made with `include_cfrc_ext_in_observation=False`:
+/// the observation is `qpos[2:] ++ qvel` only (27 values, Ant-v4's default
+/// observation), without the 78 contact-force components; reward (contact
+/// cost included), termination and reset are Ant-v5's.
+pub struct AntNoContactObsTask;
+
+impl Task for AntNoContactObsTask {
+    const ID: &'static str = "Ant-v5:include_cfrc_ext_in_observation=False";
+    const XML: &'static str = AntTask::XML;
+    const FRAME_SKIP: usize = AntTask::FRAME_SKIP;
+    // The contact cost still reads `cfrc_ext`.
+    const CONTACT_FORCES: bool = true;
+    const RESET_NOISE: f64 = AntTask::RESET_NOISE;
+    const QVEL_NOISE_NORMAL: bool = AntTask::QVEL_NOISE_NORMAL;
+
+    fn obs_dim(sim: &Sim) -> usize {
+        sim.init_qpos.len() - 2 + sim.init_qvel.len()
+    }
+
+    fn observe(sim: &Sim) -> Vec<f64> {
+        let mut obs: Vec<f64> = sim.qpos()[2..].to_vec();
+        obs.extend_from_slice(sim.qvel());
+        obs
+    }
+
+    fn position(sim: &Sim) -> [f64; 2] {
+        AntTask::position(sim)
+    }
+
+    fn outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
+        AntTask::outcome(sim, before, action, dt)
+    }
+}
+
 /// Gymnasium's `Hopper-v5`.
 pub type Hopper = MujocoEnv<HopperTask>;
 /// Gymnasium's `Walker2d-v5`.
@@ -360,3 +394,5 @@ pub type Walker2d = MujocoEnv<Walker2dTask>;
 pub type HalfCheetah = MujocoEnv<HalfCheetahTask>;
 /// Gymnasium's `Ant-v5`.
 pub type Ant = MujocoEnv<AntTask>;
+/// Gymnasium's `Ant-v5` with `include_cfrc_ext_in_observation=False`.
+pub type AntNoContactObs = MujocoEnv<AntNoContactObsTask>;

@@ -25,7 +25,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::rng::SeededRng;
 
-pub use locomotion::{Ant, AntTask, HalfCheetah, HalfCheetahTask, Hopper, HopperTask, MujocoEnv, Task, Walker2d, Walker2dTask};
+pub use locomotion::{
+    Ant, AntNoContactObs, AntNoContactObsTask, AntTask, HalfCheetah, HalfCheetahTask, Hopper, HopperTask, MujocoEnv, Task, Walker2d,
+    Walker2dTask,
+};
 pub use mujoco::{MUJOCO_VERSION, Sim, check_mujoco_version};
 
 /// What a learner needs to know about an environment.
@@ -181,10 +184,60 @@ pub enum EnvError {
 }
 
 /// The ids [`make`] knows, in a stable order.
-pub const ENV_IDS: &[&str] = &["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5"];
+pub const ENV_IDS: &[&str] = &["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5", ANT_NO_CONTACT_OBS];
 
-/// Makes the environment with Gymnasium id `id`, with Gymnasium's default
-/// arguments.
+/// Ant-v5 made with `include_cfrc_ext_in_observation=False`. An id of the
+/// form `ID:argument=Value` is Gymnasium's `ID` made with that keyword
+/// argument, written as Python writes it.
+pub const ANT_NO_CONTACT_OBS: &str = "Ant-v5:include_cfrc_ext_in_observation=False";
+
+/// The Gymnasium call that makes our environment `id`: Gymnasium's id and
+/// the keyword arguments (a JSON object, empty for the default arguments).
+pub fn gymnasium_call(id: &str) -> (&str, serde_json::Value) {
+    match id.split_once(':') {
+        Some((base, args)) => {
+            let kwargs = args
+                .split(',')
+                .filter_map(|kv| kv.split_once('='))
+                .map(|(k, v)| {
+                    let value = match v {
+                        "True" => serde_json::Value::Bool(true),
+                        "False" => serde_json::Value::Bool(false),
+                        _ => v.parse::<f64>().map_or_else(|_| serde_json::Value::String(v.to_owned()), serde_json::Value::from),
+                    };
+                    (k.to_owned(), value)
+                })
+                .collect();
+            (base, serde_json::Value::Object(kwargs))
+        }
+        None => (id, serde_json::json!({})),
+    }
+}
+
+/// If environment `to` is environment `from` observed through the first k
+/// components of `from`'s observation (same physics, reward, termination
+/// and resets), k: a dataset of `from` is then one of `to` once its
+/// observations are cut to k components.
+pub fn observation_prefix(from: &str, to: &str) -> Option<usize> {
+    match (from, to) {
+        ("Ant-v5", ANT_NO_CONTACT_OBS) => Some(27),
+        _ => None,
+    }
+}
+
+/// Our id for Gymnasium's `gym_id` made with `kwargs` (a JSON object), if
+/// we have that environment: the inverse of [`gymnasium_call`].
+pub fn from_gymnasium_call(gym_id: &str, kwargs: &serde_json::Value) -> Option<&'static str> {
+    ENV_IDS.iter().copied().find(|&id| {
+        let (base, args) = gymnasium_call(id);
+        let empty = serde_json::Map::new();
+        base == gym_id && args.as_object() == Some(kwargs.as_object().unwrap_or(&empty))
+    })
+}
+
+/// Makes the environment `id`: a Gymnasium id, made with Gymnasium's
+/// default arguments, or one of the variants in [`ENV_IDS`] that name their
+/// keyword arguments (e.g. [`ANT_NO_CONTACT_OBS`]).
 ///
 /// # Errors
 /// [`EnvError::UnknownEnv`] (listing the known ids), or
@@ -196,6 +249,7 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
         "Hopper-v5" => Box::new(Hopper::new()?),
         "Walker2d-v5" => Box::new(Walker2d::new()?),
         "Ant-v5" => Box::new(Ant::new()?),
+        ANT_NO_CONTACT_OBS => Box::new(AntNoContactObs::new()?),
         _ => return Err(EnvError::UnknownEnv { id: id.to_owned(), known: ENV_IDS.to_vec() }),
     })
 }
@@ -235,6 +289,33 @@ mod tests {
         assert!(text.contains("Hopper-v3"), "{text}");
         for id in ENV_IDS {
             assert!(text.contains(id), "{text} does not list {id}");
+        }
+    }
+
+    #[test]
+    fn ids_map_to_gymnasium_calls_and_back() {
+        assert_eq!(gymnasium_call("Hopper-v5"), ("Hopper-v5", serde_json::json!({})));
+        let (base, kwargs) = gymnasium_call(ANT_NO_CONTACT_OBS);
+        assert_eq!((base, &kwargs), ("Ant-v5", &serde_json::json!({ "include_cfrc_ext_in_observation": false })));
+        for id in ENV_IDS {
+            let (base, kwargs) = gymnasium_call(id);
+            assert_eq!(from_gymnasium_call(base, &kwargs), Some(*id));
+        }
+        assert_eq!(from_gymnasium_call("Ant-v5", &serde_json::json!({ "include_cfrc_ext_in_observation": true })), None);
+        assert_eq!(from_gymnasium_call("Ant-v5", &serde_json::Value::Null), Some("Ant-v5"));
+        // The variant differs from Ant-v5 in its observation only: same
+        // physics, same reward, from the same state.
+        let (mut full, mut short) = (make("Ant-v5").unwrap(), make(ANT_NO_CONTACT_OBS).unwrap());
+        let (o1, o2) = (full.reset(&mut crate::rng::from_seed(3)), short.reset(&mut crate::rng::from_seed(3)));
+        assert_eq!((o1.len(), o2.len()), (105, 27));
+        assert_eq!(observation_prefix("Ant-v5", ANT_NO_CONTACT_OBS), Some(27));
+        assert_eq!(observation_prefix(ANT_NO_CONTACT_OBS, "Ant-v5"), None);
+        assert_eq!(o1[..27], o2[..]);
+        for t in 0..30 {
+            let a: Vec<f64> = (0..8).map(|j| ((t * 8 + j) as f64 * 0.7).sin()).collect();
+            let (s1, s2) = (full.step(&a).unwrap(), short.step(&a).unwrap());
+            assert_eq!((s1.reward, s1.terminated), (s2.reward, s2.terminated));
+            assert_eq!(s1.obs[..27], s2.obs[..]);
         }
     }
 
