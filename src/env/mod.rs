@@ -203,7 +203,11 @@ pub fn gymnasium_call(id: &str) -> (&str, serde_json::Value) {
                     let value = match v {
                         "True" => serde_json::Value::Bool(true),
                         "False" => serde_json::Value::Bool(false),
-                        _ => v.parse::<f64>().map_or_else(|_| serde_json::Value::String(v.to_owned()), serde_json::Value::from),
+                        _ => match (v.parse::<i64>(), v.parse::<f64>()) {
+                            (Ok(i), _) => serde_json::Value::from(i),
+                            (_, Ok(x)) => serde_json::Value::from(x),
+                            _ => serde_json::Value::String(v.to_owned()),
+                        },
                     };
                     (k.to_owned(), value)
                 })
@@ -295,6 +299,12 @@ mod tests {
     #[test]
     fn ids_map_to_gymnasium_calls_and_back() {
         assert_eq!(gymnasium_call("Hopper-v5"), ("Hopper-v5", serde_json::json!({})));
+        // Written as Python writes it: integers stay integers.
+        let (_, args) = gymnasium_call("Hopper-v5:frame_skip=4,ctrl_cost_weight=0.01,terminate_when_unhealthy=True,xml_file=a.xml");
+        assert_eq!(
+            args,
+            serde_json::json!({ "frame_skip": 4, "ctrl_cost_weight": 0.01, "terminate_when_unhealthy": true, "xml_file": "a.xml" })
+        );
         let (base, kwargs) = gymnasium_call(ANT_NO_CONTACT_OBS);
         assert_eq!((base, &kwargs), ("Ant-v5", &serde_json::json!({ "include_cfrc_ext_in_observation": false })));
         for id in ENV_IDS {
