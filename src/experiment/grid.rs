@@ -73,8 +73,9 @@ pub struct Grid {
     /// `non_expert_fractions` are set from the axis `non_expert` and its
     /// `demo_sizes` from the N values, unless the table lists them: a list
     /// that holds every N of the grid and more makes the same data build,
-    /// and so the same cell ids, as a grid with those N values (e.g. an
-    /// ablation that shares the data and cells of a larger grid).
+    /// and so the same cell ids, as a grid with those N values in that
+    /// order (e.g. an ablation that shares the data and cells of a larger
+    /// grid).
     #[serde(default)]
     #[schemars(with = "BTreeMap<String, DataBuildConfig>")]
     pub data: BTreeMap<String, toml::Table>,
