@@ -304,13 +304,13 @@ impl Task for AntTask {
     const RESET_NOISE: f64 = 0.1;
     const QVEL_NOISE_NORMAL: bool = true;
 
+    /// The variant's observation, then the contact forces.
     fn obs_dim(sim: &Sim) -> usize {
-        sim.init_qpos.len() - 2 + sim.init_qvel.len() + (sim.cfrc_ext().len() - 1) * 6
+        AntNoContactObsTask::obs_dim(sim) + (sim.cfrc_ext().len() - 1) * 6
     }
 
     fn observe(sim: &Sim) -> Vec<f64> {
-        let mut obs: Vec<f64> = sim.qpos()[2..].to_vec();
-        obs.extend_from_slice(sim.qvel());
+        let mut obs = AntNoContactObsTask::observe(sim);
         obs.extend(ant_clipped_forces(sim).skip(6));
         obs
     }
