@@ -184,7 +184,9 @@ impl Grid {
     }
 
     /// Expands the grid into its cells (env × non-expert set × scenario
-    /// (N × K) × method × λ × ω × seed).
+    /// (N × K) × method × λ × ω × seed), GAIL's with the first non-expert
+    /// set only (it does not learn from that set; reports show its cells in
+    /// every set's row).
     pub fn plan(&self) -> Result<Plan, String> {
         self.validate()?;
         let scenarios = self.resolved_scenarios()?;
@@ -246,9 +248,13 @@ impl Grid {
             scenarios.iter().flat_map(|s| s.n.iter().flat_map(move |&n| s.k.iter().map(move |&k| (s, n, k)))).collect();
         let mut cells = Vec::new();
         for env in &self.envs {
-            for &ne in &sets {
+            for (set_index, &ne) in sets.iter().enumerate() {
                 for &(s, n, k) in &blocks {
-                    for method in &settings {
+                    // GAIL trains on the expert set alone: with any non-expert
+                    // set its returns are the same (only the discriminator's
+                    // logged posteriors on that set differ), so it runs once,
+                    // with the first set, and reports use it in every set's row.
+                    for method in settings.iter().filter(|m| set_index == 0 || m.method != Method::Gail) {
                         for &seed in &self.seeds {
                             let mut c = self.imitation.clone().unwrap_or_else(|| GailConfig::paper(env, method.method));
                             c.env_id.clone_from(env);
@@ -392,8 +398,8 @@ mod tests {
     #[test]
     fn expands_the_product_with_stable_unique_ids() {
         let p = grid().plan().unwrap();
-        // 2 sets × 2 N × 1 K × (GAIL 1 + M-GAIL 2 + MM-GAIL 2) × 2 seeds.
-        assert_eq!(p.cells.len(), 2 * 2 * 5 * 2);
+        // 2 N × 1 K × (GAIL 1 + 2 sets × (M-GAIL 2 + MM-GAIL 2)) × 2 seeds.
+        assert_eq!(p.cells.len(), 2 * (1 + 2 * 4) * 2);
         let again = grid().plan().unwrap();
         assert_eq!(p.cells.iter().map(|c| &c.id).collect::<Vec<_>>(), again.cells.iter().map(|c| &c.id).collect::<Vec<_>>());
         assert!(p.cells.iter().any(|c| c.id.starts_with("hopper-v5_ne50_n100_k1000_mgail_l0.1_s0_")));
@@ -417,13 +423,14 @@ mod tests {
             let g: Grid = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap_or_else(|e| panic!("{name}: {e}"));
             count.insert(name.clone(), g.plan().unwrap_or_else(|e| panic!("{name}: {e}")).cells.len());
         }
-        // 4 tasks × 2 sets × N values × 11 method settings × 5 seeds.
+        // tasks × N values × (2 sets × the method settings other than GAIL,
+        // + GAIL once) × 5 seeds.
         let expected = [
-            ("ablation-lambda", 2 * 5 * 5),
+            ("ablation-lambda", (2 * 4 + 1) * 5),
             ("laptop", 6),
-            ("paper-large", 4 * 2 * 2 * 11 * 5),
-            ("paper-small", 4 * 2 * 3 * 11 * 5),
-            ("reproduction", 4 * 2 * 2 * 5 * 5),
+            ("paper-large", 4 * 2 * (2 * 10 + 1) * 5),
+            ("paper-small", 4 * 3 * (2 * 10 + 1) * 5),
+            ("reproduction", 4 * 2 * (2 * 4 + 1) * 5),
         ];
         assert_eq!(count, expected.into_iter().map(|(n, c)| (n.to_string(), c)).collect(), "every preset, with its cell count");
     }
@@ -445,6 +452,52 @@ mod tests {
             "hopper-v5_ne50_n100_k1000_mgail_l0.5_s1_a4e75adf",
         ];
         assert_eq!(ids, expected);
+    }
+
+    /// A code change must not orphan committed results: every finished
+    /// cell in docs/results/reproduction is a cell of today's plan of
+    /// grids/reproduction.toml (GAIL's cells of the second non-expert set,
+    /// from the version that ran GAIL with every set, were dropped there
+    /// when the plan stopped making them).
+    #[test]
+    fn the_committed_reproduction_cells_keep_their_ids() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let g: Grid = toml::from_str(&std::fs::read_to_string(root.join("grids/reproduction.toml")).unwrap()).unwrap();
+        let planned: std::collections::BTreeSet<String> = g.plan().unwrap().cells.into_iter().map(|c| c.id).collect();
+        assert_eq!(planned.len(), 360);
+        let committed: Vec<String> = std::fs::read_dir(root.join("docs/results/reproduction/cells"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(committed.len() >= 235, "{}", committed.len());
+        let orphans: Vec<&String> = committed.iter().filter(|id| !planned.contains(*id)).collect();
+        assert!(orphans.is_empty(), "committed cells the plan no longer has: {orphans:?}");
+    }
+
+    #[test]
+    fn gail_runs_once_per_scenario_and_seed() {
+        let g: Grid = toml::from_str(
+            r#"
+            name = "g"
+            envs = ["Hopper-v5"]
+            non_expert = [0.7, 0.5]
+            n = [100]
+            k = [1000]
+            seeds = [0, 1]
+            iterations = 10
+            eval_every = 5
+            [[methods]]
+            method = "gail"
+            [[methods]]
+            method = "m-gail"
+        "#,
+        )
+        .unwrap();
+        let cells = g.plan().unwrap().cells;
+        let gail: Vec<f64> = cells.iter().filter(|c| c.config.method.method == Method::Gail).map(|c| c.non_expert).collect();
+        let mgail: Vec<f64> = cells.iter().filter(|c| c.config.method.method == Method::MGail).map(|c| c.non_expert).collect();
+        assert_eq!(gail, [0.7, 0.7], "GAIL once per seed, with the first set");
+        assert_eq!(mgail, [0.7, 0.7, 0.5, 0.5]);
     }
 
     #[test]

@@ -165,6 +165,29 @@ fn col_key(c: &Cell) -> ColKey {
     ColKey { method: m.method, lambda, omega }
 }
 
+/// Every cell with the table row it goes in, and whether that is its own
+/// row (`false`: a GAIL cell shown in another non-expert set's row). GAIL
+/// does not learn from the non-expert set, so a plan runs it with the
+/// first set only, and its cells go in the rows of every set of the task
+/// that has no GAIL cell of its own with the same config (plans made
+/// before that ran GAIL with every set; their cells stay in their rows).
+fn placements(plan: &Plan) -> Vec<(&Cell, RowKey, bool)> {
+    let mut out: Vec<(&Cell, RowKey, bool)> = plan.cells.iter().map(|c| (c, row_key(plan, c), true)).collect();
+    let gail: Vec<&Cell> = plan.cells.iter().filter(|c| c.config.method.method == Method::Gail).collect();
+    for cell in &gail {
+        let sets = plan.data.get(&cell.env_id).map(|d| d.non_expert_fractions.clone()).unwrap_or_default();
+        for ne in sets {
+            let has_own = gail.iter().any(|g| g.env_id == cell.env_id && g.n == cell.n && g.non_expert == ne && g.config == cell.config);
+            if !has_own {
+                let mut rk = row_key(plan, cell);
+                rk.non_expert_pct = (ne * 100.0).round() as u32;
+                out.push((cell, rk, false));
+            }
+        }
+    }
+    out
+}
+
 /// Writes the report of the grid in `dir` into `out`.
 pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
@@ -175,8 +198,8 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
     let (mut cpu_total, mut with_usage) = (0.0, 0);
     // (id, wall seconds, CPU seconds) of each finished cell.
     let mut per_cell: Vec<(String, Option<f64>, Option<f64>)> = Vec::new();
-    for cell in &plan.cells {
-        let (rk, ck) = (row_key(plan, cell), col_key(cell));
+    for (cell, rk, own_row) in placements(plan) {
+        let ck = col_key(cell);
         if !cols.contains(&ck) {
             cols.push(ck.clone());
         }
@@ -186,7 +209,9 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
         }
         let cdir = dir.join("cells").join(&cell.id);
         if !cdir.join("summary.json").exists() {
-            missing.push(cell.id.clone());
+            if own_row {
+                missing.push(cell.id.clone());
+            }
             continue;
         }
         let curve = read_curve(&cdir.join("progress.csv")).map_err(|e| e.to_string())?;
@@ -203,13 +228,21 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
         let cpu = super::runner::cell_usage(&cdir).map(|(cpu, _)| cpu);
         if let Some(cpu) = cpu {
             entry.cpu_secs.push(cpu);
-            cpu_total += cpu;
-            with_usage += 1;
         }
-        per_cell.push((cell.id.clone(), wall, cpu));
-        done += 1;
+        // A cell shown in several rows counts once.
+        if own_row {
+            if let Some(cpu) = cpu {
+                cpu_total += cpu;
+                with_usage += 1;
+            }
+            per_cell.push((cell.id.clone(), wall, cpu));
+            done += 1;
+        }
     }
     cols.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    for row in table.values_mut() {
+        row.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+    }
 
     let mut files = Vec::new();
     let mut md = format!("# Report: {}\n\n{done} of {} cells done", plan.grid.name, plan.cells.len());
@@ -379,6 +412,59 @@ mod tests {
         let p = permutation_p(&[10.0, 11.0, 12.0], &[1.0, 2.0, 3.0], 0).unwrap();
         assert!((p - 2.0 / 20.0).abs() < 1e-12, "{p}");
         assert_eq!(permutation_p(&[], &[1.0], 0), None);
+    }
+
+    /// Writes a finished cell whose evaluations are all `value`.
+    fn finished(dir: &Path, id: &str, value: f64) {
+        let c = dir.join("cells").join(id);
+        std::fs::create_dir_all(&c).unwrap();
+        std::fs::write(c.join("summary.json"), "{}").unwrap();
+        std::fs::write(c.join("progress.csv"), format!("iteration,eval_return,wall_sec\n5,{value},1\n10,{value},2\n")).unwrap();
+        std::fs::write(c.join("usage.csv"), "cpu_secs,wall_secs,ok\n3.0,2.0,true\n").unwrap();
+    }
+
+    /// GAIL runs with the first non-expert set only, and is shown in every
+    /// set's row; a plan that ran it with every set keeps each in its row.
+    #[test]
+    fn gail_cells_fill_every_sets_row_once() {
+        let grid = |sets: &str| -> super::super::grid::Grid {
+            toml::from_str(&format!(
+                "name = \"r\"\nenvs = [\"Hopper-v5\"]\nnon_expert = {sets}\nn = [100]\nk = [1000]\nseeds = [0]\n\
+                 iterations = 10\neval_every = 5\n[[methods]]\nmethod = \"gail\"\n[[methods]]\nmethod = \"m-gail\"\n"
+            ))
+            .unwrap()
+        };
+        let dir = std::env::temp_dir().join(format!("mgail-report-gail-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut plan = grid("[0.5, 0.7]").plan().unwrap();
+        assert_eq!(plan.cells.len(), 3);
+        for (c, v) in plan.cells.iter().zip([100.0, 200.0, 300.0]) {
+            finished(&dir, &c.id, v);
+        }
+        let r = report(&dir, &plan, &dir.join("out")).unwrap();
+        assert_eq!((r.done, r.missing.len()), (3, 0));
+        let md = std::fs::read_to_string(dir.join("out/report.md")).unwrap();
+        assert!(md.contains("3 of 3 cells done; compute: at least 0.0 CPU-hours over the 3"), "{md}");
+        assert!(md.contains("| Hopper-v5 | 50 % | 100 | 1000 | **100.0 (–)** | **200.0 (–)** |"), "{md}");
+        assert!(md.contains("| Hopper-v5 | 70 % | 100 | 1000 | **100.0 (–)** | **300.0 (–)** |"), "{md}");
+        assert!(md.contains("| Hopper-v5 | 70 % | 100 | 1000 | GAIL | 1 | 100.0 |"), "{md}");
+
+        // An older plan with a GAIL cell of the second set: it stays there.
+        let old = grid("[0.7]").plan().unwrap();
+        let gail70 = old.cells.iter().find(|c| c.config.method.method == Method::Gail).unwrap().clone();
+        finished(&dir, &gail70.id, 150.0);
+        plan.cells.insert(1, gail70);
+        let r = report(&dir, &plan, &dir.join("out")).unwrap();
+        assert_eq!(r.done, 4);
+        let md = std::fs::read_to_string(dir.join("out/report.md")).unwrap();
+        assert!(md.contains("| Hopper-v5 | 50 % | 100 | 1000 | **100.0 (–)** | **200.0 (–)** |"), "{md}");
+        assert!(md.contains("| Hopper-v5 | 70 % | 100 | 1000 | **150.0 (–)** | **300.0 (–)** |"), "{md}");
+
+        // A GAIL cell not finished is missing once.
+        std::fs::remove_dir_all(dir.join("cells").join(&plan.cells[0].id)).unwrap();
+        let r = report(&dir, &plan, &dir.join("out")).unwrap();
+        assert_eq!(r.missing, vec![plan.cells[0].id.clone()]);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -525,15 +525,15 @@ mod tests {
             let s = Selection::new(&plan, path, &patterns).unwrap();
             plan.cells.iter().filter(|c| s.contains(c)).count()
         };
-        assert_eq!(count(&[]), 400);
-        assert_eq!(count(&["ant-v5_*_n100_*"]), 50);
-        assert_eq!(count(&["Ant-v5_*_N100_*"]), 50);
+        assert_eq!(count(&[]), 360);
+        assert_eq!(count(&["ant-v5_*_n100_*"]), 45);
+        assert_eq!(count(&["Ant-v5_*_N100_*"]), 45);
         assert_eq!(count(&["walker2d-v5_ne50_n100_*"]), 25);
-        assert_eq!(count(&["*_s[0-2]_*"]), 240);
+        assert_eq!(count(&["*_s[0-2]_*"]), 216);
         // Any match selects; overlapping patterns do not count twice.
-        assert_eq!(count(&["ant-v5_*", "*_mgail_*"]), 100 + 60);
+        assert_eq!(count(&["ant-v5_*", "*_mgail_*"]), 90 + 60);
         let e = Selection::new(&plan, path, &["ant_*".to_string()]).unwrap_err().to_string();
-        assert!(e.contains("g/plan.json") && e.contains("`ant_*` matches none of the plan's 400 cells"), "{e}");
+        assert!(e.contains("g/plan.json") && e.contains("`ant_*` matches none of the plan's 360 cells"), "{e}");
         let e = Selection::new(&plan, path, &["ant-v5_[".to_string()]).unwrap_err().to_string();
         assert!(e.contains("--only `ant-v5_[`"), "{e}");
     }
@@ -544,8 +544,8 @@ mod tests {
         let hopper: Vec<&Cell> = plan.cells.iter().filter(|c| c.env_id == "Hopper-v5").collect();
         let order = schedule(hopper.iter().copied());
         assert_eq!(order.len(), hopper.len());
-        // The first 20 are every configuration of the task at seed 0.
-        assert!(order[..20].iter().all(|c| c.config.seed == 0));
+        // The first 18 are every configuration of the task at seed 0.
+        assert!(order[..18].iter().all(|c| c.config.seed == 0));
         assert!(order.windows(2).all(|w| w[0].config.seed <= w[1].config.seed));
         for seed in 0..5 {
             let of_seed = |cells: &[&Cell]| cells.iter().filter(|c| c.config.seed == seed).map(|c| c.id.clone()).collect::<Vec<_>>();

@@ -131,11 +131,11 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(dir.join("plan.json"), serde_json::to_string(&plan).unwrap()).unwrap();
         let s = write_slurm(&dir, Path::new("/bin/mgail"), &SlurmOptions::default()).unwrap();
-        assert_eq!(s.cells, 1320);
+        assert_eq!(s.cells, 1260);
         assert_eq!(s.arrays.len(), 2);
         let first = std::fs::read_to_string(&s.arrays[0]).unwrap();
         let second = std::fs::read_to_string(&s.arrays[1]).unwrap();
-        assert!(first.contains("#SBATCH --array=0-999\n") && second.contains("#SBATCH --array=0-319\n"));
+        assert!(first.contains("#SBATCH --array=0-999\n") && second.contains("#SBATCH --array=0-259\n"));
         assert!(first.contains("--job-name=mgail-paper-small-cells"));
         // Every cell exactly once: task by task in the grid's order, and
         // within a task seed by seed.
