@@ -29,7 +29,20 @@ ROOT = Path(__file__).resolve().parent.parent
 VENV = ROOT / ".deps" / "reference-venv"
 REQUIREMENTS = ROOT / "tools" / "deps" / "reference-requirements.txt"
 ENVS = ["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5",
-        "Ant-v5:include_cfrc_ext_in_observation=False"]
+        "Ant-v5:include_cfrc_ext_in_observation=False",
+        "Walker2d-v5:forward_reward_weight=-1.0"]
+
+
+def literal(text):
+    """A keyword argument's value as Python writes it: True/False, an int, a float, else a string."""
+    if text in ("True", "False"):
+        return text == "True"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 def make(env_id):
@@ -37,8 +50,7 @@ def make(env_id):
     import gymnasium as gym
 
     base, _, args = env_id.partition(":")
-    literal = {"True": True, "False": False}
-    kwargs = {k: literal.get(v, v) for k, v in (kv.split("=", 1) for kv in args.split(",") if kv)}
+    kwargs = {k: literal(v) for k, v in (kv.split("=", 1) for kv in args.split(",") if kv)}
     return gym.make(base, **kwargs)
 
 

@@ -33,6 +33,11 @@ pub enum DataCommand {
         /// Seed of the resets and action noise.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Roll out in this environment instead of the checkpoint's (same
+        /// observation and action sizes), e.g. a policy trained on
+        /// `Walker2d-v5:forward_reward_weight=-1.0` in `Walker2d-v5`.
+        #[arg(long)]
+        env: Option<String>,
         /// Output file (.npz).
         #[arg(long)]
         out: PathBuf,
@@ -107,13 +112,13 @@ pub struct BuildArgs {
 pub fn run(cmd: DataCommand) -> Result<()> {
     match cmd {
         DataCommand::Build(args) => build_cmd(args),
-        DataCommand::Collect { checkpoint, transitions, episodes, role, seed, out } => {
+        DataCommand::Collect { checkpoint, transitions, episodes, role, seed, env, out } => {
             let budget = match (transitions, episodes) {
                 (Some(n), None) => Budget::Transitions(n),
                 (None, Some(e)) => Budget::Episodes(e),
                 _ => bail!("give one of --transitions or --episodes"),
             };
-            let d = build::collect_file(&checkpoint, budget, seed, &role, None, &out)?;
+            let d = build::collect_file_in(&checkpoint, env.as_deref(), budget, seed, &role, None, &out)?;
             println!("{}: {} transitions, {} episodes", out.display(), d.len(), d.episodes().len());
             Ok(())
         }

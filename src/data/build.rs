@@ -200,7 +200,42 @@ pub fn collect_file(
     returns: Option<ReturnStats>,
     out: &Path,
 ) -> Result<Dataset, BuildError> {
-    let file = PolicyFile::load(checkpoint)?;
+    collect_file_in(checkpoint, None, budget, seed, role, returns, out)
+}
+
+/// [`collect_file`] in environment `env` instead of the policy's own, if
+/// given: one with the policy's observation and action sizes (e.g. a policy
+/// trained on a reward variant, rolled out in the task whose non-expert it
+/// is; the rewards recorded are `env`'s).
+///
+/// # Errors
+/// [`BuildError::Config`] naming the checkpoint and both environments if the
+/// sizes differ.
+pub fn collect_file_in(
+    checkpoint: &Path,
+    env: Option<&str>,
+    budget: Budget,
+    seed: u64,
+    role: &str,
+    returns: Option<ReturnStats>,
+    out: &Path,
+) -> Result<Dataset, BuildError> {
+    let mut file = PolicyFile::load(checkpoint)?;
+    if let Some(env) = env {
+        let spec = crate::env::make(env)?.spec().clone();
+        if (spec.obs_dim, spec.action_dim()) != (file.policy.obs_dim(), file.policy.act_dim()) {
+            return Err(BuildError::Config(format!(
+                "{}: the policy (of {}) observes {} values and acts on {}; {env} observes {} and acts on {}",
+                checkpoint.display(),
+                file.env_id,
+                file.policy.obs_dim(),
+                file.policy.act_dim(),
+                spec.obs_dim,
+                spec.action_dim()
+            )));
+        }
+        file.env_id = env.to_owned();
+    }
     let arrays = collect(&file.policy, &file.env_id, budget, true, seed)?;
     let source = PolicySource { checkpoint: checkpoint.display().to_string(), sha256: sha256_hex(checkpoint)?, iteration: file.iteration };
     let sampling = serde_json::json!({ "kind": "rollout", "budget": budget, "stochastic": true });
@@ -477,4 +512,41 @@ fn write_summary(out: &Path, s: &BuildSummary) -> Result<(), DataError> {
     md.push('\n');
     let md_path: PathBuf = out.join("summary.md");
     write_atomic(&md_path, md.as_bytes()).map_err(|source| DataError::Io { path: md_path, source })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rl::gaussian::GaussianPolicy;
+
+    /// A policy of the backward-walking variant rolled out in Walker2d-v5
+    /// gives the dataset the same policy gives as a Walker2d-v5 checkpoint;
+    /// an environment of other sizes is refused with the sizes named.
+    #[test]
+    fn collect_in_another_environment_of_the_same_sizes() {
+        let dir = std::env::temp_dir().join(format!("mgail-collect-in-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let policy = GaussianPolicy::new(17, &[8], 6, -0.5, &mut crate::rng::from_seed(1));
+        let save = |env: &str, name: &str| {
+            let path = dir.join(name);
+            PolicyFile { env_id: env.into(), policy: policy.clone(), iteration: 3, info: Default::default() }.save(&path).unwrap();
+            path
+        };
+        let (back, plain) = (save(crate::env::WALKER_BACKWARD, "back.safetensors"), save("Walker2d-v5", "plain.safetensors"));
+        let budget = Budget::Transitions(300);
+        let got = collect_file_in(&back, Some("Walker2d-v5"), budget, 5, "non-expert", None, &dir.join("a.npz")).unwrap();
+        let want = collect_file(&plain, budget, 5, "non-expert", None, &dir.join("b.npz")).unwrap();
+        assert_eq!(got.meta.env_id, "Walker2d-v5");
+        assert_eq!((&got.observations, &got.actions, &got.rewards), (&want.observations, &want.actions, &want.rewards));
+        let own = collect_file(&back, budget, 5, "non-expert", None, &dir.join("c.npz")).unwrap();
+        assert_eq!(own.actions, want.actions);
+        assert_ne!(own.rewards, want.rewards, "the variant's own rewards differ");
+        let e = collect_file_in(&back, Some("Hopper-v5"), budget, 5, "non-expert", None, &dir.join("d.npz")).unwrap_err().to_string();
+        assert!(
+            e.contains("back.safetensors") && e.contains("observes 17 values and acts on 6; Hopper-v5 observes 11 and acts on 3"),
+            "{e}"
+        );
+        assert!(!dir.join("d.npz").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

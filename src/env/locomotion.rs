@@ -188,12 +188,13 @@ fn add_normal(init: &[f64], scale: f64, rng: &mut SeededRng) -> Vec<f64> {
     init.iter().map(|&x| x + scale * rng.sample::<f64, _>(StandardNormal)).collect()
 }
 
-/// Hopper and Walker2d: forward velocity of the root's x, healthy reward,
+/// Hopper and Walker2d: forward velocity of the root's x (times
+/// `forward_weight`, Gymnasium's `forward_reward_weight`), healthy reward,
 /// control cost 1e-3, termination when unhealthy.
-fn walker_outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64, healthy: bool) -> (f64, StepInfo, bool) {
+fn walker_outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64, healthy: bool, forward_weight: f64) -> (f64, StepInfo, bool) {
     let x_after = sim.qpos()[0];
     let x_velocity = (x_after - before[0]) / dt;
-    let forward_reward = 1.0 * x_velocity;
+    let forward_reward = forward_weight * x_velocity;
     let healthy_reward = if healthy { 1.0 } else { 0.0 };
     let rewards = forward_reward + healthy_reward;
     let ctrl_cost = 0.001 * sum_of_squares(action);
@@ -228,7 +229,7 @@ impl Task for HopperTask {
         let (z, angle) = (qpos[1], qpos[2]);
         let healthy_state = qpos[2..].iter().chain(qvel).all(|&s| -100.0 < s && s < 100.0);
         let healthy = healthy_state && 0.7 < z && z < f64::INFINITY && -0.2 < angle && angle < 0.2;
-        walker_outcome(sim, before, action, dt, healthy)
+        walker_outcome(sim, before, action, dt, healthy, 1.0)
     }
 }
 
@@ -246,9 +247,33 @@ impl Task for Walker2dTask {
     const QVEL_CLIP: Option<f64> = Some(10.0);
 
     fn outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
+        walker_outcome(sim, before, action, dt, Self::healthy(sim), 1.0)
+    }
+}
+
+impl Walker2dTask {
+    fn healthy(sim: &Sim) -> bool {
         let (z, angle) = (sim.qpos()[1], sim.qpos()[2]);
-        let healthy = 0.8 < z && z < 2.0 && -1.0 < angle && angle < 1.0;
-        walker_outcome(sim, before, action, dt, healthy)
+        0.8 < z && z < 2.0 && -1.0 < angle && angle < 1.0
+    }
+}
+
+/// Gymnasium's `Walker2d-v5` made with `forward_reward_weight=-1.0`: the
+/// same walker rewarded for moving backward (a non-expert that walks the
+/// other way, as the paper's Walker2d non-expert did); observation,
+/// termination and reset are Walker2d-v5's.
+pub struct Walker2dBackwardTask;
+
+impl Task for Walker2dBackwardTask {
+    const ID: &'static str = "Walker2d-v5:forward_reward_weight=-1.0";
+    const XML: &'static str = Walker2dTask::XML;
+    const FRAME_SKIP: usize = Walker2dTask::FRAME_SKIP;
+    const RESET_NOISE: f64 = Walker2dTask::RESET_NOISE;
+    const QVEL_NOISE_NORMAL: bool = Walker2dTask::QVEL_NOISE_NORMAL;
+    const QVEL_CLIP: Option<f64> = Walker2dTask::QVEL_CLIP;
+
+    fn outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
+        walker_outcome(sim, before, action, dt, Walker2dTask::healthy(sim), -1.0)
     }
 }
 
@@ -390,6 +415,8 @@ impl Task for AntNoContactObsTask {
 pub type Hopper = MujocoEnv<HopperTask>;
 /// Gymnasium's `Walker2d-v5`.
 pub type Walker2d = MujocoEnv<Walker2dTask>;
+/// Gymnasium's `Walker2d-v5` with `forward_reward_weight=-1.0`.
+pub type Walker2dBackward = MujocoEnv<Walker2dBackwardTask>;
 /// Gymnasium's `HalfCheetah-v5`.
 pub type HalfCheetah = MujocoEnv<HalfCheetahTask>;
 /// Gymnasium's `Ant-v5`.

@@ -27,7 +27,7 @@ use crate::rng::SeededRng;
 
 pub use locomotion::{
     Ant, AntNoContactObs, AntNoContactObsTask, AntTask, HalfCheetah, HalfCheetahTask, Hopper, HopperTask, MujocoEnv, Task, Walker2d,
-    Walker2dTask,
+    Walker2dBackward, Walker2dBackwardTask, Walker2dTask,
 };
 pub use mujoco::{MUJOCO_VERSION, Sim, check_mujoco_version};
 
@@ -184,12 +184,16 @@ pub enum EnvError {
 }
 
 /// The ids [`make`] knows, in a stable order.
-pub const ENV_IDS: &[&str] = &["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5", ANT_NO_CONTACT_OBS];
+pub const ENV_IDS: &[&str] = &["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5", ANT_NO_CONTACT_OBS, WALKER_BACKWARD];
 
 /// Ant-v5 made with `include_cfrc_ext_in_observation=False`. An id of the
 /// form `ID:argument=Value` is Gymnasium's `ID` made with that keyword
 /// argument, written as Python writes it.
 pub const ANT_NO_CONTACT_OBS: &str = "Ant-v5:include_cfrc_ext_in_observation=False";
+
+/// Walker2d-v5 made with `forward_reward_weight=-1.0`: rewarded for walking
+/// backward (to train a non-expert that walks the other way).
+pub const WALKER_BACKWARD: &str = "Walker2d-v5:forward_reward_weight=-1.0";
 
 /// The Gymnasium call that makes our environment `id`: Gymnasium's id and
 /// the keyword arguments (a JSON object, empty for the default arguments).
@@ -254,6 +258,7 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
         "Walker2d-v5" => Box::new(Walker2d::new()?),
         "Ant-v5" => Box::new(Ant::new()?),
         ANT_NO_CONTACT_OBS => Box::new(AntNoContactObs::new()?),
+        WALKER_BACKWARD => Box::new(Walker2dBackward::new()?),
         _ => return Err(EnvError::UnknownEnv { id: id.to_owned(), known: ENV_IDS.to_vec() }),
     })
 }
@@ -326,6 +331,19 @@ mod tests {
             let (s1, s2) = (full.step(&a).unwrap(), short.step(&a).unwrap());
             assert_eq!((s1.reward, s1.terminated), (s2.reward, s2.terminated));
             assert_eq!(s1.obs[..27], s2.obs[..]);
+        }
+        // Walking backward: Walker2d-v5's observations and termination,
+        // the forward reward with its sign turned.
+        assert_eq!(gymnasium_call(WALKER_BACKWARD).1, serde_json::json!({ "forward_reward_weight": -1.0 }));
+        let (mut fwd, mut back) = (make("Walker2d-v5").unwrap(), make(WALKER_BACKWARD).unwrap());
+        assert_eq!(fwd.reset(&mut crate::rng::from_seed(4)), back.reset(&mut crate::rng::from_seed(4)));
+        for t in 0..30 {
+            let a: Vec<f64> = (0..6).map(|j| ((t * 6 + j) as f64 * 0.9).cos()).collect();
+            let (s1, s2) = (fwd.step(&a).unwrap(), back.step(&a).unwrap());
+            assert_eq!((&s1.obs, s1.terminated), (&s2.obs, s2.terminated));
+            let (f1, f2) = (s1.info.reward_forward.unwrap(), s2.info.reward_forward.unwrap());
+            assert_eq!(f2, -f1);
+            assert_eq!(s2.reward, f2 + s2.info.reward_survive.unwrap() + s2.info.reward_ctrl.unwrap());
         }
     }
 
