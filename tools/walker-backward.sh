@@ -1,0 +1,54 @@
+#!/bin/bash
+# An experiment beside the reproduction (docs/reproduction.md, claim C5):
+# the paper explains why U-GAIL and MM-GAIL learn Walker2d more slowly than
+# M-GAIL with D_N 50 % by its non-expert walking backward while the expert
+# walks forward. The reproduction's 50 % set walks forward (slower than the
+# expert), so this makes a non-expert set that walks backward and runs the
+# three methods on it with the reproduction's Walker2d expert demonstrations
+# (N = 100, K = 1000, 1M samples per run, seeds 0-4: the settings of the
+# reproduction's cells; GAIL does not use the set, so the reproduction's GAIL
+# cells are its GAIL runs).
+#   1. A TRPO agent on Walker2d-v5:forward_reward_weight=-1.0 (Walker2d-v5
+#      rewarded for walking backward), Walker2d's expert settings, 1M samples.
+#   2. Each of its checkpoints rolled out in Walker2d-v5 (10 episodes with
+#      exploration noise); the one that walks backward (mean forward velocity
+#      below 0) with the return nearest the 50 % set's (716.8) is the
+#      non-expert: 100 000 transitions of it in Walker2d-v5, as the data
+#      build collects its sets.
+#   3. U-GAIL, M-GAIL and MM-GAIL at the paper's settings on that set.
+# Needs the reproduction's Walker2d-v5 data in runs/reproduction/data
+# (`mgail grid run runs/reproduction` builds it) and the reference venv's
+# numpy (`python3 tools/gym_reference.py check` makes .deps/reference-venv).
+#
+#   bash tools/walker-backward.sh [MGAIL_BINARY]
+#
+# Writes runs/walker-backward/; rerunning resumes.
+set -euo pipefail
+B=${1:-target/release/mgail}
+PY=.deps/reference-venv/bin/python
+V='Walker2d-v5:forward_reward_weight=-1.0'
+SRC=runs/reproduction/data/Walker2d-v5
+D=runs/walker-backward
+mkdir -p "$D/measure" "$D/data"
+"$B" expert train --env "$V" --seed 0 --out "$D/expert-s0"
+for c in "$D"/expert-s0/checkpoints/policy-*.safetensors; do
+  m="$D/measure/$(basename "$c" .safetensors).npz"
+  [ -f "$m" ] || "$B" data collect --checkpoint "$c" --env Walker2d-v5 --episodes 10 --seed 1 --out "$m" > /dev/null
+done
+"$PY" tools/walker_velocity.py "$SRC/non-expert-50.npz" "$SRC/expert-trajectories.npz" | tee "$D/velocities.txt"
+"$PY" tools/walker_velocity.py --pick 716.8 "$D"/measure/*.npz | tee -a "$D/velocities.txt"
+chosen=$(tail -1 "$D/velocities.txt")
+ckpt="$D/expert-s0/checkpoints/$(basename "$chosen" .npz).safetensors"
+[ -f "$D/data/non-expert-backward.npz" ] || "$B" data collect --checkpoint "$ckpt" --env Walker2d-v5 \
+  --transitions 100000 --seed 1 --out "$D/data/non-expert-backward.npz"
+"$B" data info "$D/data/non-expert-backward.npz"
+"$PY" tools/walker_velocity.py "$D/data/non-expert-backward.npz"
+printf 'eval_episodes = 5\n' > "$D/imitation.toml"
+for seed in 0 1 2 3 4; do
+  for m in u-gail m-gail mm-gail; do
+    "$B" train --method $m --env Walker2d-v5 --expert "$SRC/expert-N100.npz" --non-expert "$D/data/non-expert-backward.npz" \
+      --seed $seed --iterations 1000 --samples-per-iteration 1000 --eval-every 25 --config "$D/imitation.toml" \
+      --out "$D/runs/$m-s$seed"
+  done
+done
+for m in u-gail m-gail mm-gail; do "$B" summarize "$D"/runs/$m-s*; done
