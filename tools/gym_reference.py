@@ -30,7 +30,7 @@ VENV = ROOT / ".deps" / "reference-venv"
 REQUIREMENTS = ROOT / "tools" / "deps" / "reference-requirements.txt"
 ENVS = ["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5",
         "Ant-v5:include_cfrc_ext_in_observation=False",
-        "Walker2d-v5:forward_reward_weight=-1.0"]
+        "Walker2d-v5:forward_reward_weight=-1.0", "Walker2d-v5:forward_reward_weight=-0.2"]
 
 
 def literal(text):

@@ -258,14 +258,24 @@ impl Walker2dTask {
     }
 }
 
-/// Gymnasium's `Walker2d-v5` made with `forward_reward_weight=-1.0`: the
-/// same walker rewarded for moving backward (a non-expert that walks the
-/// other way, as the paper's Walker2d non-expert did); observation,
-/// termination and reset are Walker2d-v5's.
-pub struct Walker2dBackwardTask;
+/// A `forward_reward_weight` of Gymnasium's `Walker2d-v5` other than 1:
+/// the id of the variant and the weight.
+pub trait ForwardWeight: Send + 'static {
+    /// Our id: `Walker2d-v5:forward_reward_weight=W`.
+    const ID: &'static str;
+    /// The weight.
+    const WEIGHT: f64;
+}
 
-impl Task for Walker2dBackwardTask {
-    const ID: &'static str = "Walker2d-v5:forward_reward_weight=-1.0";
+/// Gymnasium's `Walker2d-v5` made with `forward_reward_weight=W::WEIGHT`:
+/// the same walker with its forward reward scaled (a negative weight
+/// rewards walking backward, to train a non-expert that walks the other
+/// way, as the paper's Walker2d non-expert did); observation, termination
+/// and reset are Walker2d-v5's.
+pub struct Walker2dWeightedTask<W: ForwardWeight>(PhantomData<W>);
+
+impl<W: ForwardWeight> Task for Walker2dWeightedTask<W> {
+    const ID: &'static str = W::ID;
     const XML: &'static str = Walker2dTask::XML;
     const FRAME_SKIP: usize = Walker2dTask::FRAME_SKIP;
     const RESET_NOISE: f64 = Walker2dTask::RESET_NOISE;
@@ -273,8 +283,25 @@ impl Task for Walker2dBackwardTask {
     const QVEL_CLIP: Option<f64> = Walker2dTask::QVEL_CLIP;
 
     fn outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
-        walker_outcome(sim, before, action, dt, Walker2dTask::healthy(sim), -1.0)
+        walker_outcome(sim, before, action, dt, Walker2dTask::healthy(sim), W::WEIGHT)
     }
+}
+
+/// Weight −1: rewarded for walking backward as much as Walker2d-v5 rewards
+/// walking forward.
+pub struct Backward;
+
+impl ForwardWeight for Backward {
+    const ID: &'static str = "Walker2d-v5:forward_reward_weight=-1.0";
+    const WEIGHT: f64 = -1.0;
+}
+
+/// Weight −0.2: surviving is worth most, walking backward a little more.
+pub struct SlowBackward;
+
+impl ForwardWeight for SlowBackward {
+    const ID: &'static str = "Walker2d-v5:forward_reward_weight=-0.2";
+    const WEIGHT: f64 = -0.2;
 }
 
 /// `HalfCheetah-v5`: `half_cheetah.xml` (total mass set by the XML), frame
@@ -416,7 +443,9 @@ pub type Hopper = MujocoEnv<HopperTask>;
 /// Gymnasium's `Walker2d-v5`.
 pub type Walker2d = MujocoEnv<Walker2dTask>;
 /// Gymnasium's `Walker2d-v5` with `forward_reward_weight=-1.0`.
-pub type Walker2dBackward = MujocoEnv<Walker2dBackwardTask>;
+pub type Walker2dBackward = MujocoEnv<Walker2dWeightedTask<Backward>>;
+/// Gymnasium's `Walker2d-v5` with `forward_reward_weight=-0.2`.
+pub type Walker2dSlowBackward = MujocoEnv<Walker2dWeightedTask<SlowBackward>>;
 /// Gymnasium's `HalfCheetah-v5`.
 pub type HalfCheetah = MujocoEnv<HalfCheetahTask>;
 /// Gymnasium's `Ant-v5`.

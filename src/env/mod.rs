@@ -27,7 +27,7 @@ use crate::rng::SeededRng;
 
 pub use locomotion::{
     Ant, AntNoContactObs, AntNoContactObsTask, AntTask, HalfCheetah, HalfCheetahTask, Hopper, HopperTask, MujocoEnv, Task, Walker2d,
-    Walker2dBackward, Walker2dBackwardTask, Walker2dTask,
+    Walker2dBackward, Walker2dSlowBackward, Walker2dTask, Walker2dWeightedTask,
 };
 pub use mujoco::{MUJOCO_VERSION, Sim, check_mujoco_version};
 
@@ -184,7 +184,8 @@ pub enum EnvError {
 }
 
 /// The ids [`make`] knows, in a stable order.
-pub const ENV_IDS: &[&str] = &["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5", ANT_NO_CONTACT_OBS, WALKER_BACKWARD];
+pub const ENV_IDS: &[&str] =
+    &["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5", ANT_NO_CONTACT_OBS, WALKER_BACKWARD, WALKER_SLOW_BACKWARD];
 
 /// Ant-v5 made with `include_cfrc_ext_in_observation=False`. An id of the
 /// form `ID:argument=Value` is Gymnasium's `ID` made with that keyword
@@ -194,6 +195,11 @@ pub const ANT_NO_CONTACT_OBS: &str = "Ant-v5:include_cfrc_ext_in_observation=Fal
 /// Walker2d-v5 made with `forward_reward_weight=-1.0`: rewarded for walking
 /// backward (to train a non-expert that walks the other way).
 pub const WALKER_BACKWARD: &str = "Walker2d-v5:forward_reward_weight=-1.0";
+
+/// Walker2d-v5 made with `forward_reward_weight=-0.2`: surviving is worth
+/// most, walking backward a little more (a non-expert that stays up and
+/// drifts backward).
+pub const WALKER_SLOW_BACKWARD: &str = "Walker2d-v5:forward_reward_weight=-0.2";
 
 /// The Gymnasium call that makes our environment `id`: Gymnasium's id and
 /// the keyword arguments (a JSON object, empty for the default arguments).
@@ -259,6 +265,7 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
         "Ant-v5" => Box::new(Ant::new()?),
         ANT_NO_CONTACT_OBS => Box::new(AntNoContactObs::new()?),
         WALKER_BACKWARD => Box::new(Walker2dBackward::new()?),
+        WALKER_SLOW_BACKWARD => Box::new(Walker2dSlowBackward::new()?),
         _ => return Err(EnvError::UnknownEnv { id: id.to_owned(), known: ENV_IDS.to_vec() }),
     })
 }
