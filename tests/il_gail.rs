@@ -161,6 +161,22 @@ fn cli_train_writes_the_same_columns_for_every_method_and_summarize_reads_them()
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_mgail")).arg("summarize").args(&runs).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success() && text.contains("5 runs: total return") && text.contains("(SE"), "{text}");
+    // Two runs against the other three: the comparison line carries the
+    // three's means (as their own summary gives them) and both tests.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))
+        .arg("summarize")
+        .args(&runs[..2])
+        .arg("--against")
+        .args(&runs[2..])
+        .output()
+        .unwrap();
+    let pair = String::from_utf8_lossy(&out.stdout).into_owned();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mgail")).arg("summarize").args(&runs[2..]).output().unwrap();
+    let three = String::from_utf8_lossy(&out.stdout).into_owned();
+    let means =
+        three.lines().last().unwrap().split_once("runs: ").unwrap().1.replace(" (SE)", "").replace(" (SE; last 5 % of iterations)", "");
+    assert!(pair.contains("2 runs: total return") && pair.contains(&format!("against 3 runs: {means}; p = ")), "{pair}\n{three}");
+    assert!(pair.contains(" (total), ") && pair.contains(" (final), exact two-sided permutation test"), "{pair}");
     // GAIL without non-expert data: every row has the header's columns.
     let lone = dir.join("gail-alone");
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))

@@ -7,6 +7,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use mgail::eval::{final_return, mean_se, total_return};
+use mgail::experiment::report::permutation_p;
 use mgail::il::run::{self, RunSummary};
 use mgail::il::{GailConfig, Method};
 
@@ -101,6 +102,11 @@ pub struct SummarizeArgs {
     /// Run directories (each with progress.csv and config.toml).
     #[arg(required = true)]
     runs: Vec<PathBuf>,
+    /// Runs to compare with (e.g. another method's seeds): their mean ± SE
+    /// and the exact permutation test of equal means, on total and final
+    /// return (the report's test).
+    #[arg(long, num_args = 1.., value_name = "RUN")]
+    against: Vec<PathBuf>,
 }
 
 /// (iteration, evaluation return) points of a run.
@@ -123,16 +129,40 @@ fn read_run(dir: &std::path::Path) -> Result<(Curve, u64, GailConfig)> {
 }
 
 pub fn summarize(args: SummarizeArgs) -> Result<()> {
+    let (totals, finals, rule) = summarize_group(&args.runs, true)?;
+    let (tm, tse) = mean_se(&totals);
+    let (fm, fse) = mean_se(&finals);
+    println!("{} runs: total return {tm:.1} ± {tse:.1} (SE), final return {fm:.1} ± {fse:.1} (SE; {rule})", args.runs.len());
+    if !args.against.is_empty() {
+        let (other_t, other_f, _) = summarize_group(&args.against, false)?;
+        let p = |a: &[f64], b: &[f64], seed| permutation_p(a, b, seed).map_or("–".to_owned(), |p| format!("{p:.3}"));
+        let ((om, ose), (ofm, ofse)) = (mean_se(&other_t), mean_se(&other_f));
+        println!(
+            "against {} runs: total return {om:.1} ± {ose:.1}, final return {ofm:.1} ± {ofse:.1}; p = {} (total), {} (final), \
+             exact two-sided permutation test of equal means",
+            args.against.len(),
+            p(&totals, &other_t, 11),
+            p(&finals, &other_f, 11)
+        );
+    }
+    Ok(())
+}
+
+/// Total and final returns of a group of runs (printed per run if `print`)
+/// and the final-return rule(s) used.
+fn summarize_group(runs: &[PathBuf], print: bool) -> Result<(Vec<f64>, Vec<f64>, String)> {
     let (mut totals, mut finals) = (Vec::new(), Vec::new());
     let mut rules = std::collections::BTreeSet::new();
     let mut kinds = std::collections::BTreeSet::new();
-    for dir in &args.runs {
+    for dir in runs {
         let (curve, done, config) = read_run(dir)?;
         let t = total_return(&curve).context("empty curve")?;
         // The final window follows the run's planned length, not how far it got.
         let f = final_return(&curve, config.iterations).context("empty curve")?;
         let status = if done < config.iterations { format!("  (incomplete: {done} of {})", config.iterations) } else { String::new() };
-        println!("{:<40} iterations {done:>6}  total {t:>9.1}  final {:>9.1}{status}", dir.display(), f.value);
+        if print {
+            println!("{:<40} iterations {done:>6}  total {t:>9.1}  final {:>9.1}{status}", dir.display(), f.value);
+        }
         rules.insert(f.rule);
         kinds.insert(format!(
             "{} {:?} λ={} K={} iterations={}",
@@ -144,9 +174,5 @@ pub fn summarize(args: SummarizeArgs) -> Result<()> {
     if kinds.len() > 1 {
         eprintln!("mgail: warning: these runs differ in more than the seed: {}", kinds.into_iter().collect::<Vec<_>>().join("; "));
     }
-    let (tm, tse) = mean_se(&totals);
-    let (fm, fse) = mean_se(&finals);
-    let rule = rules.into_iter().collect::<Vec<_>>().join(", ");
-    println!("{} runs: total return {tm:.1} ± {tse:.1} (SE), final return {fm:.1} ± {fse:.1} (SE; {rule})", args.runs.len());
-    Ok(())
+    Ok((totals, finals, rules.into_iter().collect::<Vec<_>>().join(", ")))
 }
