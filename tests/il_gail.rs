@@ -162,7 +162,15 @@ fn cli_train_writes_the_same_columns_for_every_method_and_summarize_reads_them()
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success() && text.contains("5 runs: total return") && text.contains("(SE"), "{text}");
     // Two runs against the other three: the comparison line carries the
-    // three's means (as their own summary gives them) and both tests.
+    // three's means (as their own summary gives them) and the report's test
+    // on the runs' totals and finals (each run's line of the first summary).
+    let per_run = |text: &str, col: &str| -> Vec<f64> {
+        text.lines()
+            .filter(|l| l.contains(" iterations "))
+            .map(|l| l.split_whitespace().skip_while(|w| *w != col).nth(1).unwrap().parse().unwrap())
+            .collect()
+    };
+    let (totals, finals) = (per_run(&text, "total"), per_run(&text, "final"));
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))
         .arg("summarize")
         .args(&runs[..2])
@@ -173,10 +181,12 @@ fn cli_train_writes_the_same_columns_for_every_method_and_summarize_reads_them()
     let pair = String::from_utf8_lossy(&out.stdout).into_owned();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_mgail")).arg("summarize").args(&runs[2..]).output().unwrap();
     let three = String::from_utf8_lossy(&out.stdout).into_owned();
-    let means =
-        three.lines().last().unwrap().split_once("runs: ").unwrap().1.replace(" (SE)", "").replace(" (SE; last 5 % of iterations)", "");
-    assert!(pair.contains("2 runs: total return") && pair.contains(&format!("against 3 runs: {means}; p = ")), "{pair}\n{three}");
-    assert!(pair.contains(" (total), ") && pair.contains(" (final), exact two-sided permutation test"), "{pair}");
+    let (means, rule) = three.lines().last().unwrap().split_once("runs: ").unwrap().1.split_once(" (SE; ").unwrap();
+    let means = means.replace(" (SE)", "");
+    let p = |xs: &[f64]| format!("{:.3}", mgail::experiment::report::permutation_p(&xs[..2], &xs[2..], 11).unwrap());
+    let expected =
+        format!("against 3 runs: {means} ({}); p = {} (total), {} (final), ", rule.trim_end_matches(')'), p(&totals), p(&finals));
+    assert!(pair.contains("2 runs: total return") && pair.contains(&expected), "{pair}\n{three}\n{expected}");
     // GAIL without non-expert data: every row has the header's columns.
     let lone = dir.join("gail-alone");
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))

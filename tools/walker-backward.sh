@@ -15,7 +15,8 @@
 #      1M samples.
 #   2. Each of its checkpoints rolled out in Walker2d-v5 (10 episodes with
 #      exploration noise); the one that walks backward (mean forward velocity
-#      below 0) with the return nearest the 50 % set's (716.8) is the
+#      below 0) with the return nearest the 50 % set's policy return (716.8,
+#      its source checkpoint's 10-episode mean in the data summary) is the
 #      non-expert: 100 000 transitions of it in Walker2d-v5, as the data
 #      build collects its sets.
 #   3. U-GAIL, M-GAIL and MM-GAIL at the paper's settings on that set.

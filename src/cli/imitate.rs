@@ -103,8 +103,9 @@ pub struct SummarizeArgs {
     #[arg(required = true)]
     runs: Vec<PathBuf>,
     /// Runs to compare with (e.g. another method's seeds): their mean ± SE
-    /// and the exact permutation test of equal means, on total and final
-    /// return (the report's test).
+    /// and the permutation test of equal means (the report's: exact, or
+    /// 20 000 random relabellings when there are more), on total and final
+    /// return.
     #[arg(long, num_args = 1.., value_name = "RUN")]
     against: Vec<PathBuf>,
 }
@@ -129,17 +130,20 @@ fn read_run(dir: &std::path::Path) -> Result<(Curve, u64, GailConfig)> {
 }
 
 pub fn summarize(args: SummarizeArgs) -> Result<()> {
-    let (totals, finals, rule) = summarize_group(&args.runs, true)?;
+    let (totals, finals, rule, task) = summarize_group(&args.runs, true, "these runs")?;
     let (tm, tse) = mean_se(&totals);
     let (fm, fse) = mean_se(&finals);
     println!("{} runs: total return {tm:.1} ± {tse:.1} (SE), final return {fm:.1} ± {fse:.1} (SE; {rule})", args.runs.len());
     if !args.against.is_empty() {
-        let (other_t, other_f, _) = summarize_group(&args.against, false)?;
+        let (other_t, other_f, other_rule, other_task) = summarize_group(&args.against, false, "the --against runs")?;
+        if other_task != task {
+            eprintln!("mgail: warning: the two groups are of different tasks or budgets: {task} against {other_task}");
+        }
         let p = |a: &[f64], b: &[f64], seed| permutation_p(a, b, seed).map_or("–".to_owned(), |p| format!("{p:.3}"));
         let ((om, ose), (ofm, ofse)) = (mean_se(&other_t), mean_se(&other_f));
         println!(
-            "against {} runs: total return {om:.1} ± {ose:.1}, final return {ofm:.1} ± {ofse:.1}; p = {} (total), {} (final), \
-             exact two-sided permutation test of equal means",
+            "against {} runs: total return {om:.1} ± {ose:.1}, final return {ofm:.1} ± {ofse:.1} ({other_rule}); p = {} (total), \
+             {} (final), two-sided permutation test of equal means (exact; 20 000 random relabellings when there are more)",
             args.against.len(),
             p(&totals, &other_t, 11),
             p(&finals, &other_f, 11)
@@ -148,12 +152,14 @@ pub fn summarize(args: SummarizeArgs) -> Result<()> {
     Ok(())
 }
 
-/// Total and final returns of a group of runs (printed per run if `print`)
-/// and the final-return rule(s) used.
-fn summarize_group(runs: &[PathBuf], print: bool) -> Result<(Vec<f64>, Vec<f64>, String)> {
+/// Total and final returns of a group of runs (printed per run if `print`),
+/// the final-return rule(s) used and the task and budget (env, K,
+/// iterations); a warning names the `group` if its runs differ in more than
+/// the seed.
+fn summarize_group(runs: &[PathBuf], print: bool, group: &str) -> Result<(Vec<f64>, Vec<f64>, String, String)> {
     let (mut totals, mut finals) = (Vec::new(), Vec::new());
     let mut rules = std::collections::BTreeSet::new();
-    let mut kinds = std::collections::BTreeSet::new();
+    let (mut kinds, mut tasks) = (std::collections::BTreeSet::new(), std::collections::BTreeSet::new());
     for dir in runs {
         let (curve, done, config) = read_run(dir)?;
         let t = total_return(&curve).context("empty curve")?;
@@ -163,16 +169,18 @@ fn summarize_group(runs: &[PathBuf], print: bool) -> Result<(Vec<f64>, Vec<f64>,
         if print {
             println!("{:<40} iterations {done:>6}  total {t:>9.1}  final {:>9.1}{status}", dir.display(), f.value);
         }
-        rules.insert(f.rule);
+        rules.insert(f.rule.to_string());
         kinds.insert(format!(
             "{} {:?} λ={} K={} iterations={}",
             config.env_id, config.method.method, config.method.lambda, config.samples_per_iteration, config.iterations
         ));
+        tasks.insert(format!("{} K={} iterations={}", config.env_id, config.samples_per_iteration, config.iterations));
         totals.push(t);
         finals.push(f.value);
     }
     if kinds.len() > 1 {
-        eprintln!("mgail: warning: these runs differ in more than the seed: {}", kinds.into_iter().collect::<Vec<_>>().join("; "));
+        eprintln!("mgail: warning: {group} differ in more than the seed: {}", kinds.into_iter().collect::<Vec<_>>().join("; "));
     }
-    Ok((totals, finals, rules.into_iter().collect::<Vec<_>>().join(", ")))
+    let join = |s: std::collections::BTreeSet<String>| s.into_iter().collect::<Vec<_>>().join(", ");
+    Ok((totals, finals, join(rules), join(tasks)))
 }

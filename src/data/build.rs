@@ -221,6 +221,7 @@ pub fn collect_file_in(
     out: &Path,
 ) -> Result<Dataset, BuildError> {
     let mut file = PolicyFile::load(checkpoint)?;
+    let trained_in = file.env_id.clone();
     if let Some(env) = env {
         let spec = crate::env::make(env)?.spec().clone();
         if (spec.obs_dim, spec.action_dim()) != (file.policy.obs_dim(), file.policy.act_dim()) {
@@ -238,7 +239,10 @@ pub fn collect_file_in(
     }
     let arrays = collect(&file.policy, &file.env_id, budget, true, seed)?;
     let source = PolicySource { checkpoint: checkpoint.display().to_string(), sha256: sha256_hex(checkpoint)?, iteration: file.iteration };
-    let sampling = serde_json::json!({ "kind": "rollout", "budget": budget, "stochastic": true });
+    let mut sampling = serde_json::json!({ "kind": "rollout", "budget": budget, "stochastic": true });
+    if trained_in != file.env_id {
+        sampling["policy_env_id"] = trained_in.into();
+    }
     let dataset = Dataset::new(meta(&file.env_id, role, Some(source), returns, seed, sampling), arrays)?;
     npz::save(&dataset, out)?;
     Ok(dataset)
@@ -537,6 +541,8 @@ mod tests {
         let got = collect_file_in(&back, Some("Walker2d-v5"), budget, 5, "non-expert", None, &dir.join("a.npz")).unwrap();
         let want = collect_file(&plain, budget, 5, "non-expert", None, &dir.join("b.npz")).unwrap();
         assert_eq!(got.meta.env_id, "Walker2d-v5");
+        assert_eq!(got.meta.sampling["policy_env_id"], crate::env::WALKER_BACKWARD, "where the policy was trained");
+        assert!(want.meta.sampling.get("policy_env_id").is_none());
         assert_eq!((&got.observations, &got.actions, &got.rewards), (&want.observations, &want.actions, &want.rewards));
         let own = collect_file(&back, budget, 5, "non-expert", None, &dir.join("c.npz")).unwrap();
         assert_eq!(own.actions, want.actions);

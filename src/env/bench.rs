@@ -58,8 +58,8 @@ pub fn bench(env_id: &str, steps: usize, seed: u64) -> Result<BenchResult, EnvEr
         "HalfCheetah-v5" => bench_mujoco::<HalfCheetahTask>(steps, seed),
         "Ant-v5" => bench_mujoco::<AntTask>(steps, seed),
         super::ANT_NO_CONTACT_OBS => bench_mujoco::<super::AntNoContactObsTask>(steps, seed),
-        super::WALKER_BACKWARD => bench_mujoco::<super::Walker2dWeightedTask<super::locomotion::Backward>>(steps, seed),
-        super::WALKER_SLOW_BACKWARD => bench_mujoco::<super::Walker2dWeightedTask<super::locomotion::SlowBackward>>(steps, seed),
+        super::WALKER_BACKWARD => bench_mujoco::<super::Walker2dWeightedTask<super::BackwardWeight>>(steps, seed),
+        super::WALKER_SLOW_BACKWARD => bench_mujoco::<super::Walker2dWeightedTask<super::SlowBackwardWeight>>(steps, seed),
         _ => {
             let mut env = make(env_id)?;
             let mut rng = seeding::derive(seed, 0);

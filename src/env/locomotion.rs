@@ -289,17 +289,17 @@ impl<W: ForwardWeight> Task for Walker2dWeightedTask<W> {
 
 /// Weight −1: rewarded for walking backward as much as Walker2d-v5 rewards
 /// walking forward.
-pub struct Backward;
+pub struct BackwardWeight;
 
-impl ForwardWeight for Backward {
+impl ForwardWeight for BackwardWeight {
     const ID: &'static str = "Walker2d-v5:forward_reward_weight=-1.0";
     const WEIGHT: f64 = -1.0;
 }
 
 /// Weight −0.2: surviving is worth most, walking backward a little more.
-pub struct SlowBackward;
+pub struct SlowBackwardWeight;
 
-impl ForwardWeight for SlowBackward {
+impl ForwardWeight for SlowBackwardWeight {
     const ID: &'static str = "Walker2d-v5:forward_reward_weight=-0.2";
     const WEIGHT: f64 = -0.2;
 }
@@ -443,9 +443,9 @@ pub type Hopper = MujocoEnv<HopperTask>;
 /// Gymnasium's `Walker2d-v5`.
 pub type Walker2d = MujocoEnv<Walker2dTask>;
 /// Gymnasium's `Walker2d-v5` with `forward_reward_weight=-1.0`.
-pub type Walker2dBackward = MujocoEnv<Walker2dWeightedTask<Backward>>;
+pub type Walker2dBackward = MujocoEnv<Walker2dWeightedTask<BackwardWeight>>;
 /// Gymnasium's `Walker2d-v5` with `forward_reward_weight=-0.2`.
-pub type Walker2dSlowBackward = MujocoEnv<Walker2dWeightedTask<SlowBackward>>;
+pub type Walker2dSlowBackward = MujocoEnv<Walker2dWeightedTask<SlowBackwardWeight>>;
 /// Gymnasium's `HalfCheetah-v5`.
 pub type HalfCheetah = MujocoEnv<HalfCheetahTask>;
 /// Gymnasium's `Ant-v5`.

@@ -26,8 +26,8 @@ use serde::{Deserialize, Serialize};
 use crate::rng::SeededRng;
 
 pub use locomotion::{
-    Ant, AntNoContactObs, AntNoContactObsTask, AntTask, HalfCheetah, HalfCheetahTask, Hopper, HopperTask, MujocoEnv, Task, Walker2d,
-    Walker2dBackward, Walker2dSlowBackward, Walker2dTask, Walker2dWeightedTask,
+    Ant, AntNoContactObs, AntNoContactObsTask, AntTask, BackwardWeight, ForwardWeight, HalfCheetah, HalfCheetahTask, Hopper, HopperTask,
+    MujocoEnv, SlowBackwardWeight, Task, Walker2d, Walker2dBackward, Walker2dSlowBackward, Walker2dTask, Walker2dWeightedTask,
 };
 pub use mujoco::{MUJOCO_VERSION, Sim, check_mujoco_version};
 
@@ -341,16 +341,18 @@ mod tests {
         }
         // Walking backward: Walker2d-v5's observations and termination,
         // the forward reward with its sign turned.
-        assert_eq!(gymnasium_call(WALKER_BACKWARD).1, serde_json::json!({ "forward_reward_weight": -1.0 }));
-        let (mut fwd, mut back) = (make("Walker2d-v5").unwrap(), make(WALKER_BACKWARD).unwrap());
-        assert_eq!(fwd.reset(&mut crate::rng::from_seed(4)), back.reset(&mut crate::rng::from_seed(4)));
-        for t in 0..30 {
-            let a: Vec<f64> = (0..6).map(|j| ((t * 6 + j) as f64 * 0.9).cos()).collect();
-            let (s1, s2) = (fwd.step(&a).unwrap(), back.step(&a).unwrap());
-            assert_eq!((&s1.obs, s1.terminated), (&s2.obs, s2.terminated));
-            let (f1, f2) = (s1.info.reward_forward.unwrap(), s2.info.reward_forward.unwrap());
-            assert_eq!(f2, -f1);
-            assert_eq!(s2.reward, f2 + s2.info.reward_survive.unwrap() + s2.info.reward_ctrl.unwrap());
+        for (id, w) in [(WALKER_BACKWARD, -1.0), (WALKER_SLOW_BACKWARD, -0.2)] {
+            assert_eq!(gymnasium_call(id).1, serde_json::json!({ "forward_reward_weight": w }));
+            let (mut fwd, mut back) = (make("Walker2d-v5").unwrap(), make(id).unwrap());
+            assert_eq!(fwd.reset(&mut crate::rng::from_seed(4)), back.reset(&mut crate::rng::from_seed(4)));
+            for t in 0..30 {
+                let a: Vec<f64> = (0..6).map(|j| ((t * 6 + j) as f64 * 0.9).cos()).collect();
+                let (s1, s2) = (fwd.step(&a).unwrap(), back.step(&a).unwrap());
+                assert_eq!((&s1.obs, s1.terminated), (&s2.obs, s2.terminated));
+                let (v, f2) = (s1.info.x_velocity.unwrap(), s2.info.reward_forward.unwrap());
+                assert_eq!(f2, w * v);
+                assert_eq!(s2.reward, f2 + s2.info.reward_survive.unwrap() + s2.info.reward_ctrl.unwrap());
+            }
         }
     }
 

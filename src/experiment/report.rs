@@ -3,7 +3,9 @@
 //! seeds, the best two of a row in bold), with a bootstrap confidence
 //! interval of each mean and an exact permutation test of each method
 //! against GAIL, wall time per cell, learning-curve figures per row, and a
-//! list of the cells still missing.
+//! list of the cells still missing. GAIL's runs (made with a task's first
+//! non-expert set, which GAIL does not learn from) fill the GAIL column of
+//! every set's row.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -176,9 +178,13 @@ fn placements(plan: &Plan) -> Vec<(&Cell, RowKey, bool)> {
     let gail: Vec<&Cell> = plan.cells.iter().filter(|c| c.config.method.method == Method::Gail).collect();
     for cell in &gail {
         let sets = plan.data.get(&cell.env_id).map(|d| d.non_expert_fractions.clone()).unwrap_or_default();
-        for ne in sets {
-            let has_own = gail.iter().any(|g| g.env_id == cell.env_id && g.n == cell.n && g.non_expert == ne && g.config == cell.config);
-            if !has_own {
+        let has = |ne: f64| gail.iter().any(|g| g.env_id == cell.env_id && g.n == cell.n && g.non_expert == ne && g.config == cell.config);
+        // The cells of the first set that has them fill the other rows.
+        if sets.iter().find(|&&ne| has(ne)) != Some(&cell.non_expert) {
+            continue;
+        }
+        for &ne in &sets {
+            if !has(ne) {
                 let mut rk = row_key(plan, cell);
                 rk.non_expert_pct = (ne * 100.0).round() as u32;
                 out.push((cell, rk, false));
@@ -198,7 +204,9 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
     let (mut cpu_total, mut with_usage) = (0.0, 0);
     // (id, wall seconds, CPU seconds) of each finished cell.
     let mut per_cell: Vec<(String, Option<f64>, Option<f64>)> = Vec::new();
-    for (cell, rk, own_row) in placements(plan) {
+    let placed = placements(plan);
+    let shared_gail = placed.iter().any(|(_, _, own)| !own);
+    for (cell, rk, own_row) in placed {
         let ck = col_key(cell);
         if !cols.contains(&ck) {
             cols.push(ck.clone());
@@ -250,6 +258,12 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, String> {
         let _ = write!(md, "; compute: at least {:.1} CPU-hours over the {with_usage} that recorded it", cpu_total / 3600.0);
     }
     md.push_str(".\n\n");
+    if shared_gail {
+        md.push_str(
+            "GAIL does not learn from the non-expert set: its runs, made with the first set, are the GAIL column of every set's row \
+             (the same runs, so the rows' tests against GAIL share them).\n\n",
+        );
+    }
     let mut tex = String::new();
     for (title, pick) in [("Total return", 0), ("Final return", 1)] {
         let values = |e: &Entry| if pick == 0 { e.total.clone() } else { e.final_.clone() };
@@ -445,6 +459,7 @@ mod tests {
         assert_eq!((r.done, r.missing.len()), (3, 0));
         let md = std::fs::read_to_string(dir.join("out/report.md")).unwrap();
         assert!(md.contains("3 of 3 cells done; compute: at least 0.0 CPU-hours over the 3"), "{md}");
+        assert!(md.contains("its runs, made with the first set, are the GAIL column of every set's row"), "{md}");
         assert!(md.contains("| Hopper-v5 | 50 % | 100 | 1000 | **100.0 (–)** | **200.0 (–)** |"), "{md}");
         assert!(md.contains("| Hopper-v5 | 70 % | 100 | 1000 | **100.0 (–)** | **300.0 (–)** |"), "{md}");
         assert!(md.contains("| Hopper-v5 | 70 % | 100 | 1000 | GAIL | 1 | 100.0 |"), "{md}");
@@ -459,6 +474,7 @@ mod tests {
         let md = std::fs::read_to_string(dir.join("out/report.md")).unwrap();
         assert!(md.contains("| Hopper-v5 | 50 % | 100 | 1000 | **100.0 (–)** | **200.0 (–)** |"), "{md}");
         assert!(md.contains("| Hopper-v5 | 70 % | 100 | 1000 | **150.0 (–)** | **300.0 (–)** |"), "{md}");
+        assert!(!md.contains("made with the first set"), "{md}");
 
         // A GAIL cell not finished is missing once.
         std::fs::remove_dir_all(dir.join("cells").join(&plan.cells[0].id)).unwrap();

@@ -241,7 +241,7 @@ impl GailTrainer {
     /// Writes the full state to `path` (the pending value fit is completed
     /// first, which changes no number).
     pub fn save(&mut self, path: &std::path::Path) -> Result<(), CheckpointError> {
-        self.learner.finish_fit(&self.config.value);
+        self.learner.finish_fit();
         let saved = SavedState {
             iteration: self.iteration,
             total_samples: self.total_samples,
@@ -309,10 +309,10 @@ impl GailTrainer {
     /// beside the discriminator's steps with several.
     pub fn iterate(&mut self) -> Result<GailStats, EnvError> {
         let c = &self.config;
-        let batch = self.learner.collect(&mut self.workers, c.samples_per_iteration, &c.value)?;
+        let batch = self.learner.collect(&mut self.workers, c.samples_per_iteration)?;
         let agent = Inputs::from_pairs(&batch.obs, &batch.actions, batch.obs_dim, batch.act_dim);
         let GailTrainer { learner, disc, expert, non_experts, agent_rng, .. } = self;
-        let (loss, rewards, posteriors) = learner.beside_fit(&c.value, || discriminate(c, disc, expert, non_experts, agent_rng, &agent));
+        let (loss, rewards, posteriors) = learner.beside_fit(|| discriminate(c, disc, expert, non_experts, agent_rng, &agent));
         let update = self.learner.update(&batch, &rewards, &c.learner(), c.update_threads);
         self.iteration += 1;
         self.total_samples += batch.len() as u64;

@@ -205,7 +205,7 @@ impl ExpertTrainer {
     /// The current policy and value function (with the value fit of the
     /// last iteration done).
     pub fn learner(&mut self) -> &Learner {
-        self.learner.finish_fit(&self.config.value);
+        self.learner.finish_fit();
         &self.learner
     }
 
@@ -220,7 +220,7 @@ impl ExpertTrainer {
     /// start of the update.
     pub fn iterate(&mut self) -> Result<IterationStats, EnvError> {
         let t0 = Instant::now();
-        let batch = self.learner.collect(&mut self.workers, self.config.samples_per_iteration, &self.config.value)?;
+        let batch = self.learner.collect(&mut self.workers, self.config.samples_per_iteration)?;
         let t1 = Instant::now();
         let update = self.learner.update(&batch, &batch.rewards, &self.config.learner(), self.config.update_threads);
         let seconds = ((t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64());
@@ -255,7 +255,7 @@ impl ExpertTrainer {
     /// Writes the full state to `path` (completing the pending value fit
     /// first, which changes no number).
     pub fn save(&mut self, path: &Path) -> Result<(), CheckpointError> {
-        self.learner.finish_fit(&self.config.value);
+        self.learner.finish_fit();
         let saved = SavedState {
             iteration: self.iteration,
             total_samples: self.total_samples,

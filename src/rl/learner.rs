@@ -7,7 +7,11 @@ use serde::{Deserialize, Serialize};
 
 use super::checkpoint::{CheckpointError, TensorFile};
 use super::gae::{gae, standardize};
-use super::rollout::{Worker, collect};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use super::rollout::{Worker, collect_idle};
+use super::value::Fit;
 use super::{Batch, GaussianPolicy, TrpoConfig, TrpoStats, ValueFunction, trpo};
 use crate::env::EnvError;
 use crate::nn::AdamConfig;
@@ -96,29 +100,42 @@ pub struct UpdateStats {
     pub trpo: TrpoStats,
 }
 
-/// A value fit that is due: the batch's observations and λ-returns. It
-/// only has to be done before the next update's advantages, and it shares
-/// nothing with the collection, the discriminator or the policy step, so
-/// where it runs changes no number, only which core would otherwise idle.
-#[derive(Debug, Clone, PartialEq, Default)]
+/// A value fit that is due: the batch's observations and λ-returns, and
+/// how far the fit has gone. It only has to be done before the next
+/// update's advantages, and it shares nothing with the collection, the
+/// discriminator or the policy step, so where it runs (and which thread
+/// runs which of its minibatch steps) changes no number, only which core
+/// would otherwise idle.
+#[derive(Debug, Clone, PartialEq)]
 struct PendingFit {
     obs: Vec<f32>,
     returns: Vec<f64>,
+    fit: Fit,
 }
 
 impl PendingFit {
-    /// Fits `value` (epochs and minibatches of `config`, shuffles from
-    /// `rng`).
-    fn run(self, value: &mut ValueFunction, rng: &mut SeededRng, config: &ValueConfig) {
-        value.fit(&self.obs, &self.returns, config.epochs, config.minibatch, rng);
+    fn new(obs: Vec<f32>, returns: Vec<f64>, config: &ValueConfig) -> Self {
+        let fit = Fit::new(returns.len(), config.epochs, config.minibatch);
+        Self { obs, returns, fit }
+    }
+
+    /// One minibatch step of the fit of `value` (shuffles from `rng`);
+    /// `false` once done.
+    fn step(&mut self, value: &mut ValueFunction, rng: &mut SeededRng) -> bool {
+        self.fit.step(value, &self.obs, &self.returns, rng)
+    }
+
+    /// The steps left.
+    fn run(mut self, value: &mut ValueFunction, rng: &mut SeededRng) {
+        while self.step(value, rng) {}
     }
 }
 
 /// Runs `work` on this thread while `fit`, if any, runs on another.
-fn beside<R>(fit: Option<PendingFit>, value: &mut ValueFunction, rng: &mut SeededRng, config: &ValueConfig, work: impl FnOnce() -> R) -> R {
+fn beside<R>(fit: Option<PendingFit>, value: &mut ValueFunction, rng: &mut SeededRng, work: impl FnOnce() -> R) -> R {
     let Some(fit) = fit else { return work() };
     std::thread::scope(|scope| {
-        let handle = scope.spawn(move || fit.run(value, rng, config));
+        let handle = scope.spawn(move || fit.run(value, rng));
         let out = work();
         handle.join().expect("value fit thread panicked");
         out
@@ -159,9 +176,9 @@ impl Learner {
     }
 
     /// Runs the pending value fit, if any.
-    pub fn finish_fit(&mut self, config: &ValueConfig) {
+    pub fn finish_fit(&mut self) {
         if let Some(fit) = self.pending.take() {
-            fit.run(&mut self.value, &mut self.rng, config);
+            fit.run(&mut self.value, &mut self.rng);
         }
     }
 
@@ -193,20 +210,38 @@ impl Learner {
     }
 
     /// Collects `k` transitions with the policy on `workers`. With a single
-    /// worker the pending value fit runs beside it on another thread; with
-    /// several it stays pending (the workers use the cores already, a fit
-    /// beside them would delay one, and the batch waits for the slowest).
-    pub fn collect(&mut self, workers: &mut [Worker], k: usize, value_config: &ValueConfig) -> Result<Batch, EnvError> {
-        let fit = if workers.len() == 1 { self.pending.take() } else { None };
-        let Learner { policy, value, rng, .. } = self;
-        beside(fit, value, rng, value_config, || collect(workers, policy, k))
+    /// worker the pending value fit runs beside it on another thread. With
+    /// several, a fit beside them would delay one, and the batch waits for
+    /// the slowest; so a worker that finishes its share first advances the
+    /// fit, a minibatch at a time, until the last one finishes, and the
+    /// rest stays pending.
+    pub fn collect(&mut self, workers: &mut [Worker], k: usize) -> Result<Batch, EnvError> {
+        if workers.len() == 1 {
+            let fit = self.pending.take();
+            let Learner { policy, value, rng, .. } = self;
+            return beside(fit, value, rng, || collect_idle(workers, policy, k, &|_| {}));
+        }
+        let Learner { policy, value, rng, pending } = self;
+        let Some(fit) = pending.take() else { return collect_idle(workers, policy, k, &|_| {}) };
+        let shared = Mutex::new((fit, value, rng));
+        let batch = collect_idle(workers, policy, k, &|done: &AtomicBool| {
+            // Another idle worker may hold it: then there is nothing to do.
+            let Ok(mut guard) = shared.try_lock() else { return };
+            let (fit, value, rng) = &mut *guard;
+            while !done.load(Ordering::SeqCst) && fit.step(value, rng) {}
+        });
+        let (fit, _, _) = shared.into_inner().expect("no fit step panicked");
+        if !fit.fit.is_done() {
+            *pending = Some(fit);
+        }
+        batch
     }
 
     /// Runs `work` on this thread while the pending value fit, if any, runs
     /// on another (e.g. the discriminator's steps, which leave the second
     /// core idle).
-    pub fn beside_fit<R>(&mut self, value_config: &ValueConfig, work: impl FnOnce() -> R) -> R {
-        beside(self.pending.take(), &mut self.value, &mut self.rng, value_config, work)
+    pub fn beside_fit<R>(&mut self, work: impl FnOnce() -> R) -> R {
+        beside(self.pending.take(), &mut self.value, &mut self.rng, work)
     }
 
     /// One iteration of learning on `batch` with per-step `rewards`: the
@@ -219,7 +254,7 @@ impl Learner {
     /// cores: the step uses both.)
     pub fn update(&mut self, batch: &Batch, rewards: &[f64], config: &LearnerConfig, threads: usize) -> UpdateStats {
         assert_eq!(rewards.len(), batch.len(), "one reward per transition");
-        self.finish_fit(&config.value);
+        self.finish_fit();
         let values = self.value.predict(&batch.obs, batch.len());
         let bootstrap = self.value.predict(&batch.bootstrap_obs, batch.bootstrap_index.len());
         let next_values = batch.next_values(&values, &bootstrap);
@@ -229,7 +264,42 @@ impl Learner {
             standardize(&mut adv);
         }
         let trpo = trpo::update(&mut self.policy, &batch.obs, &batch.actions, &adv, &config.trpo, threads);
-        self.pending = Some(PendingFit { obs: batch.obs.clone(), returns });
+        self.pending = Some(PendingFit::new(batch.obs.clone(), returns, &config.value));
         UpdateStats { value_loss, trpo }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// However the pending fit is spread (beside one worker, in the idle
+    /// time of several, beside other work, or all at the next update), the
+    /// learner ends in the same state as one that fits at once after each
+    /// update.
+    #[test]
+    fn where_the_value_fit_runs_changes_nothing() {
+        let config = LearnerConfig { value: ValueConfig { minibatch: 16, ..ValueConfig::default() }, ..LearnerConfig::default() };
+        for workers in [1, 2, 3] {
+            let make = || -> (Learner, Vec<Worker>) {
+                let ws = (0..workers).map(|i| Worker::new("Pendulum-v1", 9, i).unwrap()).collect();
+                (Learner::new(3, 1, &config, 9), ws)
+            };
+            let ((mut spread, mut ws_a), (mut at_once, mut ws_b)) = (make(), make());
+            for it in 0..4 {
+                let a = spread.collect(&mut ws_a, 300).unwrap();
+                if it % 2 == 1 {
+                    spread.beside_fit(|| ());
+                }
+                spread.update(&a, &a.rewards, &config, 2);
+                at_once.finish_fit();
+                let b = at_once.collect(&mut ws_b, 300).unwrap();
+                at_once.update(&b, &b.rewards, &config, 2);
+                at_once.finish_fit();
+                assert_eq!(a, b, "{workers} workers, iteration {it}");
+            }
+            spread.finish_fit();
+            assert_eq!(spread, at_once, "{workers} workers");
+        }
     }
 }

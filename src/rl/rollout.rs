@@ -12,6 +12,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::gaussian::GaussianPolicy;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
 use super::parallel::{par_map, split};
 use crate::env::{self, Env, EnvError, EnvState};
 use crate::nn::Tape;
@@ -202,9 +204,36 @@ impl Batch {
 /// Collects `steps` transitions with `policy`, split over the workers as
 /// [`split`] divides them, the workers stepping in parallel.
 pub fn collect(workers: &mut [Worker], policy: &GaussianPolicy, steps: usize) -> Result<Batch, EnvError> {
+    collect_idle(workers, policy, steps, &|_| {})
+}
+
+/// [`collect`], where a worker that finishes its share while others still
+/// step (and none waits for a thread) calls `idle(done)` on its thread;
+/// `done` turns true when the last worker has finished, and `idle` should
+/// return soon after (the batch waits for it). What `idle` does changes
+/// nothing in the batch.
+pub fn collect_idle(
+    workers: &mut [Worker],
+    policy: &GaussianPolicy,
+    steps: usize,
+    idle: &(dyn Fn(&AtomicBool) + Sync),
+) -> Result<Batch, EnvError> {
     let shares = split(steps, workers.len());
     let mut jobs: Vec<(&mut Worker, usize)> = workers.iter_mut().zip(shares.iter().map(|r| r.len())).collect();
-    let parts = par_map(&mut jobs, |(worker, n)| worker.collect(policy, *n));
+    let count = jobs.len();
+    let (started, running, done) = (AtomicUsize::new(0), AtomicUsize::new(count), AtomicBool::new(false));
+    let parts = par_map(&mut jobs, |(worker, n)| {
+        started.fetch_add(1, Ordering::SeqCst);
+        let part = worker.collect(policy, *n);
+        if running.fetch_sub(1, Ordering::SeqCst) == 1 {
+            done.store(true, Ordering::SeqCst);
+        } else if started.load(Ordering::SeqCst) == count {
+            // With more workers than threads, a share may still wait for
+            // this thread: then it is not idle.
+            idle(&done);
+        }
+        part
+    });
     let mut batch = Batch::with_capacity(policy.obs_dim(), policy.act_dim(), steps);
     for part in parts {
         batch.append(part?);
@@ -237,6 +266,28 @@ mod tests {
         // The next batch continues the episodes (no reset at the boundary).
         let z = collect(&mut a, &p, 450).unwrap();
         assert!(z.end[174], "worker 0's second episode is truncated 175 steps into the next batch");
+    }
+
+    /// Only a worker that is not the last to finish is idle, and an idle
+    /// worker that waits for `done` is not waited for in vain (with more
+    /// workers than threads, one that would block a waiting share is not
+    /// called). The batch is the one [`collect`] gives.
+    #[test]
+    fn idle_workers_wait_for_the_last() {
+        for n in [1, 2, 4, 6] {
+            let make = || (0..n).map(|i| Worker::new("Pendulum-v1", 5, i).unwrap()).collect::<Vec<_>>();
+            let (mut a, mut b) = (make(), make());
+            let calls = std::sync::atomic::AtomicUsize::new(0);
+            let batch = collect_idle(&mut a, &policy(1), 400, &|done| {
+                calls.fetch_add(1, Ordering::SeqCst);
+                while !done.load(Ordering::SeqCst) {
+                    std::thread::yield_now();
+                }
+            })
+            .unwrap();
+            assert!(calls.load(Ordering::SeqCst) < n.max(1), "{n} workers");
+            assert_eq!(batch, collect(&mut b, &policy(1), 400).unwrap());
+        }
     }
 
     #[test]

@@ -53,28 +53,77 @@ impl ValueFunction {
     /// (PyTorch's `MSELoss`, gradient 2(V − target)/B), each pass over a
     /// fresh shuffle drawn from `rng`.
     pub fn fit(&mut self, obs: &[f32], targets: &[f64], epochs: usize, minibatch: usize, rng: &mut SeededRng) {
-        let n = targets.len();
-        let d = self.shape.n_in();
-        let mut order: Vec<usize> = (0..n).collect();
-        let (mut tape, mut scratch) = (Tape::default(), Scratch::default());
-        let mut grad = vec![0.0f32; self.params.len()];
-        let (mut x, mut dy) = (Vec::new(), Vec::new());
-        for _ in 0..epochs {
-            order.shuffle(rng);
-            for idx in order.chunks(minibatch.max(1)) {
-                x.clear();
-                for &i in idx {
-                    x.extend_from_slice(&obs[i * d..(i + 1) * d]);
-                }
-                nn::forward(&self.shape, &self.params, &x, idx.len(), &mut tape);
-                let scale = 2.0 / idx.len() as f64;
-                dy.clear();
-                dy.extend(tape.output().iter().zip(idx).map(|(&v, &i)| (scale * (f64::from(v) - targets[i])) as f32));
-                grad.fill(0.0);
-                nn::backward(&self.shape, &self.params, &tape, &dy, &mut grad, None, &mut scratch);
-                self.adam.step(&mut self.params, &grad);
+        let mut fit = Fit::new(targets.len(), epochs, minibatch);
+        while fit.step(self, obs, targets, rng) {}
+    }
+}
+
+/// A [`ValueFunction::fit`] taken one minibatch step at a time, so that
+/// whichever thread is free can advance it (the steps are the same, in the
+/// same order, whoever runs them).
+#[derive(Debug, Clone, Default)]
+pub struct Fit {
+    order: Vec<usize>,
+    epochs_left: usize,
+    minibatch: usize,
+    /// Start of the next minibatch in `order`; `order.len()` at an epoch's end.
+    next: usize,
+    tape: Tape<f32>,
+    scratch: Scratch<f32>,
+    grad: Vec<f32>,
+    x: Vec<f32>,
+    dy: Vec<f32>,
+}
+
+/// Fits are equal when they are at the same step of the same shuffles
+/// (the buffers they reuse are not part of it).
+impl PartialEq for Fit {
+    fn eq(&self, other: &Self) -> bool {
+        (&self.order, self.epochs_left, self.minibatch, self.next) == (&other.order, other.epochs_left, other.minibatch, other.next)
+    }
+}
+
+impl Fit {
+    /// A fit of `epochs` passes over `n` samples in minibatches of `minibatch`.
+    pub fn new(n: usize, epochs: usize, minibatch: usize) -> Self {
+        Self { order: (0..n).collect(), epochs_left: epochs, minibatch: minibatch.max(1), next: n, ..Self::default() }
+    }
+
+    /// Whether every step has run.
+    pub fn is_done(&self) -> bool {
+        self.next >= self.order.len() && self.epochs_left == 0
+    }
+
+    /// One Adam step on the next minibatch (an epoch starts with a fresh
+    /// shuffle of the previous order, drawn from `rng`); `false` once the
+    /// fit is done.
+    pub fn step(&mut self, vf: &mut ValueFunction, obs: &[f32], targets: &[f64], rng: &mut SeededRng) -> bool {
+        if self.next >= self.order.len() {
+            if self.epochs_left == 0 || self.order.is_empty() {
+                self.epochs_left = 0;
+                return false;
             }
+            self.epochs_left -= 1;
+            self.order.shuffle(rng);
+            self.next = 0;
         }
+        let d = vf.shape.n_in();
+        let end = (self.next + self.minibatch).min(self.order.len());
+        let idx = &self.order[self.next..end];
+        self.next = end;
+        self.x.clear();
+        for &i in idx {
+            self.x.extend_from_slice(&obs[i * d..(i + 1) * d]);
+        }
+        nn::forward(&vf.shape, &vf.params, &self.x, idx.len(), &mut self.tape);
+        let scale = 2.0 / idx.len() as f64;
+        self.dy.clear();
+        self.dy.extend(self.tape.output().iter().zip(idx).map(|(&v, &i)| (scale * (f64::from(v) - targets[i])) as f32));
+        self.grad.clear();
+        self.grad.resize(vf.params.len(), 0.0);
+        nn::backward(&vf.shape, &vf.params, &self.tape, &self.dy, &mut self.grad, None, &mut self.scratch);
+        vf.adam.step(&mut vf.params, &self.grad);
+        true
     }
 }
 
