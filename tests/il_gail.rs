@@ -187,6 +187,30 @@ fn cli_train_writes_the_same_columns_for_every_method_and_summarize_reads_them()
     let expected =
         format!("against 3 runs: {means} ({}); p = {} (total), {} (final), ", rule.trim_end_matches(')'), p(&totals), p(&finals));
     assert!(pair.contains("2 runs: total return") && pair.contains(&expected), "{pair}\n{three}\n{expected}");
+    // The runs' curves as a figure, a group per glob; a glob that matches
+    // no run is an error naming it.
+    let fig = dir.join("fig.svg");
+    let glob = |label: &str, pattern: &str| format!("{label}={}", dir.join(pattern).display());
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))
+        .args(["plot", "--title", "five methods", "--out"])
+        .arg(&fig)
+        .args([glob("m or mm", "*m-gail"), glob("gail", "gail*")])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("m or mm: 2 runs") && stdout.contains("gail: 1 runs"), "{stdout}");
+    let svg = std::fs::read_to_string(&fig).unwrap();
+    assert!(svg.contains("five methods") && svg.contains("m or mm (2)") && svg.contains("gail (1)"));
+    assert!(dir.join("fig.png").exists());
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))
+        .args(["plot", "--out"])
+        .arg(&fig)
+        .arg(glob("none", "none*"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("matches no run directory"), "{err}");
     // GAIL without non-expert data: every row has the header's columns.
     let lone = dir.join("gail-alone");
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))

@@ -184,3 +184,53 @@ fn summarize_group(runs: &[PathBuf], print: bool, group: &str) -> Result<(Vec<f6
     let join = |s: std::collections::BTreeSet<String>| s.into_iter().collect::<Vec<_>>().join(", ");
     Ok((totals, finals, join(rules), join(tasks)))
 }
+
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// Groups of runs, each `LABEL=GLOB` (quote it; the glob names run
+    /// directories, e.g. `'M-GAIL=runs/m-gail-s*'`): one curve per group,
+    /// the mean evaluation return over its runs with a ±SE band.
+    #[arg(required = true, value_name = "LABEL=GLOB")]
+    groups: Vec<String>,
+    /// Figure title.
+    #[arg(long, default_value = "")]
+    title: String,
+    /// Output SVG (a PNG is written beside it).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// The runs of a `LABEL=GLOB` group, in path order.
+fn group_runs(spec: &str) -> Result<(String, Vec<PathBuf>)> {
+    let Some((label, pattern)) = spec.split_once('=') else { bail!("`{spec}`: expected LABEL=GLOB") };
+    let mut runs: Vec<PathBuf> = glob::glob(pattern)
+        .with_context(|| format!("`{spec}`: bad glob"))?
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("`{spec}`"))?;
+    runs.retain(|p| p.join("progress.csv").exists());
+    if runs.is_empty() {
+        bail!("`{spec}`: `{pattern}` matches no run directory (one with a progress.csv)");
+    }
+    Ok((label.to_owned(), runs))
+}
+
+pub fn plot(args: PlotArgs) -> Result<()> {
+    let mut series = Vec::new();
+    for spec in &args.groups {
+        let (label, runs) = group_runs(spec)?;
+        // Evaluation returns of the group's runs at each number of samples.
+        let mut at: std::collections::BTreeMap<u64, Vec<f64>> = std::collections::BTreeMap::new();
+        for dir in &runs {
+            let (curve, _, config) = read_run(dir)?;
+            for (it, r) in curve {
+                at.entry(it * config.samples_per_iteration as u64).or_default().push(r);
+            }
+        }
+        let values: Vec<(f64, Vec<f64>)> = at.into_iter().map(|(x, v)| (x as f64, v)).collect();
+        println!("{label}: {} runs", runs.len());
+        series.push(mgail::plot::Series::mean_se(format!("{label} ({})", runs.len()), &values));
+    }
+    mgail::plot::line_chart(&args.out, &args.title, "agent samples", "evaluation return", &series, &[]).map_err(anyhow::Error::msg)?;
+    println!("{} (and .png)", args.out.display());
+    Ok(())
+}

@@ -41,6 +41,9 @@ enum Command {
     Train(imitate::TrainArgs),
     /// Total and final return of imitation runs, with mean ± SE.
     Summarize(imitate::SummarizeArgs),
+    /// Learning curves of groups of imitation runs (mean ± SE over each
+    /// group's runs), as SVG and PNG.
+    Plot(imitate::PlotArgs),
     /// Experiment grids: plan, run locally, status.
     #[command(subcommand)]
     Grid(GridCommand),
@@ -223,6 +226,7 @@ pub fn run() -> Result<()> {
         }
         Command::Train(args) => imitate::train(args),
         Command::Summarize(args) => imitate::summarize(args),
+        Command::Plot(args) => imitate::plot(args),
         Command::Policy(cmd) => train::policy(cmd),
         Command::Bench(BenchCommand::Train(args)) => train::bench_train(args),
         Command::Bench(BenchCommand::Gail(args)) => train::bench_gail(args),
