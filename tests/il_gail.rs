@@ -194,14 +194,15 @@ fn cli_train_writes_the_same_columns_for_every_method_and_summarize_reads_them()
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))
         .args(["plot", "--title", "five methods", "--out"])
         .arg(&fig)
-        .args([glob("m or mm", "*m-gail"), glob("gail", "gail*")])
+        .args([glob("m or mm λ=0.5", "*m-gail"), glob("gail", "gail*")])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("m or mm: 2 runs") && stdout.contains("gail: 1 runs"), "{stdout}");
+    // A label may hold `=`.
+    assert!(stdout.contains("m or mm λ=0.5: 2 runs") && stdout.contains("gail: 1 runs"), "{stdout}");
     let svg = std::fs::read_to_string(&fig).unwrap();
-    assert!(svg.contains("five methods") && svg.contains("m or mm (2)") && svg.contains("gail (1)"));
+    assert!(svg.contains("five methods") && svg.contains("m or mm λ=0.5 (2)") && svg.contains("gail (1)"));
     assert!(dir.join("fig.png").exists());
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))
         .args(["plot", "--out"])
@@ -210,7 +211,7 @@ fn cli_train_writes_the_same_columns_for_every_method_and_summarize_reads_them()
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("matches no run directory"), "{err}");
+    assert!(!out.status.success() && err.contains("none=") && err.contains("matches a run directory"), "{err}");
     // GAIL without non-expert data: every row has the header's columns.
     let lone = dir.join("gail-alone");
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_mgail"))

@@ -200,18 +200,23 @@ pub struct PlotArgs {
     out: PathBuf,
 }
 
-/// The runs of a `LABEL=GLOB` group, in path order.
+/// The runs of a `LABEL=GLOB` group, in path order. The label and the glob
+/// may both hold `=`: the split is at the first `=` after which the rest
+/// matches a run directory.
 fn group_runs(spec: &str) -> Result<(String, Vec<PathBuf>)> {
-    let Some((label, pattern)) = spec.split_once('=') else { bail!("`{spec}`: expected LABEL=GLOB") };
-    let mut runs: Vec<PathBuf> = glob::glob(pattern)
-        .with_context(|| format!("`{spec}`: bad glob"))?
-        .collect::<Result<_, _>>()
-        .with_context(|| format!("`{spec}`"))?;
-    runs.retain(|p| p.join("progress.csv").exists());
-    if runs.is_empty() {
-        bail!("`{spec}`: `{pattern}` matches no run directory (one with a progress.csv)");
+    let splits: Vec<usize> = spec.match_indices('=').map(|(i, _)| i).collect();
+    if splits.is_empty() {
+        bail!("`{spec}`: expected LABEL=GLOB");
     }
-    Ok((label.to_owned(), runs))
+    for i in splits {
+        let (label, pattern) = (&spec[..i], &spec[i + 1..]);
+        let Ok(paths) = glob::glob(pattern) else { continue };
+        let runs: Vec<PathBuf> = paths.filter_map(Result::ok).filter(|p| p.join("progress.csv").exists()).collect();
+        if !runs.is_empty() {
+            return Ok((label.to_owned(), runs));
+        }
+    }
+    bail!("`{spec}`: no LABEL=GLOB split of it has a glob that matches a run directory (one with a progress.csv)")
 }
 
 pub fn plot(args: PlotArgs) -> Result<()> {
