@@ -386,8 +386,11 @@ pub struct GridStatus {
     /// Cells pending.
     pub pending: usize,
     /// Estimated seconds left with `jobs` parallel cells (None before any
-    /// cell is done): each task's cells left times the mean wall time of its
-    /// finished cells, or of all finished cells for a task with none yet.
+    /// cell is done): each task's cells left times the median time of its
+    /// finished cells, or of all finished cells for a task with none yet. A
+    /// cell's time is its CPU seconds where `usage.csv` has them (a cell
+    /// keeps about one core busy; its wall time runs long whenever the
+    /// machine was shared), else its wall time.
     pub eta_secs: Option<f64>,
     /// The same counts per task, in the grid's order: (task, done, running,
     /// failed, pending).
@@ -469,8 +472,9 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
             CellStatus::Done => {
                 s.done += 1;
                 row.1 += 1;
-                if let Some(w) = cell_wall_secs(dir, &c.id) {
-                    walls.push((e, w));
+                let cpu = cell_usage(&dir.join("cells").join(&c.id)).map(|(cpu, _)| cpu);
+                if let Some(t) = cpu.or_else(|| cell_wall_secs(dir, &c.id)) {
+                    walls.push((e, t));
                 }
             }
             CellStatus::Running => {
@@ -491,14 +495,18 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
         }
     }
     if !walls.is_empty() {
-        let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
-        let all: Vec<f64> = walls.iter().map(|w| w.1).collect();
+        let median = |mut xs: Vec<f64>| {
+            xs.sort_by(f64::total_cmp);
+            let m = xs.len() / 2;
+            if xs.len() % 2 == 1 { xs[m] } else { (xs[m - 1] + xs[m]) / 2.0 }
+        };
+        let all = median(walls.iter().map(|w| w.1).collect());
         let total: f64 = left
             .iter()
             .enumerate()
             .map(|(e, &n)| {
                 let own: Vec<f64> = walls.iter().filter(|w| w.0 == e).map(|w| w.1).collect();
-                n as f64 * if own.is_empty() { mean(&all) } else { mean(&own) }
+                n as f64 * if own.is_empty() { all } else { median(own) }
             })
             .sum();
         s.eta_secs = Some(total / jobs.max(1) as f64);
@@ -536,6 +544,32 @@ mod tests {
         assert!(e.contains("g/plan.json") && e.contains("`ant_*` matches none of the plan's 360 cells"), "{e}");
         let e = Selection::new(&plan, path, &["ant-v5_[".to_string()]).unwrap_err().to_string();
         assert!(e.contains("--only `ant-v5_[`"), "{e}");
+    }
+
+    /// The estimate takes each task's median CPU seconds per finished cell
+    /// (not the wall time of cells that ran on a shared machine), and the
+    /// median of all finished cells for a task with none.
+    #[test]
+    fn time_left_comes_from_the_cells_cpu_seconds() {
+        let dir = std::env::temp_dir().join(format!("mgail-eta-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let plan = reproduction_plan();
+        std::fs::write(dir.join("plan.json"), serde_json::to_string(&plan).unwrap()).unwrap();
+        let hopper: Vec<&Cell> = plan.cells.iter().filter(|c| c.env_id == "Hopper-v5").take(3).collect();
+        for (c, cpu) in hopper.iter().zip([100.0, 120.0, 400.0]) {
+            let cd = dir.join("cells").join(&c.id);
+            std::fs::create_dir_all(&cd).unwrap();
+            std::fs::write(cd.join("summary.json"), "{}").unwrap();
+            // Wall times of a shared machine, far above the CPU seconds.
+            std::fs::write(cd.join("progress.csv"), "iteration,wall_sec\n1,900\n").unwrap();
+            std::fs::write(cd.join("usage.csv"), format!("cpu_secs,wall_secs,ok\n{cpu},900,true\n")).unwrap();
+        }
+        let s = status(&dir, 2).unwrap();
+        assert_eq!((s.done, s.pending), (3, 357));
+        // Every cell left, of every task, at Hopper's median of 120 s, two at a time.
+        assert_eq!(s.eta_secs, Some(357.0 * 120.0 / 2.0));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
