@@ -248,10 +248,11 @@ impl Learner {
     /// value fit still pending, if any (advantages need it), GAE from the
     /// value function, the TRPO step (its batch split over `threads`). This
     /// batch's value fit is left pending: it runs beside the next
-    /// collection if that has a single worker, beside what the trainer
-    /// passes to [`Learner::beside_fit`], or at the start of the next
-    /// update. (Beside the policy step itself it gained nothing on two
-    /// cores: the step uses both.)
+    /// collection if that has a single worker (in the idle time of its
+    /// workers if it has several), beside what the trainer passes to
+    /// [`Learner::beside_fit`], or at the start of the next update. (Beside
+    /// the policy step itself it gained nothing on two cores: the step uses
+    /// both.)
     pub fn update(&mut self, batch: &Batch, rewards: &[f64], config: &LearnerConfig, threads: usize) -> UpdateStats {
         assert_eq!(rewards.len(), batch.len(), "one reward per transition");
         self.finish_fit();
