@@ -390,7 +390,9 @@ pub struct GridStatus {
     /// finished cells, or of all finished cells for a task with none yet. A
     /// cell's time is its CPU seconds where `usage.csv` has them (a cell
     /// keeps about one core busy; its wall time runs long whenever the
-    /// machine was shared), else its wall time.
+    /// machine was shared; attempts killed from outside are not counted),
+    /// else its wall time. Cells beyond the machine's cores share them, so
+    /// the divisor is `jobs`, at most the cores.
     pub eta_secs: Option<f64>,
     /// The same counts per task, in the grid's order: (task, done, running,
     /// failed, pending).
@@ -509,7 +511,8 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
                 n as f64 * if own.is_empty() { all } else { median(own) }
             })
             .sum();
-        s.eta_secs = Some(total / jobs.max(1) as f64);
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        s.eta_secs = Some(total / jobs.clamp(1, cores.max(1)) as f64);
     }
     Ok(s)
 }
@@ -556,19 +559,29 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let plan = reproduction_plan();
         std::fs::write(dir.join("plan.json"), serde_json::to_string(&plan).unwrap()).unwrap();
-        let hopper: Vec<&Cell> = plan.cells.iter().filter(|c| c.env_id == "Hopper-v5").take(3).collect();
-        for (c, cpu) in hopper.iter().zip([100.0, 120.0, 400.0]) {
+        let of = |env: &str, k: usize| plan.cells.iter().filter(|c| c.env_id == env).take(k).cloned().collect::<Vec<Cell>>();
+        let (hopper, ant) = (of("Hopper-v5", 3), of("Ant-v5", 2));
+        // Hopper's: CPU seconds, wall times of a shared machine far above them.
+        // Ant's: one with CPU seconds, one with only its wall time.
+        let finished =
+            [(&hopper[0], Some(100.0)), (&hopper[1], Some(120.0)), (&hopper[2], Some(400.0)), (&ant[0], Some(300.0)), (&ant[1], None)];
+        for (c, cpu) in finished {
             let cd = dir.join("cells").join(&c.id);
             std::fs::create_dir_all(&cd).unwrap();
             std::fs::write(cd.join("summary.json"), "{}").unwrap();
-            // Wall times of a shared machine, far above the CPU seconds.
             std::fs::write(cd.join("progress.csv"), "iteration,wall_sec\n1,900\n").unwrap();
-            std::fs::write(cd.join("usage.csv"), format!("cpu_secs,wall_secs,ok\n{cpu},900,true\n")).unwrap();
+            if let Some(cpu) = cpu {
+                std::fs::write(cd.join("usage.csv"), format!("cpu_secs,wall_secs,ok\n{cpu},900,true\n")).unwrap();
+            }
         }
-        let s = status(&dir, 2).unwrap();
-        assert_eq!((s.done, s.pending), (3, 357));
-        // Every cell left, of every task, at Hopper's median of 120 s, two at a time.
-        assert_eq!(s.eta_secs, Some(357.0 * 120.0 / 2.0));
+        let s = status(&dir, 1).unwrap();
+        assert_eq!((s.done, s.pending), (5, 355));
+        // Hopper's left at its median 120 s, Ant's at (300 + 900) / 2, the
+        // other tasks' at the median of all five, 300 s.
+        let left = |env: &str, done: usize| (plan.cells.iter().filter(|c| c.env_id == env).count() - done) as f64;
+        let expected =
+            left("Hopper-v5", 3) * 120.0 + left("Ant-v5", 2) * 600.0 + (left("HalfCheetah-v5", 0) + left("Walker2d-v5", 0)) * 300.0;
+        assert_eq!(s.eta_secs, Some(expected));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

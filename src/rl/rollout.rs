@@ -268,25 +268,36 @@ mod tests {
         assert!(z.end[174], "worker 0's second episode is truncated 175 steps into the next batch");
     }
 
-    /// Only a worker that is not the last to finish is idle, and an idle
-    /// worker that waits for `done` is not waited for in vain (with more
-    /// workers than threads, one that would block a waiting share is not
-    /// called). The batch is the one [`collect`] gives.
+    /// Only a worker that is not the last to finish is idle, its wait ends
+    /// (the last one sets `done`), and with more workers than threads none
+    /// is idle while a share still waits for a thread (an idle call that
+    /// spins until `done` would then never return: a watchdog fails the
+    /// test instead of hanging). The batch is the one [`collect`] gives.
     #[test]
     fn idle_workers_wait_for_the_last() {
-        for n in [1, 2, 4, 6] {
-            let make = || (0..n).map(|i| Worker::new("Pendulum-v1", 5, i).unwrap()).collect::<Vec<_>>();
-            let (mut a, mut b) = (make(), make());
-            let calls = std::sync::atomic::AtomicUsize::new(0);
-            let batch = collect_idle(&mut a, &policy(1), 400, &|done| {
-                calls.fetch_add(1, Ordering::SeqCst);
-                while !done.load(Ordering::SeqCst) {
-                    std::thread::yield_now();
-                }
-            })
-            .unwrap();
-            assert!(calls.load(Ordering::SeqCst) < n.max(1), "{n} workers");
-            assert_eq!(batch, collect(&mut b, &policy(1), 400).unwrap());
+        let pool = std::sync::Arc::new(rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap());
+        for n in [1, 2, 6] {
+            let (send, receive) = std::sync::mpsc::channel();
+            let pool = pool.clone();
+            std::thread::spawn(move || {
+                let make = || (0..n).map(|i| Worker::new("Pendulum-v1", 5, i).unwrap()).collect::<Vec<_>>();
+                let (mut a, mut b) = (make(), make());
+                let calls = AtomicUsize::new(0);
+                let batch = pool
+                    .install(|| {
+                        collect_idle(&mut a, &policy(1), 1200, &|done| {
+                            calls.fetch_add(1, Ordering::SeqCst);
+                            while !done.load(Ordering::SeqCst) {
+                                std::thread::yield_now();
+                            }
+                        })
+                    })
+                    .unwrap();
+                let same = batch == collect(&mut b, &policy(1), 1200).unwrap();
+                send.send((calls.load(Ordering::SeqCst), same)).unwrap();
+            });
+            let (calls, same) = receive.recv_timeout(std::time::Duration::from_secs(60)).expect("an idle worker blocked a share");
+            assert!(calls < n.max(1) && same, "{n} workers: {calls} idle calls, same batch {same}");
         }
     }
 

@@ -132,6 +132,48 @@ mod tests {
     use super::*;
     use crate::rng;
 
+    /// The stepped fit takes the steps of the one-shot loop it replaced (kept
+    /// here verbatim): the same parameters, Adam state and generator.
+    #[test]
+    fn the_stepped_fit_is_the_one_shot_loop() {
+        fn one_shot(vf: &mut ValueFunction, obs: &[f32], targets: &[f64], epochs: usize, minibatch: usize, rng: &mut SeededRng) {
+            let n = targets.len();
+            let d = vf.shape.n_in();
+            let mut order: Vec<usize> = (0..n).collect();
+            let (mut tape, mut scratch) = (Tape::default(), Scratch::default());
+            let mut grad = vec![0.0f32; vf.params.len()];
+            let (mut x, mut dy) = (Vec::new(), Vec::new());
+            for _ in 0..epochs {
+                order.shuffle(rng);
+                for idx in order.chunks(minibatch.max(1)) {
+                    x.clear();
+                    for &i in idx {
+                        x.extend_from_slice(&obs[i * d..(i + 1) * d]);
+                    }
+                    nn::forward(&vf.shape, &vf.params, &x, idx.len(), &mut tape);
+                    let scale = 2.0 / idx.len() as f64;
+                    dy.clear();
+                    dy.extend(tape.output().iter().zip(idx).map(|(&v, &i)| (scale * (f64::from(v) - targets[i])) as f32));
+                    grad.fill(0.0);
+                    nn::backward(&vf.shape, &vf.params, &tape, &dy, &mut grad, None, &mut scratch);
+                    vf.adam.step(&mut vf.params, &grad);
+                }
+            }
+        }
+        for n in [0usize, 1, 37] {
+            for (epochs, minibatch) in [(0, 16), (3, 0), (3, 16), (3, 64)] {
+                let obs: Vec<f32> = (0..n * 2).map(|i| (i as f32 * 0.31).sin()).collect();
+                let targets: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos()).collect();
+                let vf = ValueFunction::new(2, &[8], AdamConfig::default(), &mut rng::from_seed(2));
+                let (mut a, mut b) = (vf.clone(), vf);
+                let (mut ra, mut rb) = (rng::from_seed(3), rng::from_seed(3));
+                a.fit(&obs, &targets, epochs, minibatch, &mut ra);
+                one_shot(&mut b, &obs, &targets, epochs, minibatch, &mut rb);
+                assert_eq!((a, ra), (b, rb), "n = {n}, epochs = {epochs}, minibatch = {minibatch}");
+            }
+        }
+    }
+
     #[test]
     fn fits_a_smooth_function() {
         let mut g = rng::from_seed(0);
