@@ -52,6 +52,16 @@ pub fn final_return(curve: &[(u64, f64)], iterations: u64) -> Option<FinalReturn
     Some(FinalReturn { value: window.iter().sum::<f64>() / window.len() as f64, after_iteration: after, rule })
 }
 
+/// The median of `xs` (the mean of the middle two for an even count).
+///
+/// # Panics
+/// If `xs` is empty.
+pub fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    let m = xs.len() / 2;
+    if xs.len() % 2 == 1 { xs[m] } else { 0.5 * (xs[m - 1] + xs[m]) }
+}
+
 /// Mean and standard error of the mean (sample standard deviation / √n;
 /// 0 for a single value; NaN for none).
 pub fn mean_se(xs: &[f64]) -> (f64, f64) {

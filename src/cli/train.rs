@@ -8,6 +8,7 @@ use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use mgail::env::bench;
+use mgail::eval::median;
 use mgail::rl::checkpoint::PolicyFile;
 use mgail::rl::evaluate;
 use mgail::rl::expert::{self, ExpertConfig, ExpertTrainer};
@@ -235,13 +236,6 @@ pub fn bench_train(args: BenchTrainArgs) -> Result<()> {
         println!("median over rounds: 1 worker {one_vs_raw:.2} of raw, 2 workers {two_vs_one:.2}× one (per round: {})", rows.join(" "));
     }
     Ok(())
-}
-
-/// The median of `xs` (the mean of the middle two for an even count).
-fn median(mut xs: Vec<f64>) -> f64 {
-    xs.sort_by(f64::total_cmp);
-    let m = xs.len() / 2;
-    if xs.len() % 2 == 1 { xs[m] } else { 0.5 * (xs[m - 1] + xs[m]) }
 }
 
 /// Best times (ms) of two workers collecting `k / 2` steps each with a

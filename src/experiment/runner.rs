@@ -497,11 +497,7 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
         }
     }
     if !walls.is_empty() {
-        let median = |mut xs: Vec<f64>| {
-            xs.sort_by(f64::total_cmp);
-            let m = xs.len() / 2;
-            if xs.len() % 2 == 1 { xs[m] } else { (xs[m - 1] + xs[m]) / 2.0 }
-        };
+        use crate::eval::median;
         let all = median(walls.iter().map(|w| w.1).collect());
         let total: f64 = left
             .iter()

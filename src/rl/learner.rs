@@ -10,7 +10,7 @@ use super::gae::{gae, standardize};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use super::rollout::{Worker, collect_idle};
+use super::rollout::{Worker, collect, collect_idle};
 use super::value::Fit;
 use super::{Batch, GaussianPolicy, TrpoConfig, TrpoStats, ValueFunction, trpo};
 use crate::env::EnvError;
@@ -219,10 +219,10 @@ impl Learner {
         if workers.len() == 1 {
             let fit = self.pending.take();
             let Learner { policy, value, rng, .. } = self;
-            return beside(fit, value, rng, || collect_idle(workers, policy, k, &|_| {}));
+            return beside(fit, value, rng, || collect(workers, policy, k));
         }
         let Learner { policy, value, rng, pending } = self;
-        let Some(fit) = pending.take() else { return collect_idle(workers, policy, k, &|_| {}) };
+        let Some(fit) = pending.take() else { return collect(workers, policy, k) };
         let shared = Mutex::new((fit, value, rng));
         let batch = collect_idle(workers, policy, k, &|done: &AtomicBool| {
             // Another idle worker may hold it: then there is nothing to do.
