@@ -18,11 +18,15 @@ D=runs/reproduction/data/Ant-v5
 R=runs/ant-longer
 OUT=docs/results/ant-longer
 mkdir -p "$R"
+pids=()
 for s in 0 1; do
   "$B" train --method gail --env Ant-v5 --expert "$D/expert-N1000.npz" --config "$C" \
     --seed $s --iterations 1500 --out "$R/gail-s$s" > "$R/gail-s$s.log" 2>&1 &
+  pids+=($!)
 done
-wait
+for p in "${pids[@]}"; do
+  wait "$p" || { echo "a run failed: see $R/gail-s*.log" >&2; exit 1; }
+done
 for s in 0 1; do
   mkdir -p "$OUT/gail-s$s"
   cp "$R/gail-s$s/config.toml" "$R/gail-s$s/summary.json" "$OUT/gail-s$s/"
