@@ -1,6 +1,22 @@
 //! Overlaying partial TOML tables on complete configs: a file or a grid
 //! table names only the fields it changes, over defaults that may depend on
 //! the task (e.g. the paper's Walker2d experts have an entropy bonus).
+//!
+//! **Fields added later.** A config is serialised into identities: a cell's
+//! id hashes its run and data-build configs, a data build compares its
+//! `config.toml` text, an imitation run compares its config on resume.
+//! A field added after runs were made must not change those identities
+//! while it has its neutral default, or committed results would lose their
+//! ids and runs in progress could not resume. Such a field is declared
+//! `#[serde(default, skip_serializing_if = "crate::config::is_default")]`:
+//! at its default it is left out of every serialisation (and so of every
+//! identity), and reading an older file gives it the default.
+
+/// Whether `value` is its type's default: the `skip_serializing_if` of
+/// fields added after a format's first release (see the module doc).
+pub fn is_default<T: Default + PartialEq>(value: &T) -> bool {
+    *value == T::default()
+}
 
 /// Overlays `top` on `base`, table by table: a field of `top` replaces the
 /// same field of `base`, a table is merged into the same table.

@@ -102,7 +102,13 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     let data = dir.join("data/Pendulum-v1");
     for cell in &plan.cells {
         let direct = root.join(format!("direct-{}", cell.id));
-        mgail::il::run::run(&cell.config, &data.join("expert-N200.npz"), &[data.join("non-expert-50.npz")], &direct, &mut |_| {}).unwrap();
+        mgail::il::run::run(
+            &cell.config,
+            &mgail::il::run::RunFiles::new(&data.join("expert-N200.npz"), &[data.join("non-expert-50.npz")]),
+            &direct,
+            &mut |_| {},
+        )
+        .unwrap();
         assert_eq!(
             deterministic(&dir.join("cells").join(&cell.id).join("progress.csv")),
             deterministic(&direct.join("progress.csv")),

@@ -5,6 +5,7 @@ use std::sync::OnceLock;
 
 use mgail::data::collect::{Budget, collect};
 use mgail::data::{Dataset, DatasetMeta};
+use mgail::il::run::RunFiles;
 use mgail::il::{GailConfig, GailTrainer, Method, MethodConfig};
 use mgail::rl::expert::{ExpertConfig, ExpertTrainer};
 use mgail::rl::{GaussianPolicy, evaluate};
@@ -254,15 +255,15 @@ fn interrupted_imitation_resumes_to_the_same_numbers() {
     c.checkpoint_every = 3;
     let ne = vec![n.clone()];
     let straight = dir.join("straight");
-    mgail::il::run::run(&c, &e, &ne, &straight, &mut |_| {}).unwrap();
+    mgail::il::run::run(&c, &RunFiles::new(&e, &ne), &straight, &mut |_| {}).unwrap();
     let broken = dir.join("broken");
     // A run stopped after iteration 4 (evaluated and saved there, as the
     // straight run evaluates there too), then killed while writing row 5.
-    mgail::il::run::run(&GailConfig { iterations: 4, ..c.clone() }, &e, &ne, &broken, &mut |_| {}).unwrap();
+    mgail::il::run::run(&GailConfig { iterations: 4, ..c.clone() }, &RunFiles::new(&e, &ne), &broken, &mut |_| {}).unwrap();
     let mut f = std::fs::OpenOptions::new().append(true).open(broken.join("progress.csv")).unwrap();
     std::io::Write::write_all(&mut f, b"5,1500,0.5").unwrap();
     drop(f);
-    let resumed = mgail::il::run::run(&c, &e, &ne, &broken, &mut |_| {}).unwrap();
+    let resumed = mgail::il::run::run(&c, &RunFiles::new(&e, &ne), &broken, &mut |_| {}).unwrap();
     let deterministic = |p: &std::path::Path| -> Vec<String> {
         let t = std::fs::read_to_string(p.join("progress.csv")).unwrap();
         t.lines()
@@ -277,14 +278,93 @@ fn interrupted_imitation_resumes_to_the_same_numbers() {
     // A state older than the log (saved at 3, rows up to 4 written): the
     // rows past the state are dropped and redone.
     let older = dir.join("older");
-    mgail::il::run::run(&GailConfig { iterations: 3, ..c.clone() }, &e, &ne, &older, &mut |_| {}).unwrap();
+    mgail::il::run::run(&GailConfig { iterations: 3, ..c.clone() }, &RunFiles::new(&e, &ne), &older, &mut |_| {}).unwrap();
     let behind = dir.join("behind");
-    mgail::il::run::run(&GailConfig { iterations: 4, ..c.clone() }, &e, &ne, &behind, &mut |_| {}).unwrap();
+    mgail::il::run::run(&GailConfig { iterations: 4, ..c.clone() }, &RunFiles::new(&e, &ne), &behind, &mut |_| {}).unwrap();
     std::fs::copy(older.join("state.safetensors"), behind.join("state.safetensors")).unwrap();
-    mgail::il::run::run(&c, &e, &ne, &behind, &mut |_| {}).unwrap();
+    mgail::il::run::run(&c, &RunFiles::new(&e, &ne), &behind, &mut |_| {}).unwrap();
     assert_eq!(deterministic(&behind), deterministic(&straight));
     // Other data is refused.
-    let err = mgail::il::run::run(&c, &n, &ne, &broken, &mut |_| {}).unwrap_err().to_string();
+    let err = mgail::il::run::run(&c, &RunFiles::new(&n, &ne), &broken, &mut |_| {}).unwrap_err().to_string();
     assert!(err.contains("other data"), "{err}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// The held-out scores (#20) and the dedicated final evaluation only add
+/// to a run's outputs: every other column of progress.csv keeps its
+/// numbers; the scores appear at evaluations only; the final evaluation is
+/// the last policy's on the final-evaluation stream.
+#[test]
+fn heldout_scores_and_final_evaluation_change_no_training_number() {
+    use mgail::data::subsample::SubsampleConfig;
+    let d = data();
+    let dir = std::env::temp_dir().join(format!("mgail-gail-heldout-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (trajectories, demos, n) = (dir.join("trajectories.npz"), dir.join("expert-N100.npz"), dir.join("ne.npz"));
+    mgail::data::npz::save(&d.expert, &trajectories).unwrap();
+    mgail::data::npz::save(&d.non_expert, &n).unwrap();
+    // Two pieces of 50 from five trajectories: at least three held out.
+    mgail::data::build::subsample_file(&d.expert, &trajectories, 100, &SubsampleConfig::default(), 3, &demos).unwrap();
+    let ne = vec![n.clone()];
+    let mut c = config(Method::MGail, 0.5, 6);
+    c.samples_per_iteration = 300;
+    c.eval_every = 2;
+    c.eval_episodes = 3;
+    let plain = dir.join("plain");
+    let s_plain = mgail::il::run::run(&c, &RunFiles::new(&demos, &ne), &plain, &mut |_| {}).unwrap();
+    let logged_config = GailConfig { log_heldout: true, final_eval_episodes: 4, ..c.clone() };
+    let files = RunFiles { heldout_expert: Some(&trajectories), ..RunFiles::new(&demos, &ne) };
+    let logged = dir.join("logged");
+    let s_logged = mgail::il::run::run(&logged_config, &files, &logged, &mut |_| {}).unwrap();
+
+    let table = |p: &std::path::Path| -> Vec<Vec<String>> {
+        let t = std::fs::read_to_string(p.join("progress.csv")).unwrap();
+        t.lines().map(|l| l.split(',').map(str::to_owned).collect()).collect()
+    };
+    let (a, b) = (table(&plain), table(&logged));
+    let w = a[0].len();
+    assert_eq!(&b[0][w - 2..w], ["heldout_acc", "heldout_logloss"]);
+    assert_eq!(&b[0][w..], ["samples_per_sec", "wall_sec"], "timings stay last");
+    for (ra, rb) in a.iter().zip(&b) {
+        assert_eq!(ra[..w - 2], rb[..w - 2], "the same numbers");
+        assert_eq!(rb.len(), w + 2);
+    }
+    for row in &b[2..] {
+        let it: u64 = row[0].parse().unwrap();
+        let (acc, loss) = (&row[w - 2], &row[w - 1]);
+        if it % 2 == 0 {
+            let (acc, loss): (f64, f64) = (acc.parse().unwrap(), loss.parse().unwrap());
+            assert!((0.0..=1.0).contains(&acc) && loss.is_finite() && loss > 0.0, "iteration {it}: {acc} {loss}");
+        } else {
+            assert!(acc.is_empty() && loss.is_empty(), "iteration {it} is not evaluated");
+        }
+    }
+    assert!(b[1][w - 2].is_empty(), "row 0 is before any agent batch");
+    assert_eq!((s_plain.total_return, s_plain.final_return.clone()), (s_logged.total_return, s_logged.final_return.clone()));
+
+    // The final evaluation, recomputed from the last checkpoint.
+    let f = s_logged.final_evaluation.clone().expect("asked for");
+    assert!(s_plain.final_evaluation.is_none());
+    let last = mgail::rl::checkpoint::PolicyFile::load(&logged.join("checkpoints/policy-000006.safetensors")).unwrap();
+    let seed = rand::Rng::next_u64(&mut mgail::rng::derive(c.seed, 9));
+    let again = evaluate(&last.policy, "Pendulum-v1", 4, false, seed, 2).unwrap();
+    assert_eq!((f.mean, f.episodes), (again.mean(), 4));
+    assert!(f.se > 0.0);
+    let periodic = evaluate(&last.policy, "Pendulum-v1", 3, false, rand::Rng::next_u64(&mut mgail::rng::derive(c.seed, 6)), 2).unwrap();
+    assert_ne!(again.returns[..3], periodic.returns[..], "fresh reset draws, not the periodic evaluation's");
+    let summary = std::fs::read_to_string(logged.join("summary.json")).unwrap();
+    assert!(summary.contains("\"final_evaluation\""), "{summary}");
+    assert!(!std::fs::read_to_string(plain.join("summary.json")).unwrap().contains("final_evaluation"));
+    // A run at the defaults keeps its old identity: neither field in config.toml.
+    let toml = std::fs::read_to_string(plain.join("config.toml")).unwrap();
+    assert!(!toml.contains("log_heldout") && !toml.contains("final_eval_episodes"), "{toml}");
+
+    // Logging held-out scores needs the trajectories D_E was cut from.
+    let e = mgail::il::run::run(&logged_config, &RunFiles::new(&demos, &ne), &dir.join("x"), &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("--heldout-expert"), "{e}");
+    let wrong = RunFiles { heldout_expert: Some(&n), ..RunFiles::new(&demos, &ne) };
+    let e = mgail::il::run::run(&logged_config, &wrong, &dir.join("y"), &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("ne.npz") && e.contains("parent_sha256"), "{e}");
     std::fs::remove_dir_all(dir).unwrap();
 }

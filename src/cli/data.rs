@@ -118,7 +118,7 @@ pub fn run(cmd: DataCommand) -> Result<()> {
                 (None, Some(e)) => Budget::Episodes(e),
                 _ => bail!("give one of --transitions or --episodes"),
             };
-            let d = build::collect_file_in(&checkpoint, env.as_deref(), budget, seed, &role, None, &out)?;
+            let d = build::collect_file_in(&checkpoint, env.as_deref(), budget, seed, &role, None, Default::default(), &out)?;
             println!("{}: {} transitions, {} episodes", out.display(), d.len(), d.episodes().len());
             Ok(())
         }

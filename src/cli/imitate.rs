@@ -43,6 +43,20 @@ pub struct TrainArgs {
     /// Evaluate every this many iterations (default 10).
     #[arg(long)]
     eval_every: Option<u64>,
+    /// Episodes of a dedicated evaluation of the last policy at the end
+    /// (seeds of their own; 0: none, the config's default).
+    #[arg(long)]
+    final_eval_episodes: Option<usize>,
+    /// The expert trajectories the demonstrations were cut from (a data
+    /// build's expert-trajectories.npz): log the discriminator's
+    /// expert-vs-agent accuracy and log-loss on held-out data at every
+    /// evaluation (sets log_heldout).
+    #[arg(long)]
+    heldout_expert: Option<PathBuf>,
+    /// Step the environment on actions clipped to the action box (training
+    /// and evaluation; the learner keeps the raw samples), as SB3 does.
+    #[arg(long)]
+    clip_actions: bool,
     /// TOML file with a GailConfig (missing fields: the paper's values).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -76,12 +90,22 @@ pub fn train(args: TrainArgs) -> Result<()> {
     if let Some(e) = args.eval_every {
         config.eval_every = e;
     }
+    if let Some(e) = args.final_eval_episodes {
+        config.final_eval_episodes = e;
+    }
+    if args.heldout_expert.is_some() {
+        config.log_heldout = true;
+    }
+    if args.clip_actions {
+        config.clip_actions = true;
+    }
     let bar = ProgressBar::new(config.iterations);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} it [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"),
     );
     let mut last_eval = f64::NAN;
-    let summary = run::run(&config, &args.expert, &args.non_expert, &args.out, &mut |p| {
+    let files = run::RunFiles { heldout_expert: args.heldout_expert.as_deref(), ..run::RunFiles::new(&args.expert, &args.non_expert) };
+    let summary = run::run(&config, &files, &args.out, &mut |p| {
         bar.set_position(p.stats.iteration);
         if let Some(e) = p.eval_return {
             last_eval = e;
@@ -95,6 +119,9 @@ pub fn train(args: TrainArgs) -> Result<()> {
 
 fn print_summary(dir: &std::path::Path, s: &RunSummary) {
     println!("{}: total return {:.1}, final return {:.1} ({})", dir.display(), s.total_return, s.final_return.value, s.final_return.rule);
+    if let Some(f) = &s.final_evaluation {
+        println!("final evaluation of the last policy: {:.1} ± {:.1} ({} episodes)", f.mean, f.se, f.episodes);
+    }
 }
 
 #[derive(Debug, Args)]

@@ -45,6 +45,11 @@ pub struct DataBuildConfig {
     pub checkpoint_episodes: usize,
     /// Target fractions of the expert's return for the non-expert policies.
     pub non_expert_fractions: Vec<f64>,
+    /// How a target fraction is read: `"from_random"` (of the way from the
+    /// random policy's return to the expert's) or `"plain"` (of the
+    /// expert's return, as the paper's Figure 3).
+    #[serde(default, skip_serializing_if = "crate::config::is_default")]
+    pub non_expert_definition: NonExpertDefinition,
     /// Transitions in each non-expert set (M).
     pub non_expert_transitions: usize,
     /// Full expert trajectories collected.
@@ -55,6 +60,77 @@ pub struct DataBuildConfig {
     pub subsample: SubsampleConfig,
     /// Seed of the collections and the sub-sampling.
     pub seed: u64,
+}
+
+/// How the target fraction f of a non-expert set is read, both on returns
+/// under exploration noise measured by the build (R_random: the initial
+/// policy's, R_E: the chosen expert's final checkpoint's).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum NonExpertDefinition {
+    /// The checkpoint nearest (R − R_random) / (R_E − R_random) = f: a
+    /// fraction of the way from the random policy to the expert (mgail's
+    /// first builds; the reproduction's data).
+    #[default]
+    FromRandom,
+    /// The checkpoint nearest R / R_E = f: a fraction of the expert's
+    /// return, the paper's definition (section 5, Figure 3). Needs R_E > 0
+    /// and f·R_E ≥ R_random.
+    Plain,
+}
+
+impl NonExpertDefinition {
+    /// The fraction `c` stands at under this definition.
+    fn fraction(self, c: &CheckpointReturn, random: &CheckpointReturn, expert: &CheckpointReturn) -> f64 {
+        match self {
+            Self::FromRandom => {
+                let span = expert.mean - random.mean;
+                if span != 0.0 { (c.mean - random.mean) / span } else { 0.0 }
+            }
+            Self::Plain => c.mean / expert.mean,
+        }
+    }
+
+    /// Its name in configs and summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::FromRandom => "from_random",
+            Self::Plain => "plain",
+        }
+    }
+}
+
+/// The measured checkpoint whose fraction under `definition` is nearest
+/// `target` (the first of equally near ones).
+///
+/// # Errors
+/// Naming the returns, when `definition` is [`NonExpertDefinition::Plain`]
+/// and the expert's return is not positive, or the target return f·R_E lies
+/// below the random policy's return (no non-expert between the two).
+pub fn choose_non_expert<'a>(
+    measured: &'a [CheckpointReturn],
+    random: &CheckpointReturn,
+    expert: &CheckpointReturn,
+    target: f64,
+    definition: NonExpertDefinition,
+) -> Result<&'a CheckpointReturn, String> {
+    if definition == NonExpertDefinition::Plain {
+        if !(expert.mean > 0.0) {
+            return Err(format!("non_expert_definition = \"plain\" needs a positive expert return; the expert's is {:.1}", expert.mean));
+        }
+        if target * expert.mean < random.mean {
+            return Err(format!(
+                "non-expert target {} % of the expert's return {:.1} is {:.1}, below the random policy's {:.1}: \
+                 no checkpoint lies between them (non_expert_definition = \"plain\")",
+                target * 100.0,
+                expert.mean,
+                target * expert.mean,
+                random.mean
+            ));
+        }
+    }
+    let gap = |c: &CheckpointReturn| (definition.fraction(c, random, expert) - target).abs();
+    measured.iter().min_by(|a, b| gap(a).total_cmp(&gap(b))).ok_or_else(|| "the expert has no checkpoint".to_owned())
 }
 
 impl Default for DataBuildConfig {
@@ -75,6 +151,7 @@ impl DataBuildConfig {
             selection_episodes: 10,
             checkpoint_episodes: 10,
             non_expert_fractions: vec![0.5, 0.7],
+            non_expert_definition: NonExpertDefinition::FromRandom,
             non_expert_transitions: 100_000,
             expert_episodes: 10,
             demo_sizes: vec![100, 300, 500, 1000, 10_000],
@@ -157,6 +234,9 @@ pub struct BuildSummary {
     pub random: CheckpointReturn,
     /// The non-expert policies.
     pub non_experts: Vec<NonExpertChoice>,
+    /// How their targets were read.
+    #[serde(default, skip_serializing_if = "crate::config::is_default")]
+    pub non_expert_definition: NonExpertDefinition,
     /// Episodes behind each checkpoint return.
     pub checkpoint_episodes: usize,
     /// Expert trajectories file.
@@ -200,13 +280,14 @@ pub fn collect_file(
     returns: Option<ReturnStats>,
     out: &Path,
 ) -> Result<Dataset, BuildError> {
-    collect_file_in(checkpoint, None, budget, seed, role, returns, out)
+    collect_file_in(checkpoint, None, budget, seed, role, returns, serde_json::Map::new(), out)
 }
 
 /// [`collect_file`] in environment `env` instead of the policy's own, if
 /// given: one with the policy's observation and action sizes (e.g. a policy
 /// trained on a reward variant, rolled out in the task whose non-expert it
-/// is; the rewards recorded are `env`'s).
+/// is; the rewards recorded are `env`'s). `extra_sampling` is added to the
+/// metadata's `sampling` record.
 ///
 /// # Errors
 /// [`BuildError::Config`] naming the checkpoint and both environments if the
@@ -218,6 +299,7 @@ pub fn collect_file_in(
     seed: u64,
     role: &str,
     returns: Option<ReturnStats>,
+    extra_sampling: serde_json::Map<String, serde_json::Value>,
     out: &Path,
 ) -> Result<Dataset, BuildError> {
     let mut file = PolicyFile::load(checkpoint)?;
@@ -243,6 +325,7 @@ pub fn collect_file_in(
     if trained_in != file.env_id {
         sampling["policy_env_id"] = trained_in.into();
     }
+    sampling.as_object_mut().expect("an object").extend(extra_sampling);
     let dataset = Dataset::new(meta(&file.env_id, role, Some(source), returns, seed, sampling), arrays)?;
     npz::save(&dataset, out)?;
     Ok(dataset)
@@ -366,7 +449,6 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     if random.iteration != 0 {
         return Err(BuildError::Config(format!("{}: no iteration-0 checkpoint for the random policy", expert_dir.display())));
     }
-    let span = expert.mean - random.mean;
 
     // 3. Expert trajectories.
     let traj_path = out.join("expert-trajectories.npz");
@@ -380,23 +462,29 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     // 4. Non-expert sets.
     let mut non_experts = Vec::new();
     observer(BuildEvent::Stage { name: "non-expert sets".into(), steps: config.non_expert_fractions.len() as u64 });
+    let definition = config.non_expert_definition;
     for (j, &target) in config.non_expert_fractions.iter().enumerate() {
-        let above = |c: &CheckpointReturn| if span != 0.0 { (c.mean - random.mean) / span } else { 0.0 };
-        let chosen =
-            measured.iter().min_by(|a, b| (above(a) - target).abs().total_cmp(&(above(b) - target).abs())).expect("non-empty").clone();
+        let chosen = choose_non_expert(&measured, &random, &expert, target, definition).map_err(BuildError::Config)?.clone();
         let file = non_expert_file(target);
         let r = ReturnStats { mean: chosen.mean, std: chosen.std, episodes: config.checkpoint_episodes, stochastic: true };
-        collect_file(
+        // The default definition's files keep the metadata they always had.
+        let mut extra = serde_json::Map::new();
+        if definition != NonExpertDefinition::FromRandom {
+            extra.insert("non_expert".into(), serde_json::json!({ "definition": definition.name(), "target": target }));
+        }
+        collect_file_in(
             &out.join(&chosen.path),
+            None,
             Budget::Transitions(config.non_expert_transitions),
             config.seed + 1 + j as u64,
             "non-expert",
             Some(r),
+            extra,
             &out.join(&file),
         )?;
         non_experts.push(NonExpertChoice {
             target,
-            fraction_above_random: above(&chosen),
+            fraction_above_random: NonExpertDefinition::FromRandom.fraction(&chosen, &random, &expert),
             plain_fraction: if expert.mean != 0.0 { chosen.mean / expert.mean } else { f64::NAN },
             checkpoint: chosen,
             file,
@@ -424,6 +512,7 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
         expert_deterministic_return,
         random,
         non_experts,
+        non_expert_definition: definition,
         checkpoint_episodes: config.checkpoint_episodes,
         expert_trajectories: "expert-trajectories.npz".into(),
         demos,
@@ -492,7 +581,11 @@ fn write_summary(out: &Path, s: &BuildSummary) -> Result<(), DataError> {
     for (seed, r) in &s.candidates {
         md.push_str(&format!("| {seed}{} | {r:.1} |\n", if *seed == s.expert_seed { " (chosen)" } else { "" }));
     }
-    md.push_str(&format!("\nReturns under exploration noise, {} episodes each:\n\n", s.checkpoint_episodes));
+    md.push_str(&format!("\nReturns under exploration noise, {} episodes each.", s.checkpoint_episodes));
+    md.push_str(match s.non_expert_definition {
+        NonExpertDefinition::FromRandom => " Non-expert targets are fractions of the way from the random policy to the expert.\n\n",
+        NonExpertDefinition::Plain => " Non-expert targets are fractions of the expert's return (the paper's definition).\n\n",
+    });
     md.push_str("| policy | iteration | return | % of expert above random | plain % of expert | file |\n|---|---|---|---|---|---|\n");
     md.push_str(&format!("| random (initial) | 0 | {:.1} ± {:.1} | 0 | - | - |\n", s.random.mean, s.random.std));
     for n in &s.non_experts {
@@ -523,6 +616,57 @@ mod tests {
     use super::*;
     use crate::rl::gaussian::GaussianPolicy;
 
+    fn at(iteration: u64, mean: f64) -> CheckpointReturn {
+        CheckpointReturn { iteration, path: format!("p{iteration}"), mean, std: 0.0 }
+    }
+
+    /// Both definitions on returns worked out by hand: random −300, expert
+    /// 5000. "From random" 50 % is −300 + 0.5·5300 = 2350; plain 50 % is
+    /// 2500, 70 % is 3500.
+    #[test]
+    fn non_expert_definitions_pick_the_nearest_checkpoint_by_hand() {
+        let measured = [at(0, -300.0), at(1, 1000.0), at(2, 2300.0), at(3, 2600.0), at(4, 3400.0), at(5, 5000.0)];
+        let (random, expert) = (&measured[0], &measured[5]);
+        let pick = |t, d| choose_non_expert(&measured, random, expert, t, d).unwrap().iteration;
+        assert_eq!(pick(0.5, NonExpertDefinition::FromRandom), 2, "|2300 − 2350| < |2600 − 2350|");
+        assert_eq!(pick(0.5, NonExpertDefinition::Plain), 3, "|2600 − 2500| < |2300 − 2500|");
+        assert_eq!(pick(0.7, NonExpertDefinition::Plain), 4);
+        // From random, 70 % is 3410: the same checkpoint.
+        assert_eq!(pick(0.7, NonExpertDefinition::FromRandom), 4);
+        // Ties go to the earlier checkpoint.
+        let tie = [at(0, 0.0), at(1, 40.0), at(2, 60.0), at(3, 100.0)];
+        assert_eq!(choose_non_expert(&tie, &tie[0], &tie[3], 0.5, NonExpertDefinition::Plain).unwrap().iteration, 1);
+    }
+
+    #[test]
+    fn unreachable_plain_targets_are_errors_that_say_why() {
+        let measured = [at(0, 400.0), at(1, 700.0), at(2, 1000.0)];
+        let e = choose_non_expert(&measured, &measured[0], &measured[2], 0.3, NonExpertDefinition::Plain).unwrap_err();
+        assert!(e.contains("30 %") && e.contains("300.0") && e.contains("below the random policy's 400.0"), "{e}");
+        // The other definition has no such limit: 400 + 0.3·600 = 580 is nearest 700.
+        assert_eq!(choose_non_expert(&measured, &measured[0], &measured[2], 0.3, NonExpertDefinition::FromRandom).unwrap().iteration, 1);
+        let negative = [at(0, -1200.0), at(1, -150.0)];
+        let e = choose_non_expert(&negative, &negative[0], &negative[1], 0.5, NonExpertDefinition::Plain).unwrap_err();
+        assert!(e.contains("positive expert return") && e.contains("-150.0"), "{e}");
+    }
+
+    /// A config at the default definition serialises as before the field
+    /// existed (cell ids and `config.toml` comparisons hash this text);
+    /// `plain` is written and read back.
+    #[test]
+    fn the_default_definition_leaves_serialisations_unchanged() {
+        let c = DataBuildConfig::paper("Hopper-v5");
+        let text = toml::to_string(&c).unwrap();
+        assert!(!text.contains("non_expert_definition"), "{text}");
+        assert!(!serde_json::to_string(&c).unwrap().contains("non_expert_definition"));
+        let plain = DataBuildConfig { non_expert_definition: NonExpertDefinition::Plain, ..c.clone() };
+        let text = toml::to_string(&plain).unwrap();
+        assert!(text.contains("non_expert_definition = \"plain\""), "{text}");
+        assert_eq!(toml::from_str::<DataBuildConfig>(&text).unwrap(), plain);
+        let e = toml::from_str::<DataBuildConfig>("non_expert_definition = \"half\"").unwrap_err().to_string();
+        assert!(e.contains("half") && e.contains("plain"), "{e}");
+    }
+
     /// A policy of the backward-walking variant rolled out in Walker2d-v5
     /// gives the dataset the same policy gives as a Walker2d-v5 checkpoint;
     /// an environment of other sizes is refused with the sizes named.
@@ -538,7 +682,8 @@ mod tests {
         };
         let (back, plain) = (save(crate::env::WALKER_BACKWARD, "back.safetensors"), save("Walker2d-v5", "plain.safetensors"));
         let budget = Budget::Transitions(300);
-        let got = collect_file_in(&back, Some("Walker2d-v5"), budget, 5, "non-expert", None, &dir.join("a.npz")).unwrap();
+        let got =
+            collect_file_in(&back, Some("Walker2d-v5"), budget, 5, "non-expert", None, Default::default(), &dir.join("a.npz")).unwrap();
         let want = collect_file(&plain, budget, 5, "non-expert", None, &dir.join("b.npz")).unwrap();
         assert_eq!(got.meta.env_id, "Walker2d-v5");
         assert_eq!(got.meta.sampling["policy_env_id"], crate::env::WALKER_BACKWARD, "where the policy was trained");
@@ -547,7 +692,9 @@ mod tests {
         let own = collect_file(&back, budget, 5, "non-expert", None, &dir.join("c.npz")).unwrap();
         assert_eq!(own.actions, want.actions);
         assert_ne!(own.rewards, want.rewards, "the variant's own rewards differ");
-        let e = collect_file_in(&back, Some("Hopper-v5"), budget, 5, "non-expert", None, &dir.join("d.npz")).unwrap_err().to_string();
+        let e = collect_file_in(&back, Some("Hopper-v5"), budget, 5, "non-expert", None, Default::default(), &dir.join("d.npz"))
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("back.safetensors") && e.contains("observes 17 values and acts on 6; Hopper-v5 observes 11 and acts on 3"),
             "{e}"

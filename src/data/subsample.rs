@@ -116,6 +116,50 @@ pub fn extract(source: &Dataset, pieces: &[Piece]) -> Arrays {
     a
 }
 
+/// The held-out part of `source` for demonstrations cut from it: the
+/// `(observations, actions)` of every source episode that none of `pieces`
+/// comes from (row-major, `n × obs_dim` and `n × act_dim`; empty when every
+/// episode was used). Data that never trained the discriminator, for
+/// measuring how well it tells experts from agents.
+pub fn held_out(source: &Dataset, pieces: &[Piece]) -> (Vec<f64>, Vec<f64>) {
+    let used: std::collections::BTreeSet<i64> = pieces.iter().map(|p| p.episode).collect();
+    let (mut obs, mut actions) = (Vec::new(), Vec::new());
+    for (episode, rows) in source.episodes() {
+        if !used.contains(&episode) {
+            for t in rows {
+                obs.extend_from_slice(source.obs(t));
+                actions.extend_from_slice(source.action(t));
+            }
+        }
+    }
+    (obs, actions)
+}
+
+/// The held-out expert data for `demos` (a set this module cut, its
+/// metadata naming its pieces and its parent's SHA-256) from their parent
+/// `trajectories`, whose file has SHA-256 `trajectories_sha256`.
+///
+/// # Errors
+/// [`DataError::Invalid`] if `demos` names no pieces or another parent.
+pub fn held_out_for(demos: &Dataset, trajectories: &Dataset, trajectories_sha256: &str) -> Result<(Vec<f64>, Vec<f64>), DataError> {
+    let bad = |field: &str, message: String| DataError::Invalid { field: field.into(), message };
+    let parent = demos.meta.sampling.get("parent_sha256").and_then(|v| v.as_str());
+    if parent != Some(trajectories_sha256) {
+        return Err(bad(
+            "sampling.parent_sha256",
+            format!("the demonstrations were cut from {parent:?}, not from the trajectories given (SHA-256 {trajectories_sha256})"),
+        ));
+    }
+    let pieces: Vec<Piece> = demos
+        .meta
+        .sampling
+        .get("pieces")
+        .cloned()
+        .ok_or_else(|| bad("sampling.pieces", "missing: the demonstrations do not say which trajectories they use".into()))
+        .and_then(|v| serde_json::from_value(v).map_err(|e| bad("sampling.pieces", e.to_string())))?;
+    Ok(held_out(trajectories, &pieces))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -170,6 +214,18 @@ mod tests {
         let demo = Dataset::new(meta("Pendulum-v1"), extract(&src, &pieces)).unwrap();
         assert_eq!(demo.len(), 450);
         assert!(demo.truncated[199] && !demo.truncated[449], "a cut trajectory loses its end flag");
+    }
+
+    #[test]
+    fn held_out_rows_are_the_episodes_no_piece_uses() {
+        let src = source(); // 4 episodes of 200
+        let pieces = [Piece { episode: 2, start: 10, length: 50 }, Piece { episode: 0, start: 0, length: 50 }];
+        let (obs, actions) = held_out(&src, &pieces);
+        assert_eq!((obs.len(), actions.len()), (400 * 3, 400));
+        assert_eq!(&obs[..600], &src.observations[200 * 3..400 * 3], "episode 1 whole");
+        assert_eq!(&actions[200..], &src.actions[600..800], "then episode 3");
+        let all: Vec<Piece> = (0..4).map(|e| Piece { episode: e, start: 0, length: 1 }).collect();
+        assert!(held_out(&src, &all).0.is_empty());
     }
 
     #[test]

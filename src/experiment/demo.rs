@@ -142,7 +142,8 @@ pub fn demo(config: &DemoConfig, out: &Path, observer: &mut dyn FnMut(DemoEvent<
             c.method = MethodConfig::paper(method);
             let dir = out.join("runs").join(&name);
             observer(DemoEvent::Stage(name, c.iterations));
-            let s: RunSummary = run::run(&c, &expert, std::slice::from_ref(&non_expert), &dir, &mut |_| observer(DemoEvent::Step))?;
+            let s: RunSummary =
+                run::run(&c, &run::RunFiles::new(&expert, std::slice::from_ref(&non_expert)), &dir, &mut |_| observer(DemoEvent::Step))?;
             for &(it, ret) in &s.curve {
                 by_iteration.entry(it).or_default().push(ret);
             }

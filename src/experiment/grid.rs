@@ -428,6 +428,7 @@ mod tests {
         let expected = [
             ("ablation-lambda", (2 * 4 + 1) * 5),
             ("laptop", 6),
+            ("paper-budget-halfcheetah", (2 * 4 + 1) * 5),
             ("paper-large", 4 * 2 * (2 * 10 + 1) * 5),
             ("paper-small", 4 * 3 * (2 * 10 + 1) * 5),
             ("reproduction", 4 * 2 * (2 * 4 + 1) * 5),

@@ -121,9 +121,12 @@ pub fn run_cell(dir: &Path, id: &str) -> Result<(), RunnerError> {
         .find(|c| c.id == id)
         .ok_or_else(|| RunnerError::Plan { path: dir.join("plan.json"), message: format!("no cell `{id}`") })?;
     let (expert, non_expert) = cell_data(dir, cell);
+    let trajectories = dir.join("data").join(&cell.env_id).join("expert-trajectories.npz");
+    let non_experts = [non_expert];
+    let files = run::RunFiles { heldout_expert: Some(&trajectories), ..run::RunFiles::new(&expert, &non_experts) };
     let cdir = dir.join("cells").join(id);
     let start = std::time::Instant::now();
-    let result = run::run(&cell.config, &expert, &[non_expert], &cdir, &mut |_| {});
+    let result = run::run(&cell.config, &files, &cdir, &mut |_| {});
     let usage = cdir.join("usage.csv");
     let line = format!(
         "{}{:.3},{:.3},{}\n",

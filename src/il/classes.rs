@@ -111,9 +111,44 @@ pub fn reward(outputs: &[f64], omegas: &[f64]) -> f64 {
     -log_posterior(outputs, omegas, Class::Agent)
 }
 
+/// −log P(class | class ∈ {E, A}), the expert-vs-agent log-loss of one row
+/// whatever the non-expert classes (section 4.2's "classification
+/// accuracy", GAIL's D for GAIL): with f ≡ 0 the expert's two-class
+/// posterior is F / (F + H) = 1 / (1 + e^h) = σ(−h), so the loss is
+/// softplus(h) for an expert row and softplus(−h) for an agent row.
+///
+/// # Panics
+/// (In debug builds) for a non-expert class.
+pub fn expert_vs_agent_nll(outputs: &[f64], class: Class) -> f64 {
+    let h = outputs[outputs.len() - 1];
+    let x = match class {
+        Class::Expert => h,
+        Class::Agent => -h,
+        Class::NonExpert(_) => {
+            debug_assert!(false, "two classes only");
+            f64::NAN
+        }
+    };
+    // softplus(x) = log(1 + e^x) without overflow.
+    x.max(0.0) + (-x.abs()).exp().ln_1p()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn expert_vs_agent_loss_is_the_two_class_posterior() {
+        // h = ln 3, g = ln 2 with λ = 0.5: F = 0.2, H = 0.6, F / (F + H) = 0.25.
+        let o = [2f64.ln(), 3f64.ln()];
+        assert!((expert_vs_agent_nll(&o, Class::Expert) - -(0.25f64.ln())).abs() < 1e-15);
+        assert!((expert_vs_agent_nll(&o, Class::Agent) - -(0.75f64.ln())).abs() < 1e-15);
+        // The non-expert logit does not enter.
+        assert_eq!(expert_vs_agent_nll(&[50.0, 3f64.ln()], Class::Agent), expert_vs_agent_nll(&o, Class::Agent));
+        // Large logits stay finite: softplus(800) = 800.
+        assert_eq!(expert_vs_agent_nll(&[0.0, 800.0], Class::Expert), 800.0);
+        assert!(expert_vs_agent_nll(&[0.0, 800.0], Class::Agent) < 1e-300);
+    }
 
     #[test]
     fn posteriors_match_hand_computation() {

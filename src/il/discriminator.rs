@@ -64,14 +64,43 @@ impl Inputs {
 
     /// `count` rows drawn uniformly with replacement from `rng`.
     pub fn sample(&self, count: usize, rng: &mut SeededRng) -> Vec<f32> {
+        self.sample_marking(count, rng, &mut [])
+    }
+
+    /// [`Inputs::sample`] (the same draws), also setting `drawn[i]` for
+    /// every row i drawn when `drawn` has one flag per row (ignored when
+    /// empty).
+    pub fn sample_marking(&self, count: usize, rng: &mut SeededRng, drawn: &mut [bool]) -> Vec<f32> {
         let n = self.len();
         let mut out = Vec::with_capacity(count * self.width);
         for _ in 0..count {
             let i = rng.random_range(0..n);
+            if let Some(d) = drawn.get_mut(i) {
+                *d = true;
+            }
             out.extend_from_slice(&self.rows[i * self.width..(i + 1) * self.width]);
         }
         out
     }
+
+    /// The rows whose flag in `keep` is set.
+    pub fn select(&self, keep: &[bool]) -> Inputs {
+        let rows = self.rows.chunks_exact(self.width).zip(keep).filter(|(_, k)| **k).flat_map(|(r, _)| r.iter().copied()).collect();
+        Inputs { rows, width: self.width }
+    }
+}
+
+/// The discriminator's expert-vs-agent classification on held-out rows
+/// (two classes only, see [`classes::expert_vs_agent_nll`]), each class
+/// weighted equally whatever its row count.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TwoClassScore {
+    /// ½ (share of expert rows with P(E | E or A) > ½ + share of agent
+    /// rows with P(E | E or A) < ½).
+    pub accuracy: f64,
+    /// ½ (mean −log P(E | E or A) over expert rows + mean −log P(A | E or
+    /// A) over agent rows), in nats.
+    pub log_loss: f64,
 }
 
 /// One source's share of an update step: rows, their class, the weight of
@@ -172,6 +201,29 @@ impl Discriminator {
         self.outputs(&inputs.rows).chunks_exact(k).map(|o| classes::reward(o, reward_weights)).collect()
     }
 
+    /// How well expert rows and agent rows are told apart (`None` if either
+    /// is empty).
+    pub fn expert_vs_agent(&self, expert: &[f32], agent: &[f32]) -> Option<TwoClassScore> {
+        let k = self.shape.n_out();
+        let score = |rows: &[f32], class: Class| -> Option<(f64, f64)> {
+            let outs = self.outputs(rows);
+            let n = outs.len() / k;
+            if n == 0 {
+                return None;
+            }
+            let (mut right, mut loss) = (0usize, 0.0);
+            for o in outs.chunks_exact(k) {
+                let nll = classes::expert_vs_agent_nll(o, class);
+                // Correct when the true class's two-class posterior exceeds ½.
+                right += usize::from(nll < std::f64::consts::LN_2);
+                loss += nll;
+            }
+            Some((right as f64 / n as f64, loss / n as f64))
+        };
+        let (e, a) = (score(expert, Class::Expert)?, score(agent, Class::Agent)?);
+        Some(TwoClassScore { accuracy: 0.5 * (e.0 + a.0), log_loss: 0.5 * (e.1 + a.1) })
+    }
+
     /// Mean posteriors `[P_E, P_{N_1}, …, P_{N_m}, P_A]` over the rows.
     pub fn mean_posteriors(&self, rows: &[f32], class_weights: &[f64]) -> Vec<f64> {
         let k = self.shape.n_out();
@@ -241,7 +293,66 @@ mod tests {
                 worst = worst.max((p[0] - pe).abs()).max((p[2] - pa).abs());
             }
             assert!(worst < 0.05, "{name}-GAIL posteriors off by {worst}");
+            // On fresh samples the two-class score is that of the optimal
+            // posteriors' F* / (F* + H*) on the same samples.
+            let (fe, fa) = (gaussian(-1.0, 4000, &mut rng::from_seed(9)), gaussian(1.0, 4000, &mut rng::from_seed(10)));
+            let optimal = |rows: &Inputs, expert: bool| -> (f64, f64) {
+                let (mut right, mut loss) = (0.0, 0.0);
+                for x in rows.rows.chunks(2).map(|r| f64::from(r[0])) {
+                    let (re, rn, ra) = (density(x, -1.0), density(x, 0.0), density(x, 1.0));
+                    let (f, h) = match name {
+                        "M" => (re, ra),
+                        "U" => (re + lambda * rn, ra),
+                        _ => (re, ra + lambda * rn),
+                    };
+                    let p = if expert { f / (f + h) } else { h / (f + h) };
+                    right += f64::from(u8::from(p > 0.5));
+                    loss -= p.ln();
+                }
+                let n = rows.len() as f64;
+                (right / n, loss / n)
+            };
+            let ((ae, le), (aa, la)) = (optimal(&fe, true), optimal(&fa, false));
+            let score = disc.expert_vs_agent(&fe.rows, &fa.rows).unwrap();
+            assert!((score.accuracy - 0.5 * (ae + aa)).abs() < 0.02, "{name}: {score:?} vs {}", 0.5 * (ae + aa));
+            assert!((score.log_loss - 0.5 * (le + la)).abs() < 0.02, "{name}: {score:?} vs {}", 0.5 * (le + la));
         }
+    }
+
+    #[test]
+    fn expert_vs_agent_scores_by_hand() {
+        // All weights zero but the bias of h = c: every row has h = c.
+        let config = DiscriminatorConfig { hidden: vec![3], ..DiscriminatorConfig::default() };
+        let mut disc = Discriminator::new(2, 1, &config, &mut rng::from_seed(0));
+        disc.params.iter_mut().for_each(|p| *p = 0.0);
+        let n = disc.params.len();
+        for c in [-2.0f32, 0.5] {
+            disc.params[n - 1] = c;
+            let rows = [0.3f32, 0.1, -0.2, 0.4];
+            let s = disc.expert_vs_agent(&rows, &rows[..2]).unwrap();
+            let softplus = |x: f64| (1.0 + x.exp()).ln();
+            let c = f64::from(c);
+            // One class always right, the other always wrong.
+            assert_eq!(s.accuracy, 0.5);
+            assert!((s.log_loss - 0.5 * (softplus(c) + softplus(-c))).abs() < 1e-12, "{s:?}");
+        }
+        assert!(disc.expert_vs_agent(&[], &[0.1, 0.2]).is_none());
+    }
+
+    #[test]
+    fn marked_draws_are_the_plain_draws() {
+        let inputs = gaussian(0.0, 50, &mut rng::from_seed(4));
+        let mut drawn = vec![false; 50];
+        let marked = inputs.sample_marking(30, &mut rng::from_seed(5), &mut drawn);
+        assert_eq!(marked, inputs.sample(30, &mut rng::from_seed(5)));
+        // Every drawn row is marked, and only those.
+        let marked_rows: std::collections::BTreeSet<Vec<u32>> = marked.chunks(2).map(|r| r.iter().map(|x| x.to_bits()).collect()).collect();
+        for (i, row) in inputs.rows.chunks(2).enumerate() {
+            assert_eq!(drawn[i], marked_rows.contains(&row.iter().map(|x| x.to_bits()).collect::<Vec<_>>()), "row {i}");
+        }
+        let kept = inputs.select(&drawn.iter().map(|d| !d).collect::<Vec<_>>());
+        assert_eq!(kept.len(), drawn.iter().filter(|d| !**d).count());
+        assert!(kept.len() > 0 && kept.len() < 50);
     }
 
     #[test]

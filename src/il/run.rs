@@ -1,7 +1,8 @@
 //! An imitation run on disk: `config.toml` (the resolved [`GailConfig`]),
 //! `data.json` (the data files with their SHA-256), `progress.csv` (one row
 //! per iteration), `checkpoints/policy-NNNNNN.safetensors` at every
-//! evaluation, `summary.json` (total and final return).
+//! evaluation, `summary.json` (total and final return, and the dedicated
+//! final evaluation when the config asks for one).
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -33,6 +34,39 @@ pub enum RunError {
     Io { path: PathBuf, source: std::io::Error },
     #[error("{path}: {message}")]
     Exists { path: PathBuf, message: String },
+    #[error("{0}")]
+    Config(String),
+}
+
+/// The data files of a run.
+#[derive(Debug, Clone, Copy)]
+pub struct RunFiles<'a> {
+    /// Expert demonstrations D_E.
+    pub expert: &'a Path,
+    /// Non-expert sets D_N, one class each.
+    pub non_experts: &'a [PathBuf],
+    /// The expert trajectories D_E was cut from, for the held-out scores
+    /// (read only when [`GailConfig::log_heldout`] is set, and then needed).
+    pub heldout_expert: Option<&'a Path>,
+}
+
+impl<'a> RunFiles<'a> {
+    /// D_E and the sets D_N, without held-out data.
+    pub fn new(expert: &'a Path, non_experts: &'a [PathBuf]) -> Self {
+        Self { expert, non_experts, heldout_expert: None }
+    }
+}
+
+/// The dedicated evaluation of a run's last policy
+/// ([`GailConfig::final_eval_episodes`]).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct FinalEvaluation {
+    /// Mean return.
+    pub mean: f64,
+    /// Standard error of the mean (sample standard deviation / √episodes).
+    pub se: f64,
+    /// Episodes.
+    pub episodes: usize,
 }
 
 /// What a finished run reports.
@@ -44,6 +78,9 @@ pub struct RunSummary {
     pub total_return: f64,
     /// Mean of the last evaluations.
     pub final_return: FinalReturn,
+    /// The dedicated final evaluation, if the config asks for one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub final_evaluation: Option<FinalEvaluation>,
 }
 
 /// One iteration as the observer sees it.
@@ -64,8 +101,10 @@ fn sha256(path: &Path) -> Result<String, RunError> {
 /// The progress.csv header for `sets` non-expert sets and a discriminator
 /// with `g_outputs` non-expert logits: posterior columns `p_{source}_{class}`
 /// for every source (expert, ne1…, agent) and class (E, N1…, A), so that
-/// every method given the same data writes the same columns.
-pub fn progress_header(g_outputs: usize, sets: usize) -> String {
+/// every method given the same data writes the same columns; with
+/// `heldout`, the held-out scores `heldout_acc,heldout_logloss`; the
+/// timings last.
+pub fn progress_header(g_outputs: usize, sets: usize, heldout: bool) -> String {
     let mut h = String::from("iteration,total_samples,eval_return,mean_reward,disc_loss,kl,entropy,value_loss");
     let mut sources = vec!["expert".to_string()];
     sources.extend((1..=sets).map(|j| format!("ne{j}")));
@@ -78,8 +117,18 @@ pub fn progress_header(g_outputs: usize, sets: usize) -> String {
             h.push_str(&format!(",p_{s}_{c}"));
         }
     }
+    if heldout {
+        h.push_str(",heldout_acc,heldout_logloss");
+    }
     h.push_str(",samples_per_sec,wall_sec");
     h
+}
+
+/// The held-out expert rows for the run: those of the trajectories file's
+/// episodes that D_E's pieces do not come from.
+fn heldout_rows(expert: &crate::data::Dataset, path: &Path) -> Result<(Vec<f64>, Vec<f64>), RunError> {
+    let trajectories = npz::load(path)?;
+    crate::data::subsample::held_out_for(expert, &trajectories, &sha256(path)?).map_err(|e| RunError::Data(e.in_file(path)))
 }
 
 /// Runs `config` on the expert file and non-expert files into `out`. If
@@ -89,13 +138,8 @@ pub fn progress_header(g_outputs: usize, sets: usize) -> String {
 /// extended past its old end keeps the evaluation of that end, which an
 /// uninterrupted run evaluates only if it falls on `eval_every`; the
 /// training numbers are the same either way.)
-pub fn run(
-    config: &GailConfig,
-    expert: &Path,
-    non_experts: &[PathBuf],
-    out: &Path,
-    observer: &mut dyn FnMut(Progress<'_>),
-) -> Result<RunSummary, RunError> {
+pub fn run(config: &GailConfig, data: &RunFiles<'_>, out: &Path, observer: &mut dyn FnMut(Progress<'_>)) -> Result<RunSummary, RunError> {
+    let (expert, non_experts) = (data.expert, data.non_experts);
     let io = |path: &Path| {
         let path = path.to_owned();
         move |source| RunError::Io { path, source }
@@ -115,6 +159,24 @@ pub fn run(
     for (j, (p, d)) in non_experts.iter().zip(&ne_data).enumerate() {
         files.insert(format!("non_expert_{}", j + 1), serde_json::json!({ "sha256": sha256(p)?, "transitions": d.len() }));
     }
+    let heldout_path = if config.log_heldout {
+        let path = data.heldout_expert.ok_or_else(|| {
+            RunError::Config("log_heldout needs the expert trajectories the demonstrations were cut from (--heldout-expert)".into())
+        })?;
+        let (obs, actions) = heldout_rows(&expert_data, path)?;
+        files.insert(
+            "heldout_expert".into(),
+            serde_json::json!({ "sha256": sha256(path)?, "transitions": actions.len() / expert_data.act_dim() }),
+        );
+        // With every trajectory used by D_E there is nothing held out: the
+        // columns stay empty.
+        if !actions.is_empty() {
+            trainer = trainer.with_heldout_expert(&obs, &actions);
+        }
+        Some(path)
+    } else {
+        None
+    };
     // What must not change across a resume: the config (but the iteration
     // count) and the data's content.
     let identity = serde_json::json!({ "config": GailConfig { iterations: 0, ..config.clone() }, "files": files });
@@ -153,6 +215,9 @@ pub fn run(
     for (j, p) in non_experts.iter().enumerate() {
         paths.insert(format!("non_expert_{}", j + 1), p.display().to_string());
     }
+    if let Some(p) = heldout_path {
+        paths.insert("heldout_expert".to_string(), p.display().to_string());
+    }
     let data_json = serde_json::json!({
         "identity": identity,
         "paths": paths,
@@ -160,7 +225,7 @@ pub fn run(
         "code_revision": option_env!("MGAIL_GIT_REVISION").unwrap_or("unknown"),
     });
     write_atomic(&data_path, serde_json::to_string_pretty(&data_json).expect("serialises").as_bytes()).map_err(io(&data_path))?;
-    let header = progress_header(ne_data.len().max(1), ne_data.len());
+    let header = progress_header(ne_data.len().max(1), ne_data.len(), config.log_heldout);
     if !progress_path.exists() {
         // Row 0 is the evaluation before training.
         let e0 = trainer.evaluate()?.mean();
@@ -201,6 +266,12 @@ pub fn run(
         for p in stats.posteriors.iter().flatten() {
             row.push_str(&format!(",{p}"));
         }
+        if config.log_heldout {
+            match if evaluate { trainer.heldout_score() } else { None } {
+                Some(h) => row.push_str(&format!(",{},{}", h.accuracy, h.log_loss)),
+                None => row.push_str(",,"),
+            }
+        }
         row.push_str(&format!(",{rate:.1},{:.3}\n", started.elapsed().as_secs_f64()));
         csv.write_all(row.as_bytes()).map_err(io(&progress_path))?;
         if last || (config.checkpoint_every > 0 && it % config.checkpoint_every == 0) {
@@ -210,10 +281,15 @@ pub fn run(
         observer(Progress { stats: &stats, eval_return, iterations: config.iterations });
     }
     let curve = read_curve(&progress_path).map_err(io(&progress_path))?;
+    let final_evaluation = trainer.final_evaluation()?.map(|e| {
+        let (mean, se) = crate::eval::mean_se(&e.returns);
+        FinalEvaluation { mean, se, episodes: e.returns.len() }
+    });
     let summary = RunSummary {
         total_return: total_return(&curve).expect("row 0 is there"),
         final_return: final_return(&curve, config.iterations).expect("row 0 is there"),
         curve,
+        final_evaluation,
     };
     let summary_path = out.join("summary.json");
     write_atomic(&summary_path, serde_json::to_string_pretty(&summary).expect("serialises").as_bytes()).map_err(io(&summary_path))?;

@@ -11,9 +11,10 @@ use super::method::{Method, MethodConfig};
 use crate::data::Dataset;
 use crate::env::EnvError;
 use crate::rl::checkpoint::{CheckpointError, TensorFile, save_tensors};
+use crate::rl::evaluate::evaluate_clipping;
 use crate::rl::learner::{GaeConfig, Learner, LearnerConfig, LearnerState, PolicyConfig, UpdateStats, ValueConfig};
 use crate::rl::rollout::WorkerState;
-use crate::rl::{EvalStats, TrpoConfig, Worker, evaluate};
+use crate::rl::{EvalStats, TrpoConfig, Worker};
 use crate::rng::{self, SeededRng};
 
 /// Everything that defines an imitation run (the data files aside).
@@ -54,6 +55,25 @@ pub struct GailConfig {
     pub gae: GaeConfig,
     /// Policy step (no entropy bonus for imitation, as in the paper).
     pub trpo: TrpoConfig,
+    /// Episodes of a dedicated evaluation of the last policy when the run
+    /// ends (mean action, true reward, reset draws of their own, apart from
+    /// the periodic evaluations'); 0: none. Its mean and standard error go
+    /// into `summary.json` as `final_evaluation`.
+    #[serde(default, skip_serializing_if = "crate::config::is_default")]
+    pub final_eval_episodes: usize,
+    /// At every evaluation, log how well the discriminator tells expert
+    /// from agent samples that it never trained on (`heldout_acc`,
+    /// `heldout_logloss` in progress.csv): expert transitions of the
+    /// trajectories the demonstrations were not cut from, and the agent
+    /// transitions of the current batch that its minibatches did not draw.
+    /// Needs the expert trajectories file; changes no other number.
+    #[serde(default, skip_serializing_if = "crate::config::is_default")]
+    pub log_heldout: bool,
+    /// Step the environment on the action clipped to its box, in training
+    /// and evaluation (as SB3 does; the paper's TRPO does not); the
+    /// learner and the discriminator keep the raw sampled action.
+    #[serde(default, skip_serializing_if = "crate::config::is_default")]
+    pub clip_actions: bool,
 }
 
 impl Default for GailConfig {
@@ -82,6 +102,9 @@ impl GailConfig {
             value: ValueConfig::default(),
             gae: GaeConfig::default(),
             trpo: TrpoConfig::default(),
+            final_eval_episodes: 0,
+            log_heldout: false,
+            clip_actions: false,
         }
     }
 
@@ -172,13 +195,21 @@ pub struct GailTrainer {
     agent_rng: SeededRng,
     iteration: u64,
     total_samples: u64,
+    /// Held-out expert rows, when the run logs held-out scores.
+    heldout_expert: Option<Inputs>,
+    /// The last batch's agent rows that no discriminator minibatch drew
+    /// (none before the first iteration of this process).
+    undrawn_agent: Option<Inputs>,
 }
 
 /// Generator streams of the run (`rng::derive(seed, stream)`): a source
 /// at stream s draws minibatches from s and its logged rows from s + 1, so
 /// sources sit two apart. 3–6 belong to the learner and evaluation,
-/// 7 to the discriminator's initialisation, 1000 + i to worker i.
+/// 7 to the discriminator's initialisation, 9 to the final evaluation,
+/// 1000 + i to worker i.
 const AGENT_STREAM: u64 = 10;
+/// The dedicated final evaluation's reset draws.
+const FINAL_EVAL_STREAM: u64 = 9;
 const EXPERT_STREAM: u64 = 12;
 const NON_EXPERT_STREAM: u64 = 100;
 
@@ -201,7 +232,9 @@ impl GailTrainer {
                 return Err(GailError::Config(format!("a dataset is of {}, the run of {}", d.meta.env_id, config.env_id)));
             }
         }
-        let workers = (0..config.workers).map(|i| Worker::new(&config.env_id, config.seed, i)).collect::<Result<Vec<_>, _>>()?;
+        let workers = (0..config.workers)
+            .map(|i| Worker::new(&config.env_id, config.seed, i).map(|w| w.clipping(config.clip_actions)))
+            .collect::<Result<Vec<_>, _>>()?;
         let spec = workers[0].spec().clone();
         let learner = Learner::new(spec.obs_dim, spec.action_dim(), &config.learner(), config.seed);
         let disc = Discriminator::new(
@@ -225,7 +258,25 @@ impl GailTrainer {
             disc,
             iteration: 0,
             total_samples: 0,
+            heldout_expert: None,
+            undrawn_agent: None,
         })
+    }
+
+    /// Scores the discriminator on held-out expert rows `(observations,
+    /// actions)` at every [`GailTrainer::heldout_score`] (see
+    /// [`GailConfig::log_heldout`]).
+    pub fn with_heldout_expert(mut self, observations: &[f64], actions: &[f64]) -> Self {
+        let (d, k) = (self.learner.policy.obs_dim(), self.learner.policy.act_dim());
+        self.heldout_expert = Some(Inputs::from_pairs(observations, actions, d, k));
+        self
+    }
+
+    /// The discriminator's expert-vs-agent score on the held-out expert rows
+    /// and the last batch's undrawn agent rows (`None` without either).
+    pub fn heldout_score(&self) -> Option<super::discriminator::TwoClassScore> {
+        let (expert, agent) = (self.heldout_expert.as_ref()?, self.undrawn_agent.as_ref()?);
+        self.disc.expert_vs_agent(&expert.rows, &agent.rows)
     }
 
     /// The run's config.
@@ -312,7 +363,12 @@ impl GailTrainer {
         let batch = self.learner.collect(&mut self.workers, c.samples_per_iteration)?;
         let agent = Inputs::from_pairs(&batch.obs, &batch.actions, batch.obs_dim, batch.act_dim);
         let GailTrainer { learner, disc, expert, non_experts, agent_rng, .. } = self;
-        let (loss, rewards, posteriors) = learner.beside_fit(|| discriminate(c, disc, expert, non_experts, agent_rng, &agent));
+        let mut drawn = vec![false; if c.log_heldout { agent.len() } else { 0 }];
+        let (loss, rewards, posteriors) = learner.beside_fit(|| discriminate(c, disc, expert, non_experts, agent_rng, &agent, &mut drawn));
+        if c.log_heldout {
+            let undrawn: Vec<bool> = drawn.iter().map(|d| !d).collect();
+            self.undrawn_agent = Some(agent.select(&undrawn));
+        }
         let update = self.learner.update(&batch, &rewards, &c.learner(), c.update_threads);
         self.iteration += 1;
         self.total_samples += batch.len() as u64;
@@ -330,8 +386,21 @@ impl GailTrainer {
     /// action and the true reward, on environments of their own (the same
     /// reset draws at every evaluation).
     pub fn evaluate(&self) -> Result<EvalStats, EnvError> {
-        let seed = rand::Rng::next_u64(&mut rng::derive(self.config.seed, 6));
-        evaluate(&self.learner.policy, &self.config.env_id, self.config.eval_episodes, false, seed, self.config.workers)
+        let c = &self.config;
+        let seed = rand::Rng::next_u64(&mut rng::derive(c.seed, 6));
+        evaluate_clipping(&self.learner.policy, &c.env_id, c.eval_episodes, false, c.clip_actions, seed, c.workers)
+    }
+
+    /// The dedicated final evaluation: `final_eval_episodes` episodes with
+    /// the mean action, reset from a stream of their own (`None` when 0).
+    pub fn final_evaluation(&self) -> Result<Option<EvalStats>, EnvError> {
+        let episodes = self.config.final_eval_episodes;
+        if episodes == 0 {
+            return Ok(None);
+        }
+        let seed = rand::Rng::next_u64(&mut rng::derive(self.config.seed, FINAL_EVAL_STREAM));
+        let c = &self.config;
+        evaluate_clipping(&self.learner.policy, &c.env_id, episodes, false, c.clip_actions, seed, c.workers).map(Some)
     }
 }
 
@@ -345,6 +414,7 @@ fn discriminate(
     non_experts: &mut [Source],
     agent_rng: &mut SeededRng,
     agent: &Inputs,
+    drawn: &mut [bool],
 ) -> (f64, Vec<f64>, Vec<Vec<f64>>) {
     let g = disc.g_outputs();
     let class_weights = c.method.class_weights(g);
@@ -359,7 +429,7 @@ fn discriminate(
                 ne_rows.push((s.inputs.sample(mb, &mut s.rng), class, weight));
             }
         }
-        let agent_rows = agent.sample(mb, agent_rng);
+        let agent_rows = agent.sample_marking(mb, agent_rng, drawn);
         let mut batches = vec![Minibatch { rows: &expert_rows, class: Class::Expert, weight: 1.0 }];
         batches.extend(ne_rows.iter().map(|(rows, class, weight)| Minibatch { rows, class: *class, weight: *weight }));
         batches.push(Minibatch { rows: &agent_rows, class: Class::Agent, weight: 1.0 });

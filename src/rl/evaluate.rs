@@ -44,6 +44,20 @@ pub fn evaluate(
     seed: u64,
     threads: usize,
 ) -> Result<EvalStats, EnvError> {
+    evaluate_clipping(policy, env_id, episodes, stochastic, false, seed, threads)
+}
+
+/// [`evaluate`], the environment stepped on actions clipped to the action
+/// box when `clip_actions` (see [`super::rollout::Worker::clipping`]).
+pub fn evaluate_clipping(
+    policy: &GaussianPolicy,
+    env_id: &str,
+    episodes: usize,
+    stochastic: bool,
+    clip_actions: bool,
+    seed: u64,
+    threads: usize,
+) -> Result<EvalStats, EnvError> {
     let mut parts = split(episodes, threads);
     let results = par_map(&mut parts, |range| -> Result<Vec<(f64, usize)>, EnvError> {
         let mut env = env::make(env_id)?;
@@ -55,7 +69,11 @@ pub fn evaluate(
             let (mut ret, mut len) = (0.0, 0);
             loop {
                 let o: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
-                let a: Vec<f64> = policy.act(&o, 1, stochastic, &mut rng, &mut tape).into_iter().map(f64::from).collect();
+                let mut a: Vec<f64> = policy.act(&o, 1, stochastic, &mut rng, &mut tape).into_iter().map(f64::from).collect();
+                if clip_actions {
+                    let spec = env.spec();
+                    super::rollout::clip_into(&mut a, &spec.action_low, &spec.action_high);
+                }
                 let step = env.step(&a)?;
                 ret += step.reward;
                 len += 1;

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use super::checkpoint::{CheckpointError, PolicyFile, TensorFile, save_tensors};
 use super::learner::{GaeConfig, Learner, LearnerConfig, LearnerState, PolicyConfig, UpdateStats, ValueConfig};
 use super::rollout::{Worker, WorkerState};
-use super::{EvalStats, TrpoConfig, evaluate};
+use super::{EvalStats, TrpoConfig};
 use crate::env::{self, EnvError};
 use crate::io::write_atomic;
 
@@ -61,6 +61,11 @@ pub struct ExpertConfig {
     pub gae: GaeConfig,
     /// Policy step.
     pub trpo: TrpoConfig,
+    /// Step the environment on the action clipped to its box, in training
+    /// and evaluation (as SB3 does; the paper's TRPO does not); the
+    /// learner keeps the raw sampled action and its log-likelihood.
+    #[serde(default, skip_serializing_if = "crate::config::is_default")]
+    pub clip_actions: bool,
 }
 
 impl Default for ExpertConfig {
@@ -92,6 +97,7 @@ impl ExpertConfig {
             value: ValueConfig::default(),
             gae: GaeConfig::default(),
             trpo,
+            clip_actions: false,
         }
     }
 
@@ -186,7 +192,9 @@ impl ExpertTrainer {
     /// A fresh run.
     pub fn new(config: ExpertConfig) -> Result<Self, EnvError> {
         super::parallel::reserve(config.workers.max(config.update_threads));
-        let workers = (0..config.workers).map(|i| Worker::new(&config.env_id, config.seed, i)).collect::<Result<Vec<_>, _>>()?;
+        let workers = (0..config.workers)
+            .map(|i| Worker::new(&config.env_id, config.seed, i).map(|w| w.clipping(config.clip_actions)))
+            .collect::<Result<Vec<_>, _>>()?;
         let spec = workers[0].spec().clone();
         let learner = Learner::new(spec.obs_dim, spec.action_dim(), &config.learner(), config.seed);
         Ok(Self { config, learner, workers, iteration: 0, total_samples: 0, recent_returns: VecDeque::new() })
@@ -248,8 +256,9 @@ impl ExpertTrainer {
     /// episodes with the mean action, on environments of their own (the
     /// same reset draws at every evaluation of the run).
     pub fn evaluate(&self) -> Result<EvalStats, EnvError> {
-        let seed = rand::Rng::next_u64(&mut crate::rng::derive(self.config.seed, 6));
-        evaluate(&self.learner.policy, &self.config.env_id, self.config.eval_episodes, false, seed, self.config.workers)
+        let c = &self.config;
+        let seed = rand::Rng::next_u64(&mut crate::rng::derive(c.seed, 6));
+        super::evaluate::evaluate_clipping(&self.learner.policy, &c.env_id, c.eval_episodes, false, c.clip_actions, seed, c.workers)
     }
 
     /// Writes the full state to `path` (completing the pending value fit

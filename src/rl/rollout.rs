@@ -26,6 +26,15 @@ pub struct Worker {
     obs: Vec<f64>,
     episode_return: f64,
     episode_length: usize,
+    clip_actions: bool,
+}
+
+/// `action` clipped into the box `[low, high]` component by component, as
+/// Gymnasium's `ClipAction` wrapper does (`np.clip`).
+pub fn clip_into(action: &mut [f64], low: &[f64], high: &[f64]) {
+    for ((a, &lo), &hi) in action.iter_mut().zip(low).zip(high) {
+        *a = a.clamp(lo, hi);
+    }
 }
 
 /// What a checkpoint keeps of a worker.
@@ -51,7 +60,15 @@ impl Worker {
         let mut env = env::make(env_id)?;
         let mut rng = rng::derive(seed, 1000 + index as u64);
         let obs = env.reset(&mut rng);
-        Ok(Self { env, rng, obs, episode_return: 0.0, episode_length: 0 })
+        Ok(Self { env, rng, obs, episode_return: 0.0, episode_length: 0, clip_actions: false })
+    }
+
+    /// The worker with the environment stepped on actions clipped to the
+    /// action box when `clip` (as SB3 does); the batch keeps the raw
+    /// samples, so the policy's log-likelihoods are those of what it drew.
+    pub fn clipping(mut self, clip: bool) -> Self {
+        self.clip_actions = clip;
+        self
     }
 
     /// The worker's state, for checkpoints.
@@ -93,6 +110,10 @@ impl Worker {
             let action = policy.act(&obs32, 1, true, &mut self.rng, &mut tape);
             for (a, &x) in action64.iter_mut().zip(&action) {
                 *a = f64::from(x);
+            }
+            if self.clip_actions {
+                let spec = self.env.spec();
+                clip_into(&mut action64, &spec.action_low, &spec.action_high);
             }
             let step = self.env.step(&action64)?;
             batch.obs.extend_from_slice(&obs32);
@@ -247,6 +268,29 @@ mod tests {
 
     fn policy(seed: u64) -> GaussianPolicy {
         GaussianPolicy::new(3, &[8], 1, 0.0, &mut rng::from_seed(seed))
+    }
+
+    /// Hopper's actuators clamp `ctrl` to the box, so clipping changes only
+    /// the control cost 10⁻³ Σ a²: the same states, the same raw actions
+    /// in the batch, rewards higher by 10⁻³ (Σ a² − Σ clip(a)²).
+    #[test]
+    fn clipping_changes_what_the_environment_sees_not_the_batch() {
+        let p = GaussianPolicy::new(11, &[8], 3, 0.0, &mut rng::from_seed(4));
+        let mut raw = [Worker::new("Hopper-v5", 3, 0).unwrap()];
+        let mut clipped = [Worker::new("Hopper-v5", 3, 0).unwrap().clipping(true)];
+        let (a, b) = (collect(&mut raw, &p, 300).unwrap(), collect(&mut clipped, &p, 300).unwrap());
+        assert_eq!((&a.obs, &a.actions, &a.end), (&b.obs, &b.actions, &b.end));
+        let mut outside = 0;
+        for (t, act) in a.actions.chunks(3).enumerate() {
+            let sq = |x: f64| x * x;
+            let excess: f64 = act.iter().map(|&x| sq(f64::from(x)) - sq(f64::from(x).clamp(-1.0, 1.0))).sum();
+            outside += usize::from(excess > 0.0);
+            assert!((b.rewards[t] - a.rewards[t] - 1e-3 * excess).abs() < 1e-12, "step {t}: {} vs {}", b.rewards[t], a.rewards[t]);
+        }
+        assert!(outside > 100, "the test needs actions outside the box ({outside} of 300)");
+        let mut e = [0.5, -3.0, f64::from(f32::MAX)];
+        clip_into(&mut e, &[-1.0; 3], &[1.0; 3]);
+        assert_eq!(e, [0.5, -1.0, 1.0]);
     }
 
     #[test]
