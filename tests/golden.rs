@@ -1,0 +1,147 @@
+//! Golden values: the program's own outputs for fixed seeds, pinned so that
+//! a refactor that changes any number fails here (issue #15). A Pendulum
+//! data build (two TRPO experts, the checkpoint measurements, every
+//! dataset's arrays) and the five methods of the GAIL family on its data,
+//! run through the CLI. Timing columns are left out; everything else is a
+//! function of the configs and seeds.
+//!
+//! The pins were made with the binary of commit 3017177 (before the run
+//! machinery changed) and must never change silently: where a bug fix
+//! changes a number, the pin is updated in the same commit with the reason.
+//! `MGAIL_GOLDEN_BIN=/path/to/mgail` runs the same checks on another binary
+//! (how the pins were made).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use sha2::{Digest, Sha256};
+
+fn mgail() -> Command {
+    Command::new(std::env::var_os("MGAIL_GOLDEN_BIN").map_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_mgail")), PathBuf::from))
+}
+
+fn run(cmd: &mut Command) {
+    let out = cmd.output().unwrap();
+    assert!(out.status.success(), "{cmd:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+fn digest(bytes: &[u8]) -> String {
+    Sha256::digest(bytes).iter().take(8).map(|b| format!("{b:02x}")).collect()
+}
+
+/// A CSV without its timing columns (`samples_per_sec`, `wall_sec`).
+fn without_timings(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let keep: Vec<usize> = (0..header.len()).filter(|&i| !matches!(header[i], "samples_per_sec" | "wall_sec")).collect();
+    let pick = |l: &str| {
+        let f: Vec<&str> = l.split(',').collect();
+        keep.iter().map(|&i| f.get(i).copied().unwrap_or("?")).collect::<Vec<_>>().join(",")
+    };
+    std::iter::once(pick(&header.join(","))).chain(lines.map(pick)).collect::<Vec<_>>().join("\n")
+}
+
+/// The arrays of a dataset (not its metadata, which holds paths).
+fn arrays(path: &Path) -> String {
+    let d = mgail::data::npz::load(path).unwrap();
+    let mut bytes = Vec::new();
+    for v in [&d.observations, &d.actions, &d.rewards, &d.next_observations] {
+        bytes.extend(v.iter().flat_map(|x| x.to_le_bytes()));
+    }
+    bytes.extend(d.terminated.iter().chain(&d.truncated).map(|&b| u8::from(b)));
+    bytes.extend(d.episode_id.iter().flat_map(|x| x.to_le_bytes()));
+    digest(&bytes)
+}
+
+const BUILD: &str = r#"
+expert_seeds = [0, 1]
+checkpoint_episodes = 3
+non_expert_transitions = 1000
+expert_episodes = 3
+demo_sizes = [100, 200]
+[subsample]
+whole_trajectories_from = 200
+[expert]
+iterations = 8
+samples_per_iteration = 1000
+checkpoint_every = 2
+eval_every = 0
+eval_episodes = 3
+[expert.gae]
+gamma = 0.95
+lambda = 0.95
+[expert.value]
+epochs = 10
+[expert.value.adam]
+lr = 1e-3
+"#;
+
+const IMITATION: &str = r#"
+eval_episodes = 3
+[gae]
+gamma = 0.95
+lambda = 0.95
+[value]
+epochs = 10
+[value.adam]
+lr = 1e-3
+"#;
+
+#[test]
+fn pendulum_build_and_the_five_methods_keep_their_numbers() {
+    let dir = std::env::temp_dir().join(format!("mgail-golden-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("build.toml"), BUILD).unwrap();
+    std::fs::write(dir.join("imitation.toml"), IMITATION).unwrap();
+    let data = dir.join("data");
+    run(mgail().args(["data", "build", "--env", "Pendulum-v1", "--config"]).arg(dir.join("build.toml")).arg("--out").arg(&data));
+
+    let mut got: Vec<(String, String)> = Vec::new();
+    for seed in [0, 1] {
+        let e = data.join(format!("experts/seed-{seed}"));
+        got.push((format!("expert {seed} progress.csv"), digest(without_timings(&e.join("progress.csv")).as_bytes())));
+        got.push((format!("expert {seed} checkpoints.csv"), digest(without_timings(&e.join("checkpoints.csv")).as_bytes())));
+    }
+    got.push(("checkpoint-returns.csv".into(), digest(without_timings(&data.join("checkpoint-returns.csv")).as_bytes())));
+    for file in ["expert-trajectories.npz", "expert-N100.npz", "expert-N200.npz", "non-expert-50.npz", "non-expert-70.npz"] {
+        got.push((file.into(), arrays(&data.join(file))));
+    }
+    for method in ["gail", "u-gail", "v-gail", "m-gail", "mm-gail"] {
+        let out = dir.join(method);
+        run(mgail()
+            .args(["train", "--method", method, "--env", "Pendulum-v1", "--iterations", "4", "--samples-per-iteration", "300"])
+            .args(["--eval-every", "2", "--seed", "3", "--expert"])
+            .arg(data.join("expert-N100.npz"))
+            .arg("--non-expert")
+            .arg(data.join("non-expert-50.npz"))
+            .arg("--config")
+            .arg(dir.join("imitation.toml"))
+            .arg("--out")
+            .arg(&out));
+        got.push((format!("{method} progress.csv"), digest(without_timings(&out.join("progress.csv")).as_bytes())));
+    }
+
+    let pinned: &[(&str, &str)] = &[
+        ("expert 0 progress.csv", "14ef4318408e2853"),
+        ("expert 0 checkpoints.csv", "7cd9692c39124438"),
+        ("expert 1 progress.csv", "dc1e57b855c449e8"),
+        ("expert 1 checkpoints.csv", "806a17f32e222cb1"),
+        ("checkpoint-returns.csv", "5310d8f3f981db3e"),
+        ("expert-trajectories.npz", "3d328531264b923a"),
+        ("expert-N100.npz", "95297f124abd6ebf"),
+        ("expert-N200.npz", "51588b45b87865f4"),
+        ("non-expert-50.npz", "a5b6ff85a3c04422"),
+        ("non-expert-70.npz", "c04792f4ff74de3b"),
+        ("gail progress.csv", "c726edbd7ae1ca4a"),
+        ("u-gail progress.csv", "f026565aa70eb8b6"),
+        ("v-gail progress.csv", "2cba3afcb68b08ac"),
+        ("m-gail progress.csv", "f7d59bb443424c31"),
+        ("mm-gail progress.csv", "39729a9e70a830aa"),
+    ];
+    let got_ref: Vec<(&str, &str)> = got.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let listing = got.iter().map(|(a, b)| format!("        (\"{a}\", \"{b}\"),")).collect::<Vec<_>>().join("\n");
+    assert_eq!(got_ref, pinned, "outputs changed; the values now are:\n{listing}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
