@@ -136,7 +136,7 @@ pub fn demo(config: &DemoConfig, out: &Path, observer: &mut dyn FnMut(DemoEvent<
         // different schedules would still average like with like.
         let mut by_iteration: std::collections::BTreeMap<u64, Vec<f64>> = std::collections::BTreeMap::new();
         for &seed in &config.seeds {
-            let name = format!("{}-s{seed}", method_name(method));
+            let name = format!("{}-s{seed}", Method::name(method));
             let mut c = config.imitation.clone();
             c.seed = seed;
             c.method = MethodConfig::paper(method);
@@ -166,16 +166,7 @@ pub fn demo(config: &DemoConfig, out: &Path, observer: &mut dyn FnMut(DemoEvent<
     Ok(report)
 }
 
-fn method_name(m: Method) -> &'static str {
-    match m {
-        Method::Gail => "gail",
-        Method::UGail => "u-gail",
-        Method::VGail => "v-gail",
-        Method::MGail => "m-gail",
-        Method::MmGail => "mm-gail",
-    }
-}
-
+/// The method with the demo's weights (the paper's chosen ones).
 fn method_label(m: Method) -> &'static str {
     match m {
         Method::Gail => "GAIL",

@@ -121,16 +121,6 @@ pub struct Plan {
     pub cells: Vec<Cell>,
 }
 
-fn method_slug(m: Method) -> &'static str {
-    match m {
-        Method::Gail => "gail",
-        Method::UGail => "ugail",
-        Method::VGail => "vgail",
-        Method::MGail => "mgail",
-        Method::MmGail => "mmgail",
-    }
-}
-
 impl Grid {
     /// The grid's scenarios: `scenarios`, or the one the top-level `n`, `k`,
     /// `iterations` and `eval_every` make.
@@ -263,7 +253,7 @@ impl Grid {
                             c.iterations = s.iterations;
                             c.eval_every = s.eval_every;
                             c.method = method.clone();
-                            c.method.validate(1).map_err(|e| format!("{env} {:?}: {e}", method.method))?;
+                            c.method.validate(1).map_err(|e| format!("{env} {}: {e}", method.method))?;
                             let id = cell_id(env, ne, n, &c, &data[env]);
                             cells.push(Cell { id, env_id: env.clone(), non_expert: ne, n, config: c });
                         }
@@ -286,8 +276,7 @@ fn cell_id(env: &str, ne: f64, n: usize, c: &GailConfig, data: &DataBuildConfig)
     let identity = serde_json::json!({ "config": c, "data": data, "non_expert": ne, "n": n });
     let digest = Sha256::digest(serde_json::to_vec(&identity).expect("serialises"));
     let hash: String = digest.iter().take(4).map(|b| format!("{b:02x}")).collect();
-    let mut id =
-        format!("{}_ne{}_n{n}_k{}_{}", env.to_lowercase(), (ne * 100.0).round(), c.samples_per_iteration, method_slug(c.method.method));
+    let mut id = format!("{}_ne{}_n{n}_k{}_{}", env.to_lowercase(), (ne * 100.0).round(), c.samples_per_iteration, c.method.method.slug());
     if c.method.method != Method::Gail {
         id.push_str(&format!("_l{}", c.method.lambda));
     }

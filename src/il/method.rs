@@ -24,6 +24,52 @@ pub enum Method {
     MmGail,
 }
 
+impl Method {
+    /// Every method, in the paper's order.
+    pub const ALL: [Method; 5] = [Method::Gail, Method::UGail, Method::VGail, Method::MGail, Method::MmGail];
+
+    /// The spelling of configs and the command line (`m-gail`), as serde
+    /// and clap write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Gail => "gail",
+            Method::UGail => "u-gail",
+            Method::VGail => "v-gail",
+            Method::MGail => "m-gail",
+            Method::MmGail => "mm-gail",
+        }
+    }
+
+    /// The paper's name (`M-GAIL`), for tables, figures and messages.
+    pub fn label(self) -> &'static str {
+        match self {
+            Method::Gail => "GAIL",
+            Method::UGail => "U-GAIL",
+            Method::VGail => "V-GAIL",
+            Method::MGail => "M-GAIL",
+            Method::MmGail => "MM-GAIL",
+        }
+    }
+
+    /// The part of a grid cell's id that names the method (`mgail`):
+    /// fixed, since committed cell ids contain it.
+    pub fn slug(self) -> &'static str {
+        match self {
+            Method::Gail => "gail",
+            Method::UGail => "ugail",
+            Method::VGail => "vgail",
+            Method::MGail => "mgail",
+            Method::MmGail => "mmgail",
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.label())
+    }
+}
+
 /// A method with its weights.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
@@ -112,6 +158,22 @@ impl MethodConfig {
             Method::UGail => (Class::Expert, l),
             Method::VGail => (Class::Agent, l),
             Method::MGail | Method::MmGail => (Class::NonExpert(j), l),
+        }
+    }
+}
+
+#[cfg(test)]
+mod names {
+    use super::*;
+
+    /// The names agree with serde's and clap's spellings, which read them.
+    #[test]
+    fn one_spelling_per_method() {
+        for m in Method::ALL {
+            assert_eq!(serde_json::to_string(&m).unwrap(), format!("\"{}\"", m.name()));
+            assert_eq!(<Method as clap::ValueEnum>::from_str(m.name(), false).unwrap(), m);
+            assert_eq!(m.slug(), m.name().replace('-', ""));
+            assert_eq!(m.label(), m.name().to_uppercase());
         }
     }
 }

@@ -225,7 +225,7 @@ impl GailTrainer {
         config.validate(non_experts.len()).map_err(GailError::Config)?;
         crate::rl::parallel::reserve(config.workers.max(config.update_threads));
         if config.method.method != Method::Gail && non_experts.is_empty() {
-            return Err(GailError::Config(format!("{:?} needs at least one non-expert set", config.method.method)));
+            return Err(GailError::Config(format!("{} needs at least one non-expert set", config.method.method)));
         }
         for d in std::iter::once(expert).chain(non_experts) {
             if d.meta.env_id != config.env_id {
