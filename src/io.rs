@@ -83,3 +83,105 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
+
+/// An OS-level advisory lock (`flock`) on a directory a process writes: a
+/// run, a data build, a grid cell. The kernel releases it when the process
+/// dies, however it dies, so a killed process never leaves a stale lock.
+/// The lock file `.mgail-lock` also names the holder (its pid and command
+/// line), for the message another process gets.
+///
+/// On network filesystems `flock` may be local to each client machine
+/// (NFS before v4 without lock forwarding): two processes on two nodes can
+/// then both hold it. See docs/reliability.md for what the Slurm path
+/// relies on instead.
+#[derive(Debug)]
+pub struct DirLock {
+    _file: std::fs::File,
+}
+
+/// Why a directory lock was not taken.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    /// Another live process holds it.
+    #[error("{dir}: another process is writing here ({holder}); wait for it or stop it")]
+    Held {
+        /// The directory.
+        dir: std::path::PathBuf,
+        /// What the lock file says of the holder.
+        holder: String,
+    },
+    /// The lock file could not be opened or locked.
+    #[error("{path}: {source}")]
+    Io {
+        /// The lock file.
+        path: std::path::PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+}
+
+/// The name of the lock file in a locked directory.
+pub const LOCK_FILE: &str = ".mgail-lock";
+
+impl DirLock {
+    /// Takes the lock of `dir` (which must exist) without waiting.
+    ///
+    /// # Errors
+    /// [`LockError::Held`] naming the holder if another process has it.
+    pub fn try_acquire(dir: &Path) -> Result<Self, LockError> {
+        let path = dir.join(LOCK_FILE);
+        let io = |source| LockError::Io { path: path.clone(), source };
+        let mut file = std::fs::OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io)?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let holder = std::fs::read_to_string(&path).ok().map(|t| t.trim().to_owned()).filter(|t| !t.is_empty());
+                return Err(LockError::Held { dir: dir.to_owned(), holder: holder.unwrap_or_else(|| "unknown process".into()) });
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+        }
+        let args: Vec<String> = std::env::args().collect();
+        let who = format!("pid {}: {}", std::process::id(), args.join(" "));
+        file.set_len(0).map_err(io)?;
+        file.write_all(who.as_bytes()).map_err(io)?;
+        Ok(Self { _file: file })
+    }
+
+    /// Whether another process holds the lock of `dir` now (false if it has
+    /// no lock file).
+    pub fn is_held(dir: &Path) -> bool {
+        let Ok(file) = std::fs::OpenOptions::new().read(true).write(true).open(dir.join(LOCK_FILE)) else { return false };
+        match file.try_lock() {
+            Ok(()) => {
+                let _ = file.unlock();
+                false
+            }
+            Err(std::fs::TryLockError::WouldBlock) => true,
+            Err(std::fs::TryLockError::Error(_)) => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod lock_tests {
+    use super::*;
+
+    /// flock locks belong to open file descriptions: a second open in the
+    /// same process conflicts just as another process would, which is what
+    /// lets this test stand for two processes.
+    #[test]
+    fn a_held_directory_is_refused_with_its_holder_named_and_freed_on_drop() {
+        let dir = std::env::temp_dir().join(format!("mgail-lock-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let first = DirLock::try_acquire(&dir).unwrap();
+        assert!(DirLock::is_held(&dir));
+        let e = DirLock::try_acquire(&dir).unwrap_err().to_string();
+        assert!(e.contains(&format!("pid {}", std::process::id())) && e.contains("another process"), "{e}");
+        drop(first);
+        assert!(!DirLock::is_held(&dir));
+        let again = DirLock::try_acquire(&dir).unwrap();
+        drop(again);
+        assert!(!DirLock::is_held(&dir.join("nowhere")));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

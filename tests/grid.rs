@@ -354,6 +354,81 @@ fn a_tiny_grid_on_a_real_slurm_cluster_equals_the_local_runner() {
     std::fs::remove_dir_all(root).unwrap();
 }
 
+/// Issue #16, item 1: two runners started at once on a fresh grid. The
+/// data build and every cell are written by one process only (each holds an
+/// OS lock on what it writes); the other says so and leaves them; run again,
+/// the grid ends with the numbers of direct runs and logs without a
+/// repeated row.
+#[test]
+fn two_runners_at_once_give_the_results_of_one() {
+    let root = std::env::temp_dir().join(format!("mgail-grid-twice-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let grid_file = root.join("tiny.toml");
+    std::fs::write(&grid_file, GRID).unwrap();
+    let dir = root.join("grid");
+    assert!(
+        Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "plan"]).arg(&grid_file).arg("--out").arg(&dir).status().unwrap().success()
+    );
+    let start = || {
+        Command::new(env!("CARGO_BIN_EXE_mgail"))
+            .args(["grid", "run", "--jobs", "2"])
+            .arg(&dir)
+            .stderr(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (start(), start());
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    let said = format!("{}{}", String::from_utf8_lossy(&a.stderr), String::from_utf8_lossy(&b.stderr));
+    assert!(a.status.success() && b.status.success(), "{said}");
+    assert!(
+        said.contains("held by another process") || said.contains("running in another process"),
+        "one runner left work to the other:\n{said}"
+    );
+    // Whatever the second runner left pending, a rerun finishes it.
+    let again = mgail(&["grid", "run", "--jobs", "2"], &dir);
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    assert!(String::from_utf8_lossy(&again.stdout).contains("4 done, 0 failed, 0 pending"), "{}", String::from_utf8_lossy(&again.stdout));
+
+    let data = dir.join("data/Pendulum-v1");
+    for log in ["experts/seed-0/progress.csv", "experts/seed-0/checkpoints.csv"] {
+        let text = std::fs::read_to_string(data.join(log)).unwrap();
+        let firsts: Vec<&str> = text.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+        let mut sorted = firsts.clone();
+        sorted.dedup();
+        assert_eq!(firsts, sorted, "{log}: each iteration once, in order");
+    }
+    let plan = mgail::experiment::runner::load_plan(&dir).unwrap();
+    for cell in &plan.cells {
+        let direct = root.join(format!("direct-{}", cell.id));
+        mgail::il::run::run(
+            &cell.config,
+            &mgail::il::run::RunFiles::new(&data.join("expert-N200.npz"), &[data.join("non-expert-50.npz")]),
+            &direct,
+            &mut |_| {},
+        )
+        .unwrap();
+        let cell_dir = dir.join("cells").join(&cell.id);
+        assert_eq!(deterministic(&cell_dir.join("progress.csv")), deterministic(&direct.join("progress.csv")), "{}", cell.id);
+        assert!(!cell_dir.join("FAILED").exists(), "{}", cell.id);
+    }
+    // A plain run on a directory another process holds is refused, naming it.
+    let lock = mgail::io::DirLock::try_acquire(&root.join(format!("direct-{}", plan.cells[0].id))).unwrap();
+    let e = mgail::il::run::run(
+        &plan.cells[0].config,
+        &mgail::il::run::RunFiles::new(&data.join("expert-N200.npz"), &[data.join("non-expert-50.npz")]),
+        &root.join(format!("direct-{}", plan.cells[0].id)),
+        &mut |_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("another process is writing here") && e.contains(&format!("pid {}", std::process::id())), "{e}");
+    drop(lock);
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
 #[test]
 fn a_failed_data_build_stops_only_its_own_task() {
     let root = std::env::temp_dir().join(format!("mgail-grid-datafail-{}", std::process::id()));

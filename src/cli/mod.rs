@@ -189,7 +189,15 @@ pub fn run() -> Result<()> {
             println!("{}: {} finished cells exported, {} not finished", out.display(), e.cells, e.missing);
             Ok(())
         }
-        Command::Grid(GridCommand::Cell { dir, id }) => Ok(mgail::experiment::runner::run_cell(&dir, &id)?),
+        Command::Grid(GridCommand::Cell { dir, id }) => match mgail::experiment::runner::run_cell(&dir, &id) {
+            // Another runner's process has this cell: a distinct status, so
+            // that the runner that started this one leaves the cell alone.
+            Err(e) if e.is_locked() => {
+                eprintln!("mgail: {e}");
+                std::process::exit(mgail::experiment::runner::EXIT_CELL_HELD)
+            }
+            r => Ok(r?),
+        },
         Command::Grid(GridCommand::Data { dir, only }) => Ok(mgail::experiment::runner::build_data(&dir, &only, &mut |_| {})?),
         Command::Grid(GridCommand::Slurm { dir, partition, time, cpus_per_task, max_array_size, only, submit }) => {
             let options = mgail::experiment::slurm::SlurmOptions { partition, time, cpus_per_task, max_array_size, only };
@@ -276,6 +284,8 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Resu
             .expect("valid template"),
     );
     let start = std::time::Instant::now();
+    // Messages reach a log too, where the bar is hidden.
+    let say = |bar: &indicatif::ProgressBar, msg: String| if bar.is_hidden() { eprintln!("{msg}") } else { bar.println(msg) };
     let failed = run_grid(dir, jobs, &exe, &selection, &mut |e| match e {
         RunnerEvent::Data(env) => {
             bar.reset();
@@ -301,16 +311,19 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Resu
             }
         }
         RunnerEvent::DataFailed { env, error } => {
-            bar.println(format!("data build of {env} failed: {error}; its cells are not run"));
+            say(&bar, format!("data build of {env} failed: {error}; its cells are not run"));
+        }
+        RunnerEvent::DataHeld { env, error } => {
+            say(&bar, format!("data build of {env} is held by another process, its cells are left to it: {error}"));
         }
         RunnerEvent::CellSkipped { id } => {
             bar.inc(1);
-            bar.println(format!("cell {id} is running in another process: left to it"));
+            say(&bar, format!("cell {id} is running in another process: left to it"));
         }
         RunnerEvent::CellDone { id, ok } => {
             bar.inc(1);
             if !ok {
-                bar.println(format!("cell {id} failed: see {}", dir.join("cells").join(id).join("log.txt").display()));
+                say(&bar, format!("cell {id} failed: see {}", dir.join("cells").join(id).join("log.txt").display()));
             }
         }
     })?;

@@ -175,6 +175,16 @@ pub enum BuildError {
     Checkpoint(#[from] CheckpointError),
     #[error("{0}")]
     Config(String),
+    #[error(transparent)]
+    Locked(#[from] crate::io::LockError),
+}
+
+impl BuildError {
+    /// Whether the build stopped because another process holds its folder
+    /// or one of its experts' run directories.
+    pub fn is_locked(&self) -> bool {
+        matches!(self, BuildError::Locked(_) | BuildError::Train(TrainError::Locked(_)))
+    }
 }
 
 /// What the observer of [`build`] is told.
@@ -386,6 +396,9 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     let env_id = &config.env_id;
     let threads = config.expert.workers.max(1);
     std::fs::create_dir_all(out).map_err(|source| DataError::Io { path: out.to_owned(), source })?;
+    // Held until the build returns: a second builder (another grid runner)
+    // gets an error naming this process instead of interleaving its files.
+    let _lock = crate::io::DirLock::try_acquire(out)?;
     if let Some(s) = completed(config, out) {
         return Ok(s);
     }

@@ -36,6 +36,21 @@ pub enum RunnerError {
     Io { path: PathBuf, source: std::io::Error },
 }
 
+impl RunnerError {
+    /// Whether another live process holds what this one was to write.
+    pub fn is_locked(&self) -> bool {
+        match self {
+            RunnerError::Build(e) => e.is_locked(),
+            RunnerError::Run(RunError::Locked(_)) => true,
+            _ => false,
+        }
+    }
+}
+
+/// The exit status of `mgail grid cell` when another process holds the
+/// cell (EX_TEMPFAIL): the runner that started it leaves the cell alone.
+pub const EXIT_CELL_HELD: i32 = 75;
+
 /// The cells a command acts on: every cell of the plan, or those whose id
 /// matches at least one glob pattern (`*`, `?`, `[...]`; case does not
 /// matter), e.g. `ant-v5_*_n100_*` for Ant's N = 100 cells. Cell ids spell out the task,
@@ -127,6 +142,10 @@ pub fn run_cell(dir: &Path, id: &str) -> Result<(), RunnerError> {
     let cdir = dir.join("cells").join(id);
     let start = std::time::Instant::now();
     let result = run::run(&cell.config, &files, &cdir, &mut |_| {});
+    if let Err(e @ RunError::Locked(_)) = result {
+        // Another process's cell: nothing of this attempt is recorded.
+        return Err(e.into());
+    }
     let usage = cdir.join("usage.csv");
     let line = format!(
         "{}{:.3},{:.3},{}\n",
@@ -204,7 +223,7 @@ pub fn cell_status(dir: &Path, id: &str) -> CellStatus {
     let cell = dir.join("cells").join(id);
     if cell.join("summary.json").exists() {
         CellStatus::Done
-    } else if lock_holder_alive(&cell.join("lock")) {
+    } else if crate::io::DirLock::is_held(&cell) || lock_holder_alive(&cell.join("lock")) {
         CellStatus::Running
     } else if cell.join("FAILED").exists() {
         CellStatus::Failed
@@ -228,6 +247,9 @@ pub enum RunnerEvent<'a> {
     CellDone { id: &'a str, ok: bool },
     /// A cell was left alone: another live process runs it.
     CellSkipped { id: &'a str },
+    /// An environment's data build is held by another live process (another
+    /// runner): its cells are left to that process.
+    DataHeld { env: &'a str, error: &'a str },
 }
 
 /// Builds (or resumes) the data build of every environment that has a
@@ -281,6 +303,10 @@ pub fn run_grid(
             if let Err(e) = build::build(config, &dir.join("data").join(env), &mut |e| observer(RunnerEvent::Build(e))) {
                 // The other environments go on; this one's cells wait.
                 let error = e.to_string();
+                if e.is_locked() {
+                    observer(RunnerEvent::DataHeld { env, error: &error });
+                    continue;
+                }
                 observer(RunnerEvent::DataFailed { env, error: &error });
                 failed.push(format!("data build of {env}: {error}"));
                 continue;
@@ -363,6 +389,11 @@ fn run_cells(
             if let Ok(Some(status)) = running[i].1.try_wait() {
                 let (id, _) = running.swap_remove(i);
                 let cdir = dir.join("cells").join(&id);
+                if status.code() == Some(EXIT_CELL_HELD) {
+                    // Another runner's process started it first.
+                    observer(RunnerEvent::CellSkipped { id: &id });
+                    continue;
+                }
                 let _ = std::fs::remove_file(cdir.join("lock"));
                 let ok = status.success() && cdir.join("summary.json").exists();
                 if !ok {

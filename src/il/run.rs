@@ -36,6 +36,8 @@ pub enum RunError {
     Exists { path: PathBuf, message: String },
     #[error("{0}")]
     Config(String),
+    #[error(transparent)]
+    Locked(#[from] crate::io::LockError),
 }
 
 /// The data files of a run.
@@ -150,6 +152,8 @@ pub fn run(config: &GailConfig, data: &RunFiles<'_>, out: &Path, observer: &mut 
     let state_path = out.join("state.safetensors");
     let ckpt = out.join("checkpoints");
     std::fs::create_dir_all(&ckpt).map_err(io(&ckpt))?;
+    // Held until the run returns: no second process writes this run.
+    let _lock = crate::io::DirLock::try_acquire(out)?;
     let expert_data = npz::load(expert)?;
     let ne_data = non_experts.iter().map(|p| npz::load(p)).collect::<Result<Vec<_>, _>>()?;
     let mut trainer = GailTrainer::new(config.clone(), &expert_data, &ne_data)?;

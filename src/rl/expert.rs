@@ -139,6 +139,8 @@ pub enum TrainError {
     Io { path: PathBuf, source: std::io::Error },
     #[error("{path}: {message}")]
     Config { path: PathBuf, message: String },
+    #[error(transparent)]
+    Locked(#[from] crate::io::LockError),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> TrainError + '_ {
@@ -344,6 +346,8 @@ pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress
     env::make(&config.env_id)?;
     let ckpt_dir = out.join("checkpoints");
     std::fs::create_dir_all(&ckpt_dir).map_err(io_err(&ckpt_dir))?;
+    // Held until the run returns: no second process writes this run.
+    let _lock = crate::io::DirLock::try_acquire(out)?;
     let config_path = out.join("config.toml");
     let state_path = out.join("state.safetensors");
     let progress_path = out.join("progress.csv");
