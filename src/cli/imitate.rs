@@ -7,7 +7,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use mgail::eval::{final_return, mean_se, total_return};
-use mgail::experiment::report::permutation_p;
+use mgail::eval::stats::permutation_p;
 use mgail::il::run::{self, RunSummary};
 use mgail::il::{GailConfig, Method};
 

@@ -1,9 +1,14 @@
 //! The paper's evaluation metrics (Appendix E): a run's learning curve
 //! gives its *total return* (area under the curve per iteration) and its
 //! *final return* (mean of the last evaluations); across runs, mean and
-//! standard error.
+//! standard error, and the statistics that compare groups of runs
+//! ([`stats`]).
 
 use serde::Serialize;
+
+pub mod stats;
+
+pub use stats::{mean_se, median};
 
 /// Area under the learning curve by the trapezoid rule over the evaluated
 /// iterations, divided by the span of iterations it covers (the number of
@@ -52,31 +57,6 @@ pub fn final_return(curve: &[(u64, f64)], iterations: u64) -> Option<FinalReturn
     Some(FinalReturn { value: window.iter().sum::<f64>() / window.len() as f64, after_iteration: after, rule })
 }
 
-/// The median of `xs` (the mean of the middle two for an even count).
-///
-/// # Panics
-/// If `xs` is empty.
-pub fn median(mut xs: Vec<f64>) -> f64 {
-    xs.sort_by(f64::total_cmp);
-    let m = xs.len() / 2;
-    if xs.len() % 2 == 1 { xs[m] } else { 0.5 * (xs[m - 1] + xs[m]) }
-}
-
-/// Mean and standard error of the mean (sample standard deviation / √n;
-/// 0 for a single value; NaN for none).
-pub fn mean_se(xs: &[f64]) -> (f64, f64) {
-    if xs.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let n = xs.len() as f64;
-    let mean = xs.iter().sum::<f64>() / n;
-    if xs.len() < 2 {
-        return (mean, 0.0);
-    }
-    let var = xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -103,13 +83,5 @@ mod tests {
         assert_eq!(f.value, (196.0 + 197.0 + 198.0 + 199.0 + 200.0) / 5.0);
         let sparse = [(0, 1.0), (500, 2.0)];
         assert_eq!(final_return(&sparse, 1000).unwrap().value, 2.0);
-    }
-
-    #[test]
-    fn mean_and_standard_error() {
-        let (m, se) = mean_se(&[1.0, 2.0, 3.0, 4.0]);
-        assert_eq!(m, 2.5);
-        assert!((se - (1.666_666_666_666_666_7f64 / 4.0).sqrt()).abs() < 1e-12);
-        assert_eq!(mean_se(&[7.0]), (7.0, 0.0));
     }
 }

@@ -1,0 +1,162 @@
+//! Building the [`ReportModel`] of a grid directory: where each cell goes,
+//! reading the finished ones, and the statistics over seeds.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::ReportError;
+use super::model::{Cell, CellCompute, CellStats, ColKey, Entry, Metric, ReportModel, Row, RowKey};
+use crate::eval::stats::{bootstrap_ci, permutation_p};
+use crate::eval::{final_return, mean_se, total_return};
+use crate::experiment::grid::{self, Plan};
+use crate::experiment::runner;
+use crate::il::Method;
+use crate::il::run::read_curve;
+
+fn row_key(plan: &Plan, c: &grid::Cell) -> RowKey {
+    let env_rank = plan.grid.envs.iter().position(|e| *e == c.env_id).unwrap_or(usize::MAX);
+    RowKey {
+        env_rank,
+        env_id: c.env_id.clone(),
+        non_expert_pct: (c.non_expert * 100.0).round() as u32,
+        n: c.n,
+        k: c.config.samples_per_iteration,
+    }
+}
+
+fn col_key(c: &grid::Cell) -> ColKey {
+    let m = &c.config.method;
+    let lambda = if m.method == Method::Gail { 0.0 } else { m.lambda };
+    let omega = if m.method == Method::MmGail { m.omega } else { 0.0 };
+    ColKey { method: m.method, lambda, omega }
+}
+
+/// Every cell with the table row it goes in, and whether that is its own
+/// row (`false`: a GAIL cell shown in another non-expert set's row). GAIL
+/// does not learn from the non-expert set, so a plan runs it with the
+/// first set only, and its cells go in the rows of every set of the task
+/// that has no GAIL cell of its own with the same config (plans made
+/// before that ran GAIL with every set; their cells stay in their rows).
+pub(super) fn placements(plan: &Plan) -> Vec<(&grid::Cell, RowKey, bool)> {
+    let mut out: Vec<(&grid::Cell, RowKey, bool)> = plan.cells.iter().map(|c| (c, row_key(plan, c), true)).collect();
+    let gail: Vec<&grid::Cell> = plan.cells.iter().filter(|c| c.config.method.method == Method::Gail).collect();
+    for cell in &gail {
+        let sets = plan.data.get(&cell.env_id).map(|d| d.non_expert_fractions.clone()).unwrap_or_default();
+        let has = |ne: f64| gail.iter().any(|g| g.env_id == cell.env_id && g.n == cell.n && g.non_expert == ne && g.config == cell.config);
+        // The cells of the first set that has them fill the other rows.
+        if sets.iter().find(|&&ne| has(ne)) != Some(&cell.non_expert) {
+            continue;
+        }
+        for &ne in &sets {
+            if !has(ne) {
+                let mut rk = row_key(plan, cell);
+                rk.non_expert_pct = (ne * 100.0).round() as u32;
+                out.push((cell, rk, false));
+            }
+        }
+    }
+    out
+}
+
+/// The model of the grid in `dir` with plan `plan`: runs read, statistics
+/// over seeds computed, rows and columns in table order.
+pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
+    let mut table: BTreeMap<RowKey, Vec<(ColKey, Entry)>> = BTreeMap::new();
+    let mut cols: Vec<ColKey> = Vec::new();
+    let mut model = ReportModel {
+        grid_name: plan.grid.name.clone(),
+        planned: plan.cells.len(),
+        done: 0,
+        cpu_secs: 0.0,
+        with_usage: 0,
+        shared_gail: false,
+        cols: Vec::new(),
+        rows: Vec::new(),
+        per_cell: Vec::new(),
+        missing: Vec::new(),
+    };
+    let placed = placements(plan);
+    model.shared_gail = placed.iter().any(|(_, _, own)| !own);
+    for (cell, rk, own_row) in placed {
+        let ck = col_key(cell);
+        if !cols.contains(&ck) {
+            cols.push(ck.clone());
+        }
+        let row = table.entry(rk).or_default();
+        if !row.iter().any(|(c, _)| *c == ck) {
+            row.push((ck.clone(), Entry::default()));
+        }
+        let cdir = dir.join("cells").join(&cell.id);
+        if !cdir.join("summary.json").exists() {
+            if own_row {
+                model.missing.push(cell.id.clone());
+            }
+            continue;
+        }
+        let path = cdir.join("progress.csv");
+        let curve = read_curve(&path).map_err(|source| ReportError::Io { path: path.clone(), source })?;
+        let empty = || ReportError::EmptyCurve { path: path.clone() };
+        let entry = &mut row.iter_mut().find(|(c, _)| *c == ck).expect("inserted").1;
+        entry.total.push(total_return(&curve).ok_or_else(empty)?);
+        entry.final_.push(final_return(&curve, cell.config.iterations).ok_or_else(empty)?.value);
+        for &(it, r) in &curve {
+            entry.curve.entry(it).or_default().push(r);
+        }
+        let wall = runner::cell_wall_secs(dir, &cell.id);
+        if let Some(w) = wall {
+            entry.wall_secs.push(w);
+        }
+        let cpu = runner::cell_usage(&cdir).map(|(cpu, _)| cpu);
+        if let Some(cpu) = cpu {
+            entry.cpu_secs.push(cpu);
+        }
+        // A cell shown in several rows counts once.
+        if own_row {
+            if let Some(cpu) = cpu {
+                model.cpu_secs += cpu;
+                model.with_usage += 1;
+            }
+            model.per_cell.push(CellCompute { id: cell.id.clone(), wall_secs: wall, cpu_secs: cpu });
+            model.done += 1;
+        }
+    }
+    let order = |a: &ColKey, b: &ColKey| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal);
+    cols.sort_by(order);
+    model.cols = cols;
+    for (key, mut entries) in table {
+        entries.sort_by(|a, b| order(&a.0, &b.0));
+        model.rows.push(row_with_stats(key, entries));
+    }
+    Ok(model)
+}
+
+/// The row's cells with their statistics over seeds: mean, SE, bootstrap
+/// interval, and the permutation tests against the row's GAIL and its
+/// reference M-GAIL (λ = 0.5 when the row has it, else its first M-GAIL
+/// column).
+fn row_with_stats(key: RowKey, entries: Vec<(ColKey, Entry)>) -> Row {
+    let gail = entries.iter().find(|(k, _)| k.method == Method::Gail).map(|(_, e)| e);
+    let mgails: Vec<&(ColKey, Entry)> = entries.iter().filter(|(k, _)| k.method == Method::MGail).collect();
+    let mgail = mgails.iter().find(|(k, _)| k.lambda == 0.5).or(mgails.first()).copied();
+    let stats = |col: &ColKey, e: &Entry, metric: Metric| -> Option<CellStats> {
+        let v = e.values(metric);
+        if v.is_empty() {
+            return None;
+        }
+        let (mean, se) = mean_se(v);
+        let p_gail = match gail {
+            Some(g) if col.method != Method::Gail => permutation_p(v, g.values(metric), 11),
+            _ => None,
+        };
+        let p_mgail = match mgail {
+            Some((k, m)) if k != col => permutation_p(v, m.values(metric), 13),
+            _ => None,
+        };
+        Some(CellStats { n: v.len(), mean, se, ci: bootstrap_ci(v, 2000, 7), p_gail, p_mgail })
+    };
+    let cells = entries
+        .iter()
+        .map(|(col, e)| Cell { col: col.clone(), stats: Metric::ALL.map(|m| stats(col, e, m)), runs: e.clone() })
+        .collect();
+    Row { key, cells }
+}

@@ -1,0 +1,230 @@
+//! The report model: what the renderers show, as typed data. Rows are the
+//! paper's table rows (task × non-expert set × N × K), cells its columns
+//! (method × λ × ω) within a row, each with its runs and, per metric, the
+//! statistics over seeds.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::il::Method;
+
+/// A table row: one task, non-expert set, N and K.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+pub struct RowKey {
+    /// Position of the environment in the grid (rows follow the grid's order).
+    pub env_rank: usize,
+    /// Environment.
+    pub env_id: String,
+    /// Non-expert set, percent of the expert's return targeted.
+    pub non_expert_pct: u32,
+    /// N.
+    pub n: usize,
+    /// K.
+    pub k: usize,
+}
+
+/// A table column: a method with its weights.
+#[derive(Debug, Clone, PartialEq, PartialOrd, Serialize)]
+pub struct ColKey {
+    /// Method.
+    pub method: Method,
+    /// λ (0 for GAIL).
+    pub lambda: f64,
+    /// ω (MM-GAIL only, else 0).
+    pub omega: f64,
+}
+
+impl ColKey {
+    /// The column's heading, e.g. `M-GAIL λ=0.5`.
+    pub fn label(&self) -> String {
+        match self.method {
+            Method::Gail => "GAIL".into(),
+            Method::UGail => format!("U-GAIL λ={}", self.lambda),
+            Method::VGail => format!("V-GAIL λ={}", self.lambda),
+            Method::MGail => format!("M-GAIL λ={}", self.lambda),
+            Method::MmGail => format!("MM-GAIL λ={} ω={}", self.lambda, self.omega),
+        }
+    }
+}
+
+/// The paper's two metrics of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Metric {
+    /// Area under the evaluation curve per iteration.
+    Total,
+    /// Mean of the last evaluations.
+    Final,
+}
+
+impl Metric {
+    /// Both, in the tables' order.
+    pub const ALL: [Metric; 2] = [Metric::Total, Metric::Final];
+
+    /// Its title in the report.
+    pub fn title(self) -> &'static str {
+        match self {
+            Metric::Total => "Total return",
+            Metric::Final => "Final return",
+        }
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// Per-seed results of one table cell (in the order the plan lists the
+/// seeds).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Entry {
+    /// Total return per finished seed.
+    pub total: Vec<f64>,
+    /// Final return per finished seed.
+    pub final_: Vec<f64>,
+    /// Evaluation returns of the seeds at each iteration.
+    #[serde(skip)]
+    pub curve: BTreeMap<u64, Vec<f64>>,
+    /// Wall seconds of the finished runs.
+    pub wall_secs: Vec<f64>,
+    /// CPU seconds per run, of the runs that recorded them.
+    pub cpu_secs: Vec<f64>,
+}
+
+impl Entry {
+    /// The seeds' values of `metric`.
+    pub fn values(&self, metric: Metric) -> &[f64] {
+        match metric {
+            Metric::Total => &self.total,
+            Metric::Final => &self.final_,
+        }
+    }
+}
+
+/// Statistics of one cell on one metric, over its finished seeds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CellStats {
+    /// Seeds.
+    pub n: usize,
+    /// Mean.
+    pub mean: f64,
+    /// Standard error of the mean (0 for one seed).
+    pub se: f64,
+    /// 95 % percentile-bootstrap interval of the mean (2 000 resamples,
+    /// seed 7); `None` for one seed.
+    pub ci: Option<(f64, f64)>,
+    /// Exact permutation p against the row's GAIL (seed 11 when sampled);
+    /// `None` for GAIL itself or without GAIL runs.
+    pub p_gail: Option<f64>,
+    /// The same against the row's reference M-GAIL (seed 13).
+    pub p_mgail: Option<f64>,
+}
+
+/// One cell of a row: a column's runs and statistics.
+#[derive(Debug, Clone, Serialize)]
+pub struct Cell {
+    /// The column.
+    pub col: ColKey,
+    /// Its runs.
+    pub runs: Entry,
+    /// Statistics per metric (`None` while no seed is done).
+    pub stats: [Option<CellStats>; 2],
+}
+
+impl Cell {
+    /// The statistics of `metric`.
+    pub fn stats(&self, metric: Metric) -> Option<&CellStats> {
+        self.stats[metric.index()].as_ref()
+    }
+}
+
+/// A table row.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    /// Task, non-expert set, N, K.
+    pub key: RowKey,
+    /// Its cells in column order.
+    pub cells: Vec<Cell>,
+}
+
+impl Row {
+    /// The cell of column `col`.
+    pub fn cell(&self, col: &ColKey) -> Option<&Cell> {
+        self.cells.iter().find(|c| c.col == *col)
+    }
+
+    /// The means that are bold on `metric` are at least this: the second
+    /// highest mean of the row (the highest when there is one), infinite
+    /// when none.
+    pub fn bold_threshold(&self, metric: Metric) -> f64 {
+        let mut ranked: Vec<f64> = self.cells.iter().filter_map(|c| c.stats(metric)).map(|s| s.mean).collect();
+        ranked.sort_by(|a, b| b.total_cmp(a));
+        ranked.get(1).or(ranked.first()).copied().unwrap_or(f64::INFINITY)
+    }
+
+    /// The first column with the highest mean on `metric`, with that mean.
+    pub fn leader(&self, metric: Metric) -> Option<(&ColKey, f64)> {
+        let mut best: Option<(&ColKey, f64)> = None;
+        for c in &self.cells {
+            if let Some(s) = c.stats(metric) {
+                if best.is_none_or(|(_, b)| s.mean > b) {
+                    best = Some((&c.col, s.mean));
+                }
+            }
+        }
+        best
+    }
+
+    /// Whether any cell has an evaluation curve to draw.
+    pub fn has_curves(&self) -> bool {
+        self.cells.iter().any(|c| !c.runs.curve.is_empty())
+    }
+
+    /// The file name of the row's figure.
+    pub fn figure_name(&self) -> String {
+        let k = &self.key;
+        format!("curves-{}-ne{}-n{}-k{}.svg", k.env_id.to_lowercase(), k.non_expert_pct, k.n, k.k)
+    }
+
+    /// The title of the row's figure.
+    pub fn figure_title(&self) -> String {
+        let k = &self.key;
+        format!("{}: D_N {} %, N = {}, K = {}", k.env_id, k.non_expert_pct, k.n, k.k)
+    }
+}
+
+/// Wall and CPU time of one finished cell.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CellCompute {
+    /// Cell id.
+    pub id: String,
+    /// Wall seconds (the last `wall_sec` of its progress).
+    pub wall_secs: Option<f64>,
+    /// CPU seconds, when it recorded them.
+    pub cpu_secs: Option<f64>,
+}
+
+/// Everything a report shows.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReportModel {
+    /// The grid's name.
+    pub grid_name: String,
+    /// Cells in the plan.
+    pub planned: usize,
+    /// Cells finished (each once, whatever rows it is shown in).
+    pub done: usize,
+    /// CPU seconds over the finished cells that recorded them.
+    pub cpu_secs: f64,
+    /// How many recorded them.
+    pub with_usage: usize,
+    /// Whether GAIL's runs of one non-expert set fill other sets' rows.
+    pub shared_gail: bool,
+    /// Columns in table order.
+    pub cols: Vec<ColKey>,
+    /// Rows in table order.
+    pub rows: Vec<Row>,
+    /// Compute of each finished cell, in plan order.
+    pub per_cell: Vec<CellCompute>,
+    /// Cells of the plan not finished, in plan order.
+    pub missing: Vec<String>,
+}

@@ -1,0 +1,98 @@
+//! Unit tests of the report over small synthetic grids.
+
+use super::*;
+use crate::il::Method;
+
+/// Writes a finished cell whose evaluations are all `value`.
+fn finished(dir: &Path, id: &str, value: f64) {
+    let c = dir.join("cells").join(id);
+    std::fs::create_dir_all(&c).unwrap();
+    std::fs::write(c.join("summary.json"), "{}").unwrap();
+    std::fs::write(c.join("progress.csv"), format!("iteration,eval_return,wall_sec\n5,{value},1\n10,{value},2\n")).unwrap();
+    std::fs::write(c.join("usage.csv"), "cpu_secs,wall_secs,ok\n3.0,2.0,true\n").unwrap();
+}
+
+fn grid(sets: &str) -> super::super::grid::Grid {
+    toml::from_str(&format!(
+        "name = \"r\"\nenvs = [\"Hopper-v5\"]\nnon_expert = {sets}\nn = [100]\nk = [1000]\nseeds = [0]\n\
+         iterations = 10\neval_every = 5\n[[methods]]\nmethod = \"gail\"\n[[methods]]\nmethod = \"m-gail\"\n"
+    ))
+    .unwrap()
+}
+
+/// The means of a row, by column label, on `metric`.
+fn means(row: &Row, metric: Metric) -> Vec<(String, f64)> {
+    row.cells.iter().filter_map(|c| c.stats(metric).map(|s| (c.col.label(), s.mean))).collect()
+}
+
+/// GAIL runs with the first non-expert set only, and is shown in every
+/// set's row; a plan that ran it with every set keeps each in its row.
+#[test]
+fn gail_cells_fill_every_sets_row_once() {
+    let dir = std::env::temp_dir().join(format!("mgail-report-gail-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut plan = grid("[0.5, 0.7]").plan().unwrap();
+    assert_eq!(plan.cells.len(), 3);
+    for (c, v) in plan.cells.iter().zip([100.0, 200.0, 300.0]) {
+        finished(&dir, &c.id, v);
+    }
+    // The model: two rows, GAIL's one run in both, counted once.
+    let m = load(&dir, &plan).unwrap();
+    assert_eq!((m.done, m.planned, m.with_usage, m.missing.len()), (3, 3, 3, 0));
+    assert!(m.shared_gail);
+    assert_eq!(m.cpu_secs, 9.0);
+    let keys: Vec<u32> = m.rows.iter().map(|r| r.key.non_expert_pct).collect();
+    assert_eq!(keys, vec![50, 70]);
+    let want = |g: f64, mg: f64| vec![("GAIL".to_owned(), g), ("M-GAIL λ=0.5".to_owned(), mg)];
+    assert_eq!(means(&m.rows[0], Metric::Total), want(100.0, 200.0));
+    assert_eq!(means(&m.rows[1], Metric::Final), want(100.0, 300.0));
+    let mg = &m.rows[1].cells[1];
+    assert_eq!(mg.stats(Metric::Total).unwrap().p_gail, Some(1.0), "1 run against 1: the only split");
+    assert_eq!(m.rows[1].cells[0].stats(Metric::Total).unwrap().p_gail, None, "GAIL against itself");
+    assert_eq!(m.rows[1].leader(Metric::Total).map(|(c, v)| (c.method, v)), Some((Method::MGail, 300.0)));
+
+    // The renderers over it.
+    let r = report(&dir, &plan, &dir.join("out")).unwrap();
+    assert_eq!((r.done, r.missing.len()), (3, 0));
+    let md = std::fs::read_to_string(dir.join("out/report.md")).unwrap();
+    assert!(md.contains("3 of 3 cells done; compute: at least 0.0 CPU-hours over the 3"), "{md}");
+    assert!(md.contains("its runs, made with the first set, are the GAIL column of every set's row"), "{md}");
+    assert!(md.contains("| Hopper-v5 | 50 % | 100 | 1000 | **100.0 (–)** | **200.0 (–)** |"), "{md}");
+    assert!(md.contains("| Hopper-v5 | 70 % | 100 | 1000 | **100.0 (–)** | **300.0 (–)** |"), "{md}");
+    assert!(md.contains("| Hopper-v5 | 70 % | 100 | 1000 | GAIL | 1 | 100.0 |"), "{md}");
+
+    // An older plan with a GAIL cell of the second set: it stays there.
+    let old = grid("[0.7]").plan().unwrap();
+    let gail70 = old.cells.iter().find(|c| c.config.method.method == Method::Gail).unwrap().clone();
+    finished(&dir, &gail70.id, 150.0);
+    plan.cells.insert(1, gail70);
+    let m = load(&dir, &plan).unwrap();
+    assert_eq!(m.done, 4);
+    assert!(!m.shared_gail);
+    assert_eq!(means(&m.rows[0], Metric::Total), want(100.0, 200.0));
+    assert_eq!(means(&m.rows[1], Metric::Total), want(150.0, 300.0));
+
+    // A GAIL cell not finished is missing once, and its column is empty.
+    std::fs::remove_dir_all(dir.join("cells").join(&plan.cells[0].id)).unwrap();
+    let m = load(&dir, &plan).unwrap();
+    assert_eq!(m.missing, vec![plan.cells[0].id.clone()]);
+    assert!(m.rows[0].cells[0].stats(Metric::Total).is_none());
+    assert_eq!(m.rows[0].cells[1].stats(Metric::Total).unwrap().p_gail, None);
+    let r = report(&dir, &plan, &dir.join("out")).unwrap();
+    assert_eq!(r.missing, vec![plan.cells[0].id.clone()]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The bold rule: the best two means of a row, ties included.
+#[test]
+fn bold_threshold_is_the_second_best() {
+    let dir = std::env::temp_dir().join(format!("mgail-report-bold-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let plan = grid("[0.5]").plan().unwrap();
+    for (c, v) in plan.cells.iter().zip([100.0, 200.0]) {
+        finished(&dir, &c.id, v);
+    }
+    let m = load(&dir, &plan).unwrap();
+    assert_eq!(m.rows[0].bold_threshold(Metric::Total), 100.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
