@@ -7,7 +7,10 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use mgail::eval::{final_return, mean_se, total_return};
+use mgail::eval::stats::compare::{CompareConfig, compare};
 use mgail::eval::stats::permutation_p;
+use mgail::eval::stats::robust::{iqm, iqm_ci};
+use mgail::eval::stats::verdict::{Claim, verdict};
 use mgail::il::run::{self, RunSummary};
 use mgail::il::{GailConfig, Method};
 
@@ -108,6 +111,15 @@ pub struct SummarizeArgs {
     /// return.
     #[arg(long, num_args = 1.., value_name = "RUN")]
     against: Vec<PathBuf>,
+    /// The task's random-policy return (deterministic evaluation, e.g. the
+    /// runs' iteration-0 evaluation), for the equivalence test: its margin is
+    /// ±10 % of expert − random. Needs --expert-return.
+    #[arg(long, requires = "expert_return", allow_hyphen_values = true)]
+    random_return: Option<f64>,
+    /// The task's expert return (the data build's
+    /// `expert_deterministic_return`). Needs --random-return.
+    #[arg(long, requires = "random_return", allow_hyphen_values = true)]
+    expert_return: Option<f64>,
 }
 
 /// (iteration, evaluation return) points of a run.
@@ -148,8 +160,43 @@ pub fn summarize(args: SummarizeArgs) -> Result<()> {
             p(&totals, &other_t, 11),
             p(&finals, &other_f, 11)
         );
+        let span = args.expert_return.zip(args.random_return).map(|(e, r)| e - r);
+        for (name, a, b) in [("total", &totals, &other_t), ("final", &finals, &other_f)] {
+            print_comparison(name, a, b, span);
+        }
     }
     Ok(())
+}
+
+/// The report's figures against the other group, on one metric (one test
+/// per metric, so q = p): difference of means with its bootstrap interval,
+/// IQMs, probability of improvement, MDE, TOST when the span is known, and
+/// the verdicts on both claims.
+fn print_comparison(metric: &str, a: &[f64], b: &[f64], span: Option<f64>) {
+    let config = CompareConfig::default();
+    let Some(c) = compare(a, b, span, &config) else { return };
+    let ci = |x: Option<(f64, f64)>, d: usize| x.map_or("–".to_owned(), |(l, h)| format!("[{l:.d$}, {h:.d$}]"));
+    let num = |x: Option<f64>, d: usize| x.map_or("–".to_owned(), |x| format!("{x:.d$}"));
+    println!(
+        "{metric}: Δ = {:.1} {} (95 % bootstrap, {} resamples); IQM {:.1} {} against {:.1} {}; P(these > against) = {:.2} {}; \
+         MDE (80 % power, α = 0.05) = {}; TOST p (±10 % of expert − random) = {}",
+        c.diff,
+        ci(c.diff_ci, 1),
+        config.draws,
+        iqm(a),
+        ci(iqm_ci(a, config.draws, 19), 1),
+        iqm(b),
+        ci(iqm_ci(b, config.draws, 19), 1),
+        c.poi,
+        ci(c.poi_ci, 2),
+        num(c.mde, 1),
+        num(c.tost.map(|t| t.p), 3),
+    );
+    println!(
+        "{metric}: \"better than the --against runs\": {}; \"no different\": {}",
+        verdict(&c, Claim::Greater),
+        verdict(&c, Claim::Equivalent)
+    );
 }
 
 /// Total and final returns of a group of runs (printed per run if `print`),

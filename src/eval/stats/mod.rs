@@ -1,14 +1,34 @@
 //! Statistics over groups of runs (one value per seed): location and spread
-//! ([`mean_se`]), seeded bootstrap intervals ([`bootstrap`]) and the exact
-//! permutation test ([`permutation`]).
+//! ([`mean_se`], [`robust::iqm`]), seeded bootstrap intervals
+//! ([`bootstrap`]), the exact permutation test ([`permutation`]),
+//! Benjamini–Hochberg q-values ([`multiple`]), the probability of
+//! improvement ([`robust::probability_of_improvement`]), Welch's TOST and
+//! the minimum detectable effect ([`power`]), and the comparison of a method
+//! with a reference that gathers them ([`compare`]) with its verdict on a
+//! claim ([`verdict`]).
 //!
 //! Every function is pure: the same inputs (and seed) give the same output,
 //! and the report and `mgail summarize --against` take them from here.
+//!
+//! ```
+//! use mgail::eval::stats::{compare::{compare, CompareConfig}, verdict::{verdict, Claim}};
+//! let gail = [100.0, 110.0, 95.0, 105.0, 98.0];
+//! let method = [150.0, 160.0, 148.0, 155.0, 162.0];
+//! let c = compare(&method, &gail, Some(30.0), &CompareConfig::default()).unwrap();
+//! assert!(c.diff > 0.0 && c.p.unwrap() < 0.01);
+//! assert_eq!(verdict(&c, Claim::Greater).kind, mgail::eval::stats::verdict::VerdictKind::Reproduced);
+//! ```
 
 pub mod bootstrap;
+pub mod compare;
+pub mod multiple;
 pub mod permutation;
+pub mod power;
+pub mod robust;
+pub mod verdict;
 
 pub use bootstrap::bootstrap_ci;
+pub use multiple::benjamini_hochberg;
 pub use permutation::permutation_p;
 
 /// The median of `xs` (the mean of the middle two for an even count).

@@ -6,6 +6,9 @@ use std::path::Path;
 
 use super::ReportError;
 use super::model::{Cell, CellCompute, CellStats, ColKey, Entry, Metric, ReportModel, Row, RowKey};
+use super::against;
+use crate::eval::stats::bootstrap::DRAWS;
+use crate::eval::stats::robust::{iqm, iqm_ci};
 use crate::eval::stats::{bootstrap_ci, permutation_p};
 use crate::eval::{final_return, mean_se, total_return};
 use crate::experiment::grid::{self, Plan};
@@ -59,7 +62,8 @@ pub(super) fn placements(plan: &Plan) -> Vec<(&grid::Cell, RowKey, bool)> {
 }
 
 /// The model of the grid in `dir` with plan `plan`: runs read, statistics
-/// over seeds computed, rows and columns in table order.
+/// over seeds computed, rows and columns in table order, the comparisons
+/// with GAIL and the aggregates over tasks (see [`against`]).
 pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
     let mut table: BTreeMap<RowKey, Vec<(ColKey, Entry)>> = BTreeMap::new();
     let mut cols: Vec<ColKey> = Vec::new();
@@ -74,7 +78,11 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
         rows: Vec::new(),
         per_cell: Vec::new(),
         missing: Vec::new(),
+        references: BTreeMap::new(),
+        aggregates: [Vec::new(), Vec::new()],
     };
+    // Each task's iteration-0 (untrained policy) evaluations, for its reference.
+    let mut initial: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let placed = placements(plan);
     model.shared_gail = placed.iter().any(|(_, _, own)| !own);
     for (cell, rk, own_row) in placed {
@@ -112,6 +120,9 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
         }
         // A cell shown in several rows counts once.
         if own_row {
+            if let Some(&(0, r)) = curve.first() {
+                initial.entry(cell.env_id.clone()).or_default().push(r);
+            }
             if let Some(cpu) = cpu {
                 model.cpu_secs += cpu;
                 model.with_usage += 1;
@@ -127,6 +138,8 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
         entries.sort_by(|a, b| order(&a.0, &b.0));
         model.rows.push(row_with_stats(key, entries));
     }
+    model.references = against::references(dir, &initial, &plan.grid.envs);
+    against::add(&mut model);
     Ok(model)
 }
 
@@ -152,11 +165,11 @@ fn row_with_stats(key: RowKey, entries: Vec<(ColKey, Entry)>) -> Row {
             Some((k, m)) if k != col => permutation_p(v, m.values(metric), 13),
             _ => None,
         };
-        Some(CellStats { n: v.len(), mean, se, ci: bootstrap_ci(v, 2000, 7), p_gail, p_mgail })
+        Some(CellStats { n: v.len(), mean, se, ci: bootstrap_ci(v, 2000, 7), p_gail, p_mgail, iqm: iqm(v), iqm_ci: iqm_ci(v, DRAWS, 19) })
     };
     let cells = entries
         .iter()
-        .map(|(col, e)| Cell { col: col.clone(), stats: Metric::ALL.map(|m| stats(col, e, m)), runs: e.clone() })
+        .map(|(col, e)| Cell { col: col.clone(), stats: Metric::ALL.map(|m| stats(col, e, m)), against_gail: [None, None], runs: e.clone() })
         .collect();
     Row { key, cells }
 }

@@ -34,6 +34,7 @@ pub fn render(model: &ReportModel, figures: bool) -> String {
         }
     }
     let _ = writeln!(md, "## Who leads where\n\n{}\n", leads.join("\n"));
+    super::markdown_against::render(&mut md, model);
     let _ = writeln!(md, "## Learning curves (mean ± SE over seeds)\n");
     if figures {
         for row in model.rows.iter().filter(|r| r.has_curves()) {

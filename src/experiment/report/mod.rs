@@ -18,15 +18,18 @@ use serde::Serialize;
 use super::grid::Plan;
 use crate::io::write_atomic;
 
+mod against;
 pub mod figures;
 pub mod latex;
 mod load;
 pub mod markdown;
+mod markdown_against;
 pub mod model;
 
 pub use crate::eval::stats::{bootstrap_ci, permutation_p};
+pub use against::{Against, RandomSource, Reference};
 pub use load::load;
-pub use model::{Cell, CellCompute, CellStats, ColKey, Entry, Metric, ReportModel, Row, RowKey};
+pub use model::{AggregateRow, Cell, CellCompute, CellStats, ColKey, Entry, Metric, ReportModel, Row, RowKey};
 
 /// What can stop a report.
 #[derive(Debug, thiserror::Error)]

@@ -7,7 +7,10 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use crate::eval::stats::robust::Aggregate;
 use crate::il::Method;
+
+use super::against::{Against, Reference};
 
 /// A table row: one task, non-expert set, N and K.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Serialize)]
@@ -118,6 +121,10 @@ pub struct CellStats {
     pub p_gail: Option<f64>,
     /// The same against the row's reference M-GAIL (seed 13).
     pub p_mgail: Option<f64>,
+    /// Interquartile mean over seeds.
+    pub iqm: f64,
+    /// Its 95 % bootstrap interval (10 000 resamples, seed 19).
+    pub iqm_ci: Option<(f64, f64)>,
 }
 
 /// One cell of a row: a column's runs and statistics.
@@ -129,12 +136,24 @@ pub struct Cell {
     pub runs: Entry,
     /// Statistics per metric (`None` while no seed is done).
     pub stats: [Option<CellStats>; 2],
+    /// The comparison with the row's GAIL per metric (`None` for GAIL
+    /// itself, or while either has no finished seed).
+    pub against_gail: [Option<Against>; 2],
 }
 
 impl Cell {
     /// The statistics of `metric`.
     pub fn stats(&self, metric: Metric) -> Option<&CellStats> {
         self.stats[metric.index()].as_ref()
+    }
+
+    /// The comparison with GAIL on `metric`.
+    pub fn against_gail(&self, metric: Metric) -> Option<&Against> {
+        self.against_gail[metric.index()].as_ref()
+    }
+
+    pub(super) fn against_gail_mut(&mut self, metric: Metric) -> Option<&mut Against> {
+        self.against_gail[metric.index()].as_mut()
     }
 }
 
@@ -204,6 +223,15 @@ pub struct CellCompute {
     pub cpu_secs: Option<f64>,
 }
 
+/// One method's aggregate over rows on one metric.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AggregateRow {
+    /// The method.
+    pub col: ColKey,
+    /// Its aggregate against GAIL on expert-normalised scores.
+    pub aggregate: Aggregate,
+}
+
 /// Everything a report shows.
 #[derive(Debug, Clone, Serialize)]
 pub struct ReportModel {
@@ -227,4 +255,22 @@ pub struct ReportModel {
     pub per_cell: Vec<CellCompute>,
     /// Cells of the plan not finished, in plan order.
     pub missing: Vec<String>,
+    /// Random and expert returns per task, for normalised scores.
+    pub references: BTreeMap<String, Reference>,
+    /// Per metric, every method's aggregate against GAIL over the rows that
+    /// have both (in column order).
+    pub aggregates: [Vec<AggregateRow>; 2],
+}
+
+impl ReportModel {
+    /// The aggregates of `metric`.
+    pub fn aggregates(&self, metric: Metric) -> &[AggregateRow] {
+        &self.aggregates[metric.index()]
+    }
+
+    /// `(row, cell, comparison)` for every comparison with GAIL on
+    /// `metric`, in table order.
+    pub fn comparisons(&self, metric: Metric) -> impl Iterator<Item = (&Row, &Cell, &Against)> {
+        self.rows.iter().flat_map(move |r| r.cells.iter().filter_map(move |c| c.against_gail(metric).map(|a| (r, c, a))))
+    }
 }
