@@ -131,7 +131,7 @@ mod tests {
         assert_eq!(c.q_or_p(), c.p);
         assert!((c.mde.unwrap() - 2.7852437137321813).abs() < 1e-7);
         assert_eq!(c.tost.unwrap().p, tost_welch(&x, &y, 2.0).unwrap().p);
-        assert_eq!(c.normalised_diff(), Some(1.6 / 20.0));
+        assert!((c.normalised_diff().unwrap() - 0.08).abs() < 1e-15);
         let (lo, hi) = c.diff_ci.unwrap();
         assert!(lo < 1.6 && 1.6 < hi);
         // A span of 0 or none: no TOST.

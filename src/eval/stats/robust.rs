@@ -176,3 +176,21 @@ mod tests {
         assert_eq!(aggregate(&[], 10, 1), None);
     }
 }
+
+#[cfg(test)]
+mod pinned {
+    use super::*;
+
+    /// Pinned: the IQM interval of fixed values with a fixed seed (a change
+    /// of the resampling order or of the generator shows here). The point
+    /// IQM by hand: sorted 1, 2, 4, 7, 11 give (¾·2 + 4 + ¾·7)/2.5 = 4.3.
+    #[test]
+    fn iqm_interval_is_pinned() {
+        let xs = [4.0, 11.0, 1.0, 7.0, 2.0];
+        assert!((iqm(&xs) - 4.3).abs() < 1e-12);
+        let (lo, hi) = iqm_ci(&xs, 10_000, 19).unwrap();
+        // Both ends are IQMs of resamples: (¾·1 + 1 + ¾·2)/2.5 = 1.3 and
+        // (¾·7 + 11 + ¾·11)/2.5 = 9.8.
+        assert_eq!((lo, hi), (1.3, 9.8));
+    }
+}

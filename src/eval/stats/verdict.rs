@@ -171,8 +171,8 @@ mod tests {
     #[test]
     fn better_claim() {
         let gail = [100.0, 102.0, 98.0, 101.0, 99.0];
-        // Complete separation: p = 2/252, interval above 0.
-        let c = cmp(&[150.0, 152.0, 148.0, 151.0, 149.0], &gail, Some(1000.0));
+        // Complete separation: p = 2/252, interval above 0 (no margin: no TOST).
+        let c = cmp(&[150.0, 152.0, 148.0, 151.0, 149.0], &gail, None);
         assert_eq!(verdict(&c, Claim::Greater), Verdict { kind: VerdictKind::Reproduced, reason: Reason::Better });
         // The same, but q (over a family) 0.3: not reproduced, and since
         // MDE < |Δ| = 50, not for want of power.
@@ -204,8 +204,11 @@ mod tests {
         // Clearly different and outside δ = 10 (span 100).
         let c = cmp(&[150.0, 152.0, 148.0, 151.0, 149.0], &gail, Some(100.0));
         assert_eq!(verdict(&c, Claim::Equivalent).to_string(), "contradicted (different)");
-        // No reference.
+        // Clearly different: contradicted even without a reference.
         let c = cmp(&[150.0, 152.0, 148.0, 151.0, 149.0], &gail, None);
+        assert_eq!(verdict(&c, Claim::Equivalent).to_string(), "contradicted (different)");
+        // Not clearly different, no reference: no margin to test.
+        let c = cmp(&[101.0, 103.0, 99.0, 102.0, 100.0], &gail, None);
         assert_eq!(verdict(&c, Claim::Equivalent).to_string(), "not reproduced (no expert/random reference)");
         // Noisy seeds and a margin of 10: the MDE exceeds δ.
         let c = cmp(&[100.0, 300.0, 50.0, 250.0, 160.0], &[90.0, 310.0, 40.0, 240.0, 150.0], Some(100.0));

@@ -96,3 +96,87 @@ fn bold_threshold_is_the_second_best() {
     assert_eq!(m.rows[0].bold_threshold(Metric::Total), 100.0);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Writes a finished cell with evaluations `start` at iteration 0 and
+/// `value` at 5 and 10.
+fn finished_from(dir: &Path, id: &str, start: f64, value: f64) {
+    let c = dir.join("cells").join(id);
+    std::fs::create_dir_all(&c).unwrap();
+    std::fs::write(c.join("summary.json"), "{}").unwrap();
+    std::fs::write(c.join("progress.csv"), format!("iteration,eval_return,wall_sec\n0,{start},0\n5,{value},1\n10,{value},2\n")).unwrap();
+}
+
+/// The comparisons with GAIL in the model: references from the data build
+/// and the runs' first evaluations, Δ, q over the table, verdicts and the
+/// aggregate, on a grid of 5 seeds whose numbers are known.
+#[test]
+fn comparisons_with_gail_in_the_model() {
+    use crate::eval::stats::verdict::VerdictKind;
+    let dir = std::env::temp_dir().join(format!("mgail-report-against-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let g: super::super::grid::Grid = toml::from_str(
+        "name = \"r\"\nenvs = [\"Hopper-v5\"]\nnon_expert = [0.5]\nn = [100]\nk = [1000]\nseeds = [0, 1, 2, 3, 4]\n\
+         iterations = 10\neval_every = 5\n[[methods]]\nmethod = \"gail\"\n[[methods]]\nmethod = \"m-gail\"\n",
+    )
+    .unwrap();
+    let plan = g.plan().unwrap();
+    std::fs::create_dir_all(dir.join("data/Hopper-v5")).unwrap();
+    std::fs::write(
+        dir.join("data/Hopper-v5/summary.json"),
+        r#"{"expert_deterministic_return": 1010.0, "random": {"mean": -50.0}, "other": 1}"#,
+    )
+    .unwrap();
+    // GAIL's seeds end at 100..104, M-GAIL's at 200..204; all start at 10.
+    let (mut gi, mut mi) = (0.0, 0.0);
+    for c in &plan.cells {
+        let v = if c.config.method.method == Method::Gail {
+            gi += 1.0;
+            99.0 + gi
+        } else {
+            mi += 1.0;
+            199.0 + mi
+        };
+        finished_from(&dir, &c.id, 10.0, v);
+    }
+    let m = load(&dir, &plan).unwrap();
+    let r = &m.references["Hopper-v5"];
+    assert_eq!((r.random, r.expert, r.random_source), (10.0, 1010.0, RandomSource::InitialEvaluations(10)));
+    let cell = &m.rows[0].cells[1];
+    let a = cell.against_gail(Metric::Final).unwrap();
+    assert_eq!(a.comparison.diff, 100.0);
+    assert_eq!((a.comparison.n, a.comparison.n_reference), (5, 5));
+    // Complete separation: p = 2/252; one test in the table, so q = p.
+    assert!((a.comparison.p.unwrap() - 2.0 / 252.0).abs() < 1e-15);
+    assert_eq!(a.comparison.q, a.comparison.p);
+    assert_eq!(a.comparison.poi, 1.0);
+    assert_eq!(a.better.kind, VerdictKind::Reproduced);
+    // q < 0.05 and the interval of Δ excludes 0: "no different" is contradicted.
+    assert_eq!(a.equivalent.kind, VerdictKind::Contradicted);
+    // GAIL is not compared with itself.
+    assert!(m.rows[0].cells[0].against_gail(Metric::Final).is_none());
+    // Aggregate on normalised scores: final (x − 10) / 1000, IQM of 5 seeds
+    // (¾·191 + 192 + ¾·193)/2.5 / 1000 = 0.192 for M-GAIL.
+    let agg = &m.aggregates(Metric::Final)[0].aggregate;
+    assert_eq!((agg.tasks, agg.runs), (1, 5));
+    assert!((agg.iqm - 0.192).abs() < 1e-12, "{agg:?}");
+    assert!((agg.reference_iqm - 0.092).abs() < 1e-12, "{agg:?}");
+    assert_eq!(agg.poi, 1.0);
+    // Per-cell IQM: M-GAIL's final returns 200..204 give 202.
+    assert!((cell.stats(Metric::Final).unwrap().iqm - 202.0).abs() < 1e-12);
+
+    // Without iteration-0 evaluations the build's stochastic random.mean is used.
+    let mut initial = std::collections::BTreeMap::new();
+    initial.insert("Hopper-v5".to_owned(), Vec::new());
+    let refs = super::against::references(&dir, &initial, &["Hopper-v5".to_owned()]);
+    assert_eq!(refs["Hopper-v5"].random, -50.0);
+    assert_eq!(refs["Hopper-v5"].random_source, RandomSource::StochasticRandomPolicy);
+
+    // The rendered sections carry the model's numbers.
+    report(&dir, &plan, &dir.join("out")).unwrap();
+    let md = std::fs::read_to_string(dir.join("out/report.md")).unwrap();
+    assert!(md.contains("| Hopper-v5 | 50 % | 100 | 1000 | M-GAIL λ=0.5 | reproduced | contradicted (different) |"), "{md}");
+    assert!(md.contains("| Hopper-v5 | 10.0 | 1010.0 | iteration-0 evaluations of 10 runs |"), "{md}");
+    let tex = std::fs::read_to_string(dir.join("out/tables.tex")).unwrap();
+    assert!(tex.contains("Final return against GAIL"), "{tex}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,0 +1,74 @@
+//! The report over a committed grid export (docs/results/ablation-lambda,
+//! 50 cells): the model's statistics agree with the functions they come
+//! from, the q-values are the Benjamini–Hochberg q of the table's p-values,
+//! and the rendered files keep every byte of the committed report, adding
+//! sections only.
+
+use std::path::{Path, PathBuf};
+
+use mgail::eval::stats::{benjamini_hochberg, permutation_p};
+use mgail::experiment::report::{self, Metric, RandomSource};
+use mgail::il::Method;
+
+fn grid_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/results/ablation-lambda")
+}
+
+#[test]
+fn model_of_a_committed_grid() {
+    let dir = grid_dir();
+    let plan = mgail::experiment::runner::load_plan(&dir).unwrap();
+    let m = report::load(&dir, &plan).unwrap();
+    assert_eq!((m.done, m.planned, m.missing.len()), (50, 50, 0));
+    // The expert return is the data build's deterministic one.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("data/HalfCheetah-v5/summary.json")).unwrap()).unwrap();
+    let r = &m.references["HalfCheetah-v5"];
+    assert_eq!(r.expert, summary["expert_deterministic_return"].as_f64().unwrap());
+    assert!(matches!(r.random_source, RandomSource::InitialEvaluations(50)), "{r:?}");
+    for metric in Metric::ALL {
+        let mut ps = Vec::new();
+        let mut qs = Vec::new();
+        for (row, cell, a) in m.comparisons(metric) {
+            let gail = row.cells.iter().find(|c| c.col.method == Method::Gail).unwrap();
+            let (x, y) = (cell.runs.values(metric), gail.runs.values(metric));
+            assert_eq!(a.comparison.p, permutation_p(x, y, 11));
+            // The same p as the older column of the report.
+            assert_eq!(a.comparison.p, cell.stats(metric).unwrap().p_gail);
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+            assert!((a.comparison.diff - (mean(x) - mean(y))).abs() < 1e-9);
+            assert!(a.comparison.q.unwrap() >= a.comparison.p.unwrap());
+            ps.push(a.comparison.p.unwrap());
+            qs.push(a.comparison.q.unwrap());
+        }
+        assert!(ps.len() >= 8, "{} comparisons", ps.len());
+        assert_eq!(qs, benjamini_hochberg(&ps));
+        assert_eq!(m.aggregates(metric).len(), m.cols.iter().filter(|c| c.method != Method::Gail).count());
+    }
+}
+
+/// The committed report (made before the comparisons with GAIL were added)
+/// is the new one less the added sections.
+#[test]
+fn rendering_keeps_the_committed_bytes() {
+    let dir = grid_dir();
+    let plan = mgail::experiment::runner::load_plan(&dir).unwrap();
+    let out = std::env::temp_dir().join(format!("mgail-test-report-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    report::report(&dir, &plan, &out).unwrap();
+    let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/ablation-lambda");
+    let old = std::fs::read_to_string(committed.join("report.md")).unwrap();
+    let new = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let (start, end) = (new.find("## Against GAIL").unwrap(), new.find("## Learning curves").unwrap());
+    assert_eq!(format!("{}{}", &new[..start], &new[end..]), old);
+    let old_tex = std::fs::read_to_string(committed.join("tables.tex")).unwrap();
+    let new_tex = std::fs::read_to_string(out.join("tables.tex")).unwrap();
+    assert!(new_tex.starts_with(&old_tex) && new_tex.len() > old_tex.len());
+    for f in std::fs::read_dir(&committed).unwrap() {
+        let name = f.unwrap().file_name();
+        if name.to_string_lossy().starts_with("curves-") {
+            assert_eq!(std::fs::read(committed.join(&name)).unwrap(), std::fs::read(out.join(&name)).unwrap(), "{name:?}");
+        }
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}
