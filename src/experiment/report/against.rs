@@ -120,29 +120,25 @@ impl Against {
 pub(super) fn add(model: &mut ReportModel) {
     let config = CompareConfig::default();
     for (mi, metric) in Metric::ALL.into_iter().enumerate() {
-        for row in &mut model.rows {
+        // (row, cell, comparison) of every test of the metric: one family.
+        let mut found: Vec<(usize, usize, Comparison)> = Vec::new();
+        for (ri, row) in model.rows.iter().enumerate() {
             let span = model.references.get(&row.key.env_id).map(Reference::span);
-            let gail: Vec<f64> = row.cells.iter().find(|c| c.col.method == Method::Gail).map(|c| c.runs.values(metric).to_vec()).unwrap_or_default();
-            for cell in row.cells.iter_mut().filter(|c| c.col.method != Method::Gail) {
-                cell.against_gail[mi] = compare(cell.runs.values(metric), &gail, span, &config).map(|comparison| {
-                    let placeholder = verdict(&comparison, Claim::Greater);
-                    Against { comparison, better: placeholder, equivalent: placeholder }
-                });
-            }
-        }
-        // One family per table: every test of the metric.
-        let ps: Vec<f64> = model.comparisons(metric).filter_map(|(_, _, a)| a.comparison.p).collect();
-        let mut qs = benjamini_hochberg(&ps).into_iter();
-        for row in &mut model.rows {
-            for cell in &mut row.cells {
-                if let Some(a) = cell.against_gail_mut(metric) {
-                    if a.comparison.p.is_some() {
-                        a.comparison.q = qs.next();
-                    }
-                    a.better = verdict(&a.comparison, Claim::Greater);
-                    a.equivalent = verdict(&a.comparison, Claim::Equivalent);
+            let Some(gail) = row.cells.iter().find(|c| c.col.method == Method::Gail) else { continue };
+            for (ci, cell) in row.cells.iter().enumerate().filter(|(_, c)| c.col.method != Method::Gail) {
+                if let Some(c) = compare(cell.runs.values(metric), gail.runs.values(metric), span, &config) {
+                    found.push((ri, ci, c));
                 }
             }
+        }
+        let ps: Vec<f64> = found.iter().filter_map(|(_, _, c)| c.p).collect();
+        let mut qs = benjamini_hochberg(&ps).into_iter();
+        for (ri, ci, mut comparison) in found {
+            if comparison.p.is_some() {
+                comparison.q = qs.next();
+            }
+            let (better, equivalent) = (verdict(&comparison, Claim::Greater), verdict(&comparison, Claim::Equivalent));
+            model.rows[ri].cells[ci].against_gail[mi] = Some(Against { comparison, better, equivalent });
         }
         model.aggregates[mi] = aggregates(model, metric);
     }

@@ -151,10 +151,6 @@ impl Cell {
     pub fn against_gail(&self, metric: Metric) -> Option<&Against> {
         self.against_gail[metric.index()].as_ref()
     }
-
-    pub(super) fn against_gail_mut(&mut self, metric: Metric) -> Option<&mut Against> {
-        self.against_gail[metric.index()].as_mut()
-    }
 }
 
 /// A table row.
