@@ -1,6 +1,6 @@
 //! Replays of Gymnasium 1.4.0 + MuJoCo 3.17.0 reference trajectories
 //! (tests/fixtures/replay, written by tools/gym_reference.py) must agree to
-//! 1e-9; with the same MuJoCo binary and inputs they are in fact identical.
+//! the last bit (max |Δ| = 0).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -25,12 +25,13 @@ struct ExpectedStep {
     reward: f64,
     terminated: bool,
     truncated: bool,
-    info: std::collections::BTreeMap<String, f64>,
+    info: std::collections::BTreeMap<String, serde_json::Value>,
     qpos: Vec<f64>,
     qvel: Vec<f64>,
 }
 
-const TOLERANCE: f64 = 1e-9;
+/// Bit for bit: same MuJoCo binary, same inputs, same expression order.
+const TOLERANCE: f64 = 0.0;
 
 fn fixtures() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/replay");
@@ -63,8 +64,15 @@ fn compare(name: &str, got: &ReplayOutput, expected: &Expected) -> f64 {
         let keys: Vec<&String> = info.keys().collect();
         assert_eq!(keys, e.info.keys().collect::<Vec<_>>(), "{at}: info keys");
         for (k, v) in &e.info {
-            let got = info[k].as_f64().unwrap();
-            assert!((got - v).abs() <= TOLERANCE * v.abs().max(1.0), "{at}: info.{k} {got} vs {v}");
+            // Numbers, or arrays of them (Humanoid's tendon lengths).
+            let numbers = |v: &serde_json::Value| -> Vec<f64> {
+                match v {
+                    serde_json::Value::Array(items) => items.iter().map(|x| x.as_f64().unwrap()).collect(),
+                    x => vec![x.as_f64().unwrap()],
+                }
+            };
+            let (got, want) = (numbers(&info[k]), numbers(v));
+            worst = worst.max(max_diff(&format!("{at} info.{k}"), &got, &want));
         }
     }
     worst
@@ -84,9 +92,13 @@ fn replays_match_gymnasium() {
         assert!(worst <= TOLERANCE, "{name}: max difference {worst:e}");
         envs_seen.insert(input.env_id.clone());
     }
-    let all: std::collections::BTreeSet<String> = mgail::env::ENV_IDS.iter().map(|s| s.to_string()).collect();
-    assert_eq!(envs_seen, all, "every environment has reference trajectories");
+    for id in mgail::env::env_ids() {
+        assert!(envs_seen.contains(id), "no reference trajectory of {id}");
+    }
 }
+
+/// Tasks without a termination rule.
+const NEVER_TERMINATE: &[&str] = &["Pendulum-v1", "HalfCheetah-v5", "Swimmer-v5", "Reacher-v5", "Pusher-v5", "HumanoidStandup-v5"];
 
 /// The fixtures exercise what is easy to get wrong: out-of-bounds actions,
 /// steps after termination, truncation.
@@ -106,18 +118,22 @@ fn fixtures_cover_the_hard_cases() {
         });
         assert!(out_of_bounds.count() > 10, "{name}: too few out-of-bounds actions");
         let steps = &fixture.expected.steps;
-        match input.env_id.as_str() {
-            "Pendulum-v1" => assert!(steps.iter().any(|s| s.truncated), "{name}: no truncation"),
-            "HalfCheetah-v5" => assert!(steps.iter().all(|s| !s.terminated)),
-            _ => {
-                let first = steps.iter().position(|s| s.terminated).expect("terminates");
-                assert!(steps.len() > first + 20, "{name}: too few steps after termination");
-            }
+        let task = input.env_id.split(':').next().unwrap();
+        let limit = mgail::env::task(task).unwrap().max_episode_steps;
+        if steps.len() > limit {
+            assert!(steps[limit - 1].truncated && steps[..limit - 1].iter().all(|s| !s.truncated), "{name}: truncation at {limit}");
+        }
+        match steps.iter().position(|s| s.terminated) {
+            Some(first) => assert!(steps.len() > first + 20, "{name}: too few steps after termination"),
+            None => assert!(
+                NEVER_TERMINATE.contains(&task) || input.env_id.contains("terminate_when_unhealthy=False"),
+                "{name}: {task} can terminate but its trajectory does not"
+            ),
         }
         covered.insert(input.env_id.clone());
     }
-    for id in mgail::env::ENV_IDS {
-        assert!(covered.contains(*id), "no reference trajectory of {id} (tools/gym_reference.py generate)");
+    for id in mgail::env::env_ids() {
+        assert!(covered.contains(id), "no reference trajectory of {id} (tools/gym_reference.py generate)");
     }
 }
 
@@ -173,8 +189,12 @@ fn cli_list_and_bench_run() {
     let out = mgail().args(["env", "list"]).output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for id in mgail::env::ENV_IDS {
+    for id in mgail::env::env_ids() {
         assert!(text.contains(id), "list lacks {id}");
+    }
+    // Every task's arguments, with their defaults.
+    for needle in ["healthy_z_range", "(0.7,inf)", "include_cfrc_ext_in_observation", "contact_force_range"] {
+        assert!(text.contains(needle), "list lacks {needle}");
     }
     let out = mgail().args(["env", "bench", "--env", "Hopper-v5", "--steps", "300"]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

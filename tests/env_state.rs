@@ -1,6 +1,6 @@
 //! Environment state: exact checkpoints, reset distributions, time limits.
 
-use mgail::env::{self, AntTask, Env, EnvState, HalfCheetahTask, HopperTask, MujocoEnv, Task, Walker2dTask};
+use mgail::env::{self, Env, EnvState};
 use mgail::rng;
 use rand::RngExt;
 
@@ -13,7 +13,7 @@ fn random_action(env: &dyn Env, seeded: &mut rng::SeededRng) -> Vec<f64> {
 /// instance continues with identical numbers, also through JSON.
 #[test]
 fn save_and_restore_continue_bit_for_bit() {
-    for id in env::ENV_IDS {
+    for id in env::env_ids() {
         let mut seeded = rng::from_seed(11);
         let mut a = env::make(id).unwrap();
         a.reset(&mut seeded);
@@ -46,7 +46,7 @@ fn restore_rejects_a_state_of_another_env() {
 
 #[test]
 fn same_seed_same_reset_and_different_seeds_differ() {
-    for id in env::ENV_IDS {
+    for id in env::env_ids() {
         let mut e = env::make(id).unwrap();
         let a = e.reset(&mut rng::from_seed(5));
         let b = e.reset(&mut rng::from_seed(5));
@@ -58,10 +58,11 @@ fn same_seed_same_reset_and_different_seeds_differ() {
 
 /// Mean and standard deviation of reset − init per component, over `n`
 /// resets, against the task's noise: U(±s) has sd s/√3, s·N(0,1) has sd s.
-fn check_reset_noise<T: Task>(scale: f64, qvel_normal: bool) {
+fn check_reset_noise(id: &str, scale: f64, qvel_normal: bool) {
     let n = 4000;
-    let mut e = MujocoEnv::<T>::new().unwrap();
-    let (init_qpos, init_qvel) = (e.sim_mut().init_qpos.clone(), e.sim_mut().init_qvel.clone());
+    let mut e = env::make(id).unwrap();
+    let sim = e.sim().unwrap();
+    let (init_qpos, init_qvel) = (sim.init_qpos.clone(), sim.init_qvel.clone());
     let mut seeded = rng::from_seed(3);
     let (nq, nv) = (init_qpos.len(), init_qvel.len());
     let mut sum = vec![0.0; nq + nv];
@@ -78,22 +79,25 @@ fn check_reset_noise<T: Task>(scale: f64, qvel_normal: bool) {
             }
         }
     }
-    assert!(max_abs_qpos <= scale, "{}: qpos noise {max_abs_qpos} beyond ±{scale}", T::ID);
+    assert!(max_abs_qpos <= scale, "{}: qpos noise {max_abs_qpos} beyond ±{scale}", id);
     for i in 0..nq + nv {
         let sd_expected = if i >= nq && qvel_normal { scale } else { scale / 3f64.sqrt() };
         let mean = sum[i] / n as f64;
         let sd = (sum_sq[i] / n as f64 - mean * mean).sqrt();
-        assert!(mean.abs() < 4.0 * sd_expected / (n as f64).sqrt(), "{} component {i}: mean {mean}", T::ID);
-        assert!((sd / sd_expected - 1.0).abs() < 0.06, "{} component {i}: sd {sd} vs {sd_expected}", T::ID);
+        assert!(mean.abs() < 4.0 * sd_expected / (n as f64).sqrt(), "{} component {i}: mean {mean}", id);
+        assert!((sd / sd_expected - 1.0).abs() < 0.06, "{} component {i}: sd {sd} vs {sd_expected}", id);
     }
 }
 
 #[test]
 fn reset_distributions_match_gymnasium() {
-    check_reset_noise::<HopperTask>(0.005, false);
-    check_reset_noise::<Walker2dTask>(0.005, false);
-    check_reset_noise::<HalfCheetahTask>(0.1, true);
-    check_reset_noise::<AntTask>(0.1, true);
+    check_reset_noise("Hopper-v5", 0.005, false);
+    check_reset_noise("Walker2d-v5", 0.005, false);
+    check_reset_noise("HalfCheetah-v5", 0.1, true);
+    check_reset_noise("Ant-v5", 0.1, true);
+    // The scale is an argument.
+    check_reset_noise("Hopper-v5:reset_noise_scale=0.05", 0.05, false);
+    check_reset_noise("Ant-v5:reset_noise_scale=0.02", 0.02, true);
 }
 
 #[test]

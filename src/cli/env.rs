@@ -11,7 +11,8 @@ use mgail::io::write_atomic;
 
 #[derive(Debug, Subcommand)]
 pub enum EnvCommand {
-    /// Lists the environments with their dimensions.
+    /// Lists every task with its dimensions, dt, time limit and keyword
+    /// arguments (with Gymnasium's defaults).
     List,
     /// Replays actions from a physics state; writes the observations,
     /// rewards, flags, reward terms and states as JSON.
@@ -43,7 +44,7 @@ pub fn run(cmd: EnvCommand) -> Result<()> {
         EnvCommand::Bench { env, steps, seed } => {
             let ids: Vec<String> = match env {
                 Some(id) => vec![id],
-                None => env::ENV_IDS.iter().map(|s| s.to_string()).collect(),
+                None => env::env_ids().into_iter().map(str::to_owned).collect(),
             };
             print_bench(&ids, steps, seed)
         }
@@ -51,14 +52,25 @@ pub fn run(cmd: EnvCommand) -> Result<()> {
 }
 
 fn list() -> Result<()> {
-    let w = env::ENV_IDS.iter().map(|id| id.len()).max().unwrap_or(2);
-    println!("{:<w$} {:>7} {:>6} {:>4} {:>4} {:>7} {:>6}", "id", "obs", "action", "nq", "nv", "dt", "limit");
-    for id in env::ENV_IDS {
+    let ids = env::env_ids();
+    let w = ids.iter().map(|id| id.len()).max().unwrap_or(2);
+    println!("{:<w$} {:>5} {:>6} {:>4} {:>4} {:>7} {:>6}", "id", "obs", "action", "nq", "nv", "dt", "limit");
+    for id in &ids {
         let e = env::make(id)?;
         let s = e.spec();
-        println!("{:<w$} {:>7} {:>6} {:>4} {:>4} {:>7} {:>6}", s.id, s.obs_dim, s.action_dim(), s.nq, s.nv, s.dt, s.max_episode_steps);
+        println!("{:<w$} {:>5} {:>6} {:>4} {:>4} {:>7} {:>6}", s.id, s.obs_dim, s.action_dim(), s.nq, s.nv, s.dt, s.max_episode_steps);
     }
     println!("MuJoCo {} (loaded library checked), model files of Gymnasium 1.4.0", env::MUJOCO_VERSION);
+    println!("\nKeyword arguments (ID:key=value,... with Python literals; defaults are Gymnasium 1.4.0's):");
+    for task in env::TASKS {
+        println!("\n{} ({}, time limit {})", task.id, task.summary, task.max_episode_steps);
+        let args = task.arguments();
+        let kw = args.iter().map(|a| a.name.len()).max().unwrap_or(0);
+        let dw = args.iter().map(|a| a.default.len()).max().unwrap_or(0);
+        for a in args {
+            println!("  {:<kw$} = {:<dw$}  {:<20} {}", a.name, a.default, a.ty, a.doc);
+        }
+    }
     Ok(())
 }
 
@@ -79,12 +91,12 @@ fn replay_file(input: &std::path::Path, output: Option<&std::path::Path>) -> Res
 }
 
 fn print_bench(ids: &[String], steps: usize, seed: u64) -> Result<()> {
-    println!("{:<16} {:>6} {:>14} {:>14} {:>18} {:>10}", "env", "skip", "env steps/s", "mj_step/s", "skip×env / mj_step", "overhead");
+    println!("{:<22} {:>6} {:>14} {:>14} {:>18} {:>10}", "env", "skip", "env steps/s", "mj_step/s", "skip×env / mj_step", "overhead");
     for id in ids {
         let r = bench::bench(id, steps, seed)?;
         match (r.mj_steps_per_sec, r.efficiency()) {
             (Some(raw), Some(eff)) => println!(
-                "{:<16} {:>6} {:>14.0} {:>14.0} {:>18.3} {:>9.1}%",
+                "{:<22} {:>6} {:>14.0} {:>14.0} {:>18.3} {:>9.1}%",
                 r.env_id,
                 r.frame_skip,
                 r.env_steps_per_sec,
@@ -92,7 +104,7 @@ fn print_bench(ids: &[String], steps: usize, seed: u64) -> Result<()> {
                 eff,
                 (1.0 / eff - 1.0) * 100.0
             ),
-            _ => println!("{:<16} {:>6} {:>14.0} {:>14} {:>18} {:>10}", r.env_id, r.frame_skip, r.env_steps_per_sec, "-", "-", "-"),
+            _ => println!("{:<22} {:>6} {:>14.0} {:>14} {:>18} {:>10}", r.env_id, r.frame_skip, r.env_steps_per_sec, "-", "-", "-"),
         }
     }
     Ok(())

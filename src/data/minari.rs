@@ -242,7 +242,7 @@ fn write_staging(dataset: &Dataset, staging: &Path, dataset_id: &str, obs_f32: b
         "data_format": "hdf5",
         "observation_space": box_json(if obs_f32 { "float32" } else { "float64" }, &obs_low, &obs_high),
         "action_space": box_json("float32", &act_low, &act_high),
-        "env_spec": env_spec_json(spec.id, spec.max_episode_steps).to_string(),
+        "env_spec": env_spec_json(&spec.id, spec.max_episode_steps).to_string(),
         "dataset_id": dataset_id,
         "algorithm_name": format!("mgail {}", dataset.meta.role),
         "author": ["mgail"],

@@ -13,7 +13,7 @@ use std::time::Instant;
 use rand::RngExt;
 use serde::Serialize;
 
-use super::{AntTask, Env, EnvError, HalfCheetahTask, HopperTask, MujocoEnv, Sim, Task, Walker2dTask, make};
+use super::{Env, EnvError, make};
 use crate::rng::{self as seeding, SeededRng};
 
 /// Throughput of one environment.
@@ -47,48 +47,34 @@ fn random_actions(env: &dyn Env, steps: usize, rng: &mut SeededRng) -> Vec<Vec<f
         .collect()
 }
 
-/// Benchmarks the environment `env_id` over `steps` steps.
+/// Benchmarks the environment `env_id` over `steps` steps: against bare
+/// `mj_step` calls for MuJoCo tasks, alone for the others.
 ///
 /// # Errors
-/// [`EnvError::UnknownEnv`] and the errors of [`make`].
+/// The errors of [`make`].
 pub fn bench(env_id: &str, steps: usize, seed: u64) -> Result<BenchResult, EnvError> {
-    match env_id {
-        "Hopper-v5" => bench_mujoco::<HopperTask>(steps, seed),
-        "Walker2d-v5" => bench_mujoco::<Walker2dTask>(steps, seed),
-        "HalfCheetah-v5" => bench_mujoco::<HalfCheetahTask>(steps, seed),
-        "Ant-v5" => bench_mujoco::<AntTask>(steps, seed),
-        super::ANT_NO_CONTACT_OBS => bench_mujoco::<super::AntNoContactObsTask>(steps, seed),
-        super::WALKER_BACKWARD => bench_mujoco::<super::Walker2dWeightedTask<super::BackwardWeight>>(steps, seed),
-        super::WALKER_SLOW_BACKWARD => bench_mujoco::<super::Walker2dWeightedTask<super::SlowBackwardWeight>>(steps, seed),
-        _ => {
-            let mut env = make(env_id)?;
-            let mut rng = seeding::derive(seed, 0);
-            let actions = random_actions(env.as_ref(), steps, &mut rng);
+    let mut env = make(env_id)?;
+    if env.sim().is_some() {
+        return bench_mujoco(env, steps, seed);
+    }
+    let mut rng = seeding::derive(seed, 0);
+    let actions = random_actions(env.as_ref(), steps, &mut rng);
+    env.reset(&mut rng);
+    let start = Instant::now();
+    for action in &actions {
+        let step = env.step(action)?;
+        if step.terminated || step.truncated {
             env.reset(&mut rng);
-            let start = Instant::now();
-            for action in &actions {
-                let step = env.step(action)?;
-                if step.terminated || step.truncated {
-                    env.reset(&mut rng);
-                }
-            }
-            let secs = start.elapsed().as_secs_f64();
-            Ok(BenchResult {
-                env_id: env_id.to_owned(),
-                steps,
-                frame_skip: 1,
-                env_steps_per_sec: steps as f64 / secs,
-                mj_steps_per_sec: None,
-            })
         }
     }
+    let secs = start.elapsed().as_secs_f64();
+    Ok(BenchResult { env_id: env.spec().id.clone(), steps, frame_skip: 1, env_steps_per_sec: steps as f64 / secs, mj_steps_per_sec: None })
 }
 
-fn bench_mujoco<T: Task>(steps: usize, seed: u64) -> Result<BenchResult, EnvError> {
-    let mut env = MujocoEnv::<T>::new()?;
-    let mut sim = Sim::load(T::XML, T::FRAME_SKIP)?;
+fn bench_mujoco(mut env: Box<dyn Env>, steps: usize, seed: u64) -> Result<BenchResult, EnvError> {
+    let mut sim = env.sim().map(|s| s.twin()).ok_or_else(|| EnvError::Mujoco("no simulator".into()))?;
     let frame_skip = sim.frame_skip();
-    let actions = random_actions(&env, steps, &mut seeding::derive(seed, 0));
+    let actions = random_actions(env.as_ref(), steps, &mut seeding::derive(seed, 0));
     let mut rng = seeding::derive(seed, 1);
     env.reset(&mut rng);
     // The two kinds of pass alternate in short chunks, each bare chunk
@@ -109,7 +95,8 @@ fn bench_mujoco<T: Task>(steps: usize, seed: u64) -> Result<BenchResult, EnvErro
         }
         env_secs += start.elapsed().as_secs_f64();
 
-        sim.restore(&start_state.physics, &start_state.derived).map_err(EnvError::Mujoco)?;
+        // Bare steps read no derived quantity: the integration state is all.
+        sim.set_physics(&start_state.physics).map_err(EnvError::Mujoco)?;
         let mut next_reset = resets.iter().peekable();
         let start = Instant::now();
         for (i, action) in chunk.iter().enumerate() {
@@ -125,7 +112,7 @@ fn bench_mujoco<T: Task>(steps: usize, seed: u64) -> Result<BenchResult, EnvErro
         mj_secs += start.elapsed().as_secs_f64();
     }
     Ok(BenchResult {
-        env_id: T::ID.to_owned(),
+        env_id: env.spec().id.clone(),
         steps,
         frame_skip,
         env_steps_per_sec: steps as f64 / env_secs,
@@ -184,7 +171,7 @@ pub fn random_rollout(env_id: &str, steps: usize, seed: u64) -> Result<RolloutSt
     let mean = returns.iter().sum::<f64>() / n;
     let var = returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n;
     Ok(RolloutStats {
-        env_id: env_id.to_owned(),
+        env_id: env.spec().id.clone(),
         episodes: returns.len(),
         mean_return: mean,
         std_return: var.sqrt(),

@@ -1,12 +1,18 @@
 //! Environments: the [`Env`] trait the learners use, and the registry that
-//! makes one from its Gymnasium id.
+//! makes one from its id.
 //!
-//! The MuJoCo tasks ([`locomotion`]) reproduce Gymnasium 1.4.0's
-//! HalfCheetah-v5, Hopper-v5, Walker2d-v5 and Ant-v5 with default arguments,
-//! on the same MuJoCo binary (3.17.0) and model files, so that a replay of
-//! the same actions from the same state gives the same numbers bit for bit.
-//! [`pendulum`] is Gymnasium's classic-control Pendulum-v1, in pure Rust: the
-//! fast environment of the learner tests.
+//! An id is Gymnasium's (`Hopper-v5`), optionally with keyword arguments
+//! written as Python literals (`Hopper-v5:ctrl_cost_weight=0.01,
+//! healthy_z_range=(0.5,3.0)`); [`make`] parses it ([`id`]) into the task's
+//! typed argument struct ([`args`], one struct per task under [`tasks`],
+//! with Gymnasium 1.4.0's defaults), and every environment's spec carries
+//! its [`canonical_id`]. [`TASKS`] is the one list of tasks.
+//!
+//! The MuJoCo tasks reproduce Gymnasium 1.4.0's v5 environments on the same
+//! MuJoCo binary (3.17.0) and model files, so that a replay of the same
+//! actions from the same state gives the same numbers bit for bit.
+//! [`pendulum`] is Gymnasium's classic-control Pendulum-v1, in pure Rust:
+//! the fast environment of the learner tests.
 //!
 //! Conventions shared with Gymnasium (without wrappers other than the time
 //! limit): actions are `f64`; out-of-range actions are passed on (MuJoCo
@@ -14,28 +20,36 @@
 //! action); stepping after termination is allowed; `truncated` is set once
 //! the episode has lasted [`EnvSpec::max_episode_steps`] steps.
 
+pub mod args;
 pub mod bench;
-mod locomotion;
+pub mod id;
+pub mod model;
 mod mujoco;
+mod mujoco_env;
 mod numpy;
 pub mod pendulum;
+mod registry;
 pub mod replay;
+pub mod tasks;
 
 use serde::{Deserialize, Serialize};
 
 use crate::rng::SeededRng;
 
-pub use locomotion::{
-    Ant, AntNoContactObs, AntNoContactObsTask, AntTask, BackwardWeight, ForwardWeight, HalfCheetah, HalfCheetahTask, Hopper, HopperTask,
-    MujocoEnv, SlowBackwardWeight, Task, Walker2d, Walker2dBackward, Walker2dSlowBackward, Walker2dTask, Walker2dWeightedTask,
+pub use id::file_name;
+pub use mujoco::{Derived, MUJOCO_VERSION, Sim, check_mujoco_version};
+pub use mujoco_env::{MujocoEnv, Task};
+pub use registry::{
+    ANT_NO_CONTACT_OBS, Registration, TASKS, TaskDef, VARIANTS, WALKER_BACKWARD, WALKER_SLOW_BACKWARD, canonical_id, env_ids,
+    from_gymnasium_call, gymnasium_call, make, model_hash, observation_prefix, task,
 };
-pub use mujoco::{MUJOCO_VERSION, Sim, check_mujoco_version};
 
 /// What a learner needs to know about an environment.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EnvSpec {
-    /// Gymnasium id, e.g. `"Hopper-v5"`.
-    pub id: &'static str,
+    /// Canonical id, e.g. `"Hopper-v5"` or
+    /// `"Walker2d-v5:forward_reward_weight=-1.0"` (see [`canonical_id`]).
+    pub id: String,
     /// Length of an observation.
     pub obs_dim: usize,
     /// Lower bound of each action component (the actuator `ctrlrange`).
@@ -161,122 +175,54 @@ pub trait Env: Send {
     /// [`EnvError::StateMismatch`] if the state is of another environment or
     /// has the wrong size.
     fn restore_state(&mut self, state: &EnvState) -> Result<(), EnvError>;
+
+    /// The MuJoCo simulator, for benchmarks (`None` without one).
+    fn sim(&self) -> Option<&Sim> {
+        None
+    }
 }
 
 /// Errors of the environment layer.
 #[derive(Debug, thiserror::Error)]
 #[allow(missing_docs)]
 pub enum EnvError {
-    #[error("unknown environment id `{id}`; known ids: {}", known.join(", "))]
+    #[error("unknown environment id `{id}`; known tasks: {}", known.join(", "))]
     UnknownEnv { id: String, known: Vec<&'static str> },
+    #[error("environment id `{id}`: {reason}")]
+    BadId { id: String, reason: String },
+    #[error("{task} has no argument `{key}`; its arguments: {}", known.join(", "))]
+    UnknownArgument { task: String, key: String, known: Vec<&'static str> },
+    #[error("{task}: argument `{key}` is not supported: {reason}")]
+    UnsupportedArgument { task: String, key: String, reason: &'static str },
+    #[error("{task}: argument `{key}` expected {expected}, got {got}")]
+    ArgumentType { task: String, key: String, expected: &'static str, got: String },
+    #[error("{task}: argument `{key}` = {value} is out of range: {reason}")]
+    ArgumentRange { task: String, key: String, value: String, reason: String },
+    #[error("{task}: xml_file `{file}`: {reason}")]
+    Model { task: String, file: String, reason: String },
+    #[error("{task}: the model `{file}` lacks {what}, which the task's code needs")]
+    ModelLacks { task: String, file: String, what: String },
     #[error("{env}: action has {got} components, expected {expected}")]
-    ActionLength { env: &'static str, expected: usize, got: usize },
+    ActionLength { env: String, expected: usize, got: usize },
     #[error("{env}: action component {index} is not finite ({value})")]
-    NonFiniteAction { env: &'static str, index: usize, value: f64 },
+    NonFiniteAction { env: String, index: usize, value: f64 },
     #[error("{env}: {field} has {got} components, expected {expected}")]
-    StateLength { env: &'static str, field: &'static str, expected: usize, got: usize },
+    StateLength { env: String, field: &'static str, expected: usize, got: usize },
     #[error("{env}: {field}[{index}] is not finite ({value})")]
-    NonFiniteState { env: &'static str, field: &'static str, index: usize, value: f64 },
+    NonFiniteState { env: String, field: &'static str, index: usize, value: f64 },
     #[error("{env}: cannot restore state: {reason}")]
-    StateMismatch { env: &'static str, reason: String },
+    StateMismatch { env: String, reason: String },
     #[error("MuJoCo: {0}")]
     Mujoco(String),
-}
-
-/// The ids [`make`] knows, in a stable order.
-pub const ENV_IDS: &[&str] =
-    &["Pendulum-v1", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5", ANT_NO_CONTACT_OBS, WALKER_BACKWARD, WALKER_SLOW_BACKWARD];
-
-/// Ant-v5 made with `include_cfrc_ext_in_observation=False`. An id of the
-/// form `ID:argument=Value` is Gymnasium's `ID` made with that keyword
-/// argument, written as Python writes it.
-pub const ANT_NO_CONTACT_OBS: &str = "Ant-v5:include_cfrc_ext_in_observation=False";
-
-/// Walker2d-v5 made with `forward_reward_weight=-1.0`: rewarded for walking
-/// backward (to train a non-expert that walks the other way).
-pub const WALKER_BACKWARD: &str = "Walker2d-v5:forward_reward_weight=-1.0";
-
-/// Walker2d-v5 made with `forward_reward_weight=-0.2`: surviving is worth
-/// most, walking backward a little more (a non-expert that stays up and
-/// drifts backward).
-pub const WALKER_SLOW_BACKWARD: &str = "Walker2d-v5:forward_reward_weight=-0.2";
-
-/// The Gymnasium call that makes our environment `id`: Gymnasium's id and
-/// the keyword arguments (a JSON object, empty for the default arguments).
-pub fn gymnasium_call(id: &str) -> (&str, serde_json::Value) {
-    match id.split_once(':') {
-        Some((base, args)) => {
-            let kwargs = args
-                .split(',')
-                .filter_map(|kv| kv.split_once('='))
-                .map(|(k, v)| {
-                    let value = match v {
-                        "True" => serde_json::Value::Bool(true),
-                        "False" => serde_json::Value::Bool(false),
-                        _ => match (v.parse::<i64>(), v.parse::<f64>()) {
-                            (Ok(i), _) => serde_json::Value::from(i),
-                            (_, Ok(x)) => serde_json::Value::from(x),
-                            _ => serde_json::Value::String(v.to_owned()),
-                        },
-                    };
-                    (k.to_owned(), value)
-                })
-                .collect();
-            (base, serde_json::Value::Object(kwargs))
-        }
-        None => (id, serde_json::json!({})),
-    }
-}
-
-/// If environment `to` is environment `from` observed through the first k
-/// components of `from`'s observation (same physics, reward, termination
-/// and resets), k: a dataset of `from` is then one of `to` once its
-/// observations are cut to k components.
-pub fn observation_prefix(from: &str, to: &str) -> Option<usize> {
-    match (from, to) {
-        ("Ant-v5", ANT_NO_CONTACT_OBS) => Some(27),
-        _ => None,
-    }
-}
-
-/// Our id for Gymnasium's `gym_id` made with `kwargs` (a JSON object), if
-/// we have that environment: the inverse of [`gymnasium_call`].
-pub fn from_gymnasium_call(gym_id: &str, kwargs: &serde_json::Value) -> Option<&'static str> {
-    ENV_IDS.iter().copied().find(|&id| {
-        let (base, args) = gymnasium_call(id);
-        let empty = serde_json::Map::new();
-        base == gym_id && args.as_object() == Some(kwargs.as_object().unwrap_or(&empty))
-    })
-}
-
-/// Makes the environment `id`: a Gymnasium id, made with Gymnasium's
-/// default arguments, or one of the variants in [`ENV_IDS`] that name their
-/// keyword arguments (e.g. [`ANT_NO_CONTACT_OBS`]).
-///
-/// # Errors
-/// [`EnvError::UnknownEnv`] (listing the known ids), or
-/// [`EnvError::Mujoco`] if the MuJoCo library is not the pinned version.
-pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
-    Ok(match id {
-        "Pendulum-v1" => Box::new(pendulum::Pendulum::new()),
-        "HalfCheetah-v5" => Box::new(HalfCheetah::new()?),
-        "Hopper-v5" => Box::new(Hopper::new()?),
-        "Walker2d-v5" => Box::new(Walker2d::new()?),
-        "Ant-v5" => Box::new(Ant::new()?),
-        ANT_NO_CONTACT_OBS => Box::new(AntNoContactObs::new()?),
-        WALKER_BACKWARD => Box::new(Walker2dBackward::new()?),
-        WALKER_SLOW_BACKWARD => Box::new(Walker2dSlowBackward::new()?),
-        _ => return Err(EnvError::UnknownEnv { id: id.to_owned(), known: ENV_IDS.to_vec() }),
-    })
 }
 
 /// Checks an action against the spec: length and finiteness.
 pub(crate) fn check_action(spec: &EnvSpec, action: &[f64]) -> Result<(), EnvError> {
     if action.len() != spec.action_dim() {
-        return Err(EnvError::ActionLength { env: spec.id, expected: spec.action_dim(), got: action.len() });
+        return Err(EnvError::ActionLength { env: spec.id.clone(), expected: spec.action_dim(), got: action.len() });
     }
     if let Some((index, &value)) = action.iter().enumerate().find(|(_, a)| !a.is_finite()) {
-        return Err(EnvError::NonFiniteAction { env: spec.id, index, value });
+        return Err(EnvError::NonFiniteAction { env: spec.id.clone(), index, value });
     }
     Ok(())
 }
@@ -285,10 +231,10 @@ pub(crate) fn check_action(spec: &EnvSpec, action: &[f64]) -> Result<(), EnvErro
 pub(crate) fn check_qpos_qvel(spec: &EnvSpec, qpos: &[f64], qvel: &[f64]) -> Result<(), EnvError> {
     for (field, values, expected) in [("qpos", qpos, spec.nq), ("qvel", qvel, spec.nv)] {
         if values.len() != expected {
-            return Err(EnvError::StateLength { env: spec.id, field, expected, got: values.len() });
+            return Err(EnvError::StateLength { env: spec.id.clone(), field, expected, got: values.len() });
         }
         if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(EnvError::NonFiniteState { env: spec.id, field, index, value });
+            return Err(EnvError::NonFiniteState { env: spec.id.clone(), field, index, value });
         }
     }
     Ok(())
@@ -303,8 +249,8 @@ mod tests {
         let Err(err) = make("Hopper-v3") else { panic!("Hopper-v3 must be unknown") };
         let text = err.to_string();
         assert!(text.contains("Hopper-v3"), "{text}");
-        for id in ENV_IDS {
-            assert!(text.contains(id), "{text} does not list {id}");
+        for t in TASKS {
+            assert!(text.contains(t.id), "{text} does not list {}", t.id);
         }
     }
 
@@ -319,12 +265,17 @@ mod tests {
         );
         let (base, kwargs) = gymnasium_call(ANT_NO_CONTACT_OBS);
         assert_eq!((base, &kwargs), ("Ant-v5", &serde_json::json!({ "include_cfrc_ext_in_observation": false })));
-        for id in ENV_IDS {
+        for id in env_ids() {
             let (base, kwargs) = gymnasium_call(id);
-            assert_eq!(from_gymnasium_call(base, &kwargs), Some(*id));
+            assert_eq!(from_gymnasium_call(base, &kwargs).as_deref(), Some(id));
         }
-        assert_eq!(from_gymnasium_call("Ant-v5", &serde_json::json!({ "include_cfrc_ext_in_observation": true })), None);
-        assert_eq!(from_gymnasium_call("Ant-v5", &serde_json::Value::Null), Some("Ant-v5"));
+        // Arguments at their defaults name the default environment.
+        assert_eq!(from_gymnasium_call("Ant-v5", &serde_json::json!({ "include_cfrc_ext_in_observation": true })).as_deref(), Some("Ant-v5"));
+        assert_eq!(from_gymnasium_call("Ant-v5", &serde_json::json!({ "no_such_argument": true })), None);
+        assert_eq!(from_gymnasium_call("Ant-v5", &serde_json::Value::Null).as_deref(), Some("Ant-v5"));
+        let (_, kwargs) = gymnasium_call("Hopper-v5:healthy_z_range=(0.5,3.0)");
+        assert_eq!(kwargs, serde_json::json!({ "healthy_z_range": [0.5, 3.0] }));
+        assert_eq!(from_gymnasium_call("Hopper-v5", &kwargs).as_deref(), Some("Hopper-v5:healthy_z_range=(0.5,3.0)"));
         // The variant differs from Ant-v5 in its observation only: same
         // physics, same reward, from the same state.
         let (mut full, mut short) = (make("Ant-v5").unwrap(), make(ANT_NO_CONTACT_OBS).unwrap());
@@ -358,9 +309,9 @@ mod tests {
 
     #[test]
     fn every_registered_env_can_be_made_and_stepped() {
-        for id in ENV_IDS {
+        for id in env_ids() {
             let mut env = make(id).unwrap();
-            assert_eq!(env.spec().id, *id);
+            assert_eq!(env.spec().id, id);
             let obs = env.reset(&mut crate::rng::from_seed(1));
             assert_eq!(obs.len(), env.spec().obs_dim, "{id}");
             let step = env.step(&vec![0.0; env.spec().action_dim()]).unwrap();
@@ -371,7 +322,7 @@ mod tests {
 
     #[test]
     fn bad_actions_are_rejected_without_stepping() {
-        for id in ENV_IDS {
+        for id in env_ids() {
             let mut env = make(id).unwrap();
             env.reset(&mut crate::rng::from_seed(2));
             let before = env.save_state();

@@ -5,10 +5,11 @@ use std::collections::BTreeSet;
 use std::ffi::CStr;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use mujoco_rs::mujoco_c::{mj_versionString, mjtState};
+use mujoco_rs::mujoco_c::{_mjtObjBase, mj_versionString, mjtState};
 use mujoco_rs::prelude::{MjData, MjLogMessage, MjModel, MjtLogLevel};
 
 use super::EnvError;
+use super::model::ModelSource;
 
 /// The MuJoCo version mgail is pinned to (and the bindings are made for).
 pub const MUJOCO_VERSION: &str = "3.17.0";
@@ -68,13 +69,54 @@ pub struct Sim {
 
 impl Sim {
     /// Compiles the model from its XML text.
+    ///
+    /// # Errors
+    /// [`EnvError::Mujoco`] if the library is not the pinned version or the
+    /// model does not compile.
     pub fn load(xml: &str, frame_skip: usize) -> Result<Self, EnvError> {
         check_mujoco_version()?;
         let model = MjModel::from_xml_string(xml).map_err(|e| EnvError::Mujoco(format!("loading model: {e}")))?;
-        let data = MjData::try_new(Arc::new(model)).map_err(|e| EnvError::Mujoco(format!("making data: {e}")))?;
+        Self::with_model(Arc::new(model), frame_skip)
+    }
+
+    /// Compiles a resolved `xml_file`: a user's file from its path, so
+    /// that its includes and meshes resolve next to it.
+    ///
+    /// # Errors
+    /// As [`Sim::load`], the message naming the file.
+    pub fn from_source(source: &ModelSource, frame_skip: usize) -> Result<Self, EnvError> {
+        check_mujoco_version()?;
+        let model = match &source.path {
+            Some(path) => MjModel::from_xml(path),
+            None => MjModel::from_xml_string(&source.xml),
+        }
+        .map_err(|e| EnvError::Mujoco(format!("loading {}: {e}", source.given)))?;
+        Self::with_model(Arc::new(model), frame_skip)
+    }
+
+    fn with_model(model: Arc<MjModel>, frame_skip: usize) -> Result<Self, EnvError> {
+        let data = MjData::try_new(model).map_err(|e| EnvError::Mujoco(format!("making data: {e}")))?;
         let init_qpos = data.qpos().to_vec();
         let init_qvel = data.qvel().to_vec();
         Ok(Self { data, frame_skip, init_qpos, init_qvel })
+    }
+
+    /// A second simulator on the same compiled model, in its initial state
+    /// (for benchmarks that replay the same physics bare).
+    pub fn twin(&self) -> Self {
+        let mut data = self.data.clone();
+        data.reset();
+        Self { data, frame_skip: self.frame_skip, init_qpos: self.init_qpos.clone(), init_qvel: self.init_qvel.clone() }
+    }
+
+    /// The index of the body named `name`.
+    pub fn body_id(&self, name: &str) -> Option<usize> {
+        self.model().name_to_id(_mjtObjBase::mjOBJ_BODY, name)
+    }
+
+    /// Number of bodies, the world (body 0) included.
+    pub fn nbody(&self) -> usize {
+        self.data.xpos().len()
     }
 
     /// The compiled model.
@@ -153,39 +195,151 @@ impl Sim {
         self.data.xpos()[body]
     }
 
+    /// Cartesian position of each body's centre of mass.
+    pub fn xipos(&self) -> &[[f64; 3]] {
+        self.data.xipos()
+    }
+
+    /// Cartesian position of each site.
+    pub fn site_xpos(&self) -> &[[f64; 3]] {
+        self.data.site_xpos()
+    }
+
+    /// Com-based inertia and mass of each body (10 numbers a body).
+    pub fn cinert(&self) -> &[[f64; 10]] {
+        self.data.cinert()
+    }
+
+    /// Com-based velocity of each body (6 numbers a body).
+    pub fn cvel(&self) -> &[[f64; 6]] {
+        self.data.cvel()
+    }
+
+    /// Actuator force in joint space.
+    pub fn qfrc_actuator(&self) -> &[f64] {
+        self.data.qfrc_actuator()
+    }
+
+    /// Constraint force in joint space.
+    pub fn qfrc_constraint(&self) -> &[f64] {
+        self.data.qfrc_constraint()
+    }
+
+    /// The controls as last written (the raw action; MuJoCo clamps copies).
+    pub fn ctrl(&self) -> &[f64] {
+        self.data.ctrl()
+    }
+
+    /// Tendon lengths.
+    pub fn ten_length(&self) -> &[f64] {
+        self.data.ten_length()
+    }
+
+    /// Tendon velocities.
+    pub fn ten_velocity(&self) -> &[f64] {
+        self.data.ten_velocity()
+    }
+
+    /// Each body's mass.
+    pub fn body_mass(&self) -> &[f64] {
+        self.model().body_mass()
+    }
+
+    /// The physics time step (`opt.timestep`).
+    pub fn timestep(&self) -> f64 {
+        self.model().opt().timestep
+    }
+
     /// Com-based external force on each body (6 numbers a body, world first).
     pub fn cfrc_ext(&self) -> &[[f64; 6]] {
         self.data.cfrc_ext()
     }
 
     /// The integration state, and the derived quantities the tasks read
-    /// between steps (`xpos`, `cfrc_ext`), which `mj_setState` does not
-    /// restore.
-    pub fn save(&self) -> (Vec<f64>, Vec<f64>) {
+    /// between steps, which `mj_setState` does not restore: `xpos` and
+    /// `cfrc_ext` always, then `extra` in order.
+    pub fn save(&self, extra: &[Derived]) -> (Vec<f64>, Vec<f64>) {
         let physics = self.data.state(INTEGRATION_STATE).into_vec();
         let mut derived: Vec<f64> = self.data.xpos().iter().flatten().copied().collect();
         derived.extend(self.data.cfrc_ext().iter().flatten());
+        for field in extra {
+            derived.extend_from_slice(self.derived(*field));
+        }
         (physics, derived)
     }
 
-    /// Inverse of [`Sim::save`].
-    pub fn restore(&mut self, physics: &[f64], derived: &[f64]) -> Result<(), String> {
+    fn derived(&self, field: Derived) -> &[f64] {
+        match field {
+            Derived::Xipos => self.data.xipos().as_flattened(),
+            Derived::SiteXpos => self.data.site_xpos().as_flattened(),
+            Derived::Cinert => self.data.cinert().as_flattened(),
+            Derived::Cvel => self.data.cvel().as_flattened(),
+            Derived::QfrcActuator => self.data.qfrc_actuator(),
+            Derived::QfrcConstraint => self.data.qfrc_constraint(),
+        }
+    }
+
+    fn derived_mut(&mut self, field: Derived) -> &mut [f64] {
+        match field {
+            Derived::Xipos => self.data.xipos_mut().as_flattened_mut(),
+            Derived::SiteXpos => self.data.site_xpos_mut().as_flattened_mut(),
+            Derived::Cinert => self.data.cinert_mut().as_flattened_mut(),
+            Derived::Cvel => self.data.cvel_mut().as_flattened_mut(),
+            Derived::QfrcActuator => self.data.qfrc_actuator_mut(),
+            Derived::QfrcConstraint => self.data.qfrc_constraint_mut(),
+        }
+    }
+
+    /// Sets the integration state alone (what bare `mj_step`s need).
+    pub fn set_physics(&mut self, physics: &[f64]) -> Result<(), String> {
         let nphysics = self.model().state_size(INTEGRATION_STATE);
-        let nbody = self.data.xpos().len();
         if physics.len() != nphysics {
             return Err(format!("physics has {} values, expected {nphysics}", physics.len()));
         }
-        if derived.len() != nbody * 9 {
-            return Err(format!("derived has {} values, expected {}", derived.len(), nbody * 9));
+        self.data.set_state(physics, INTEGRATION_STATE).map_err(|e| e.to_string())
+    }
+
+    /// Inverse of [`Sim::save`] with the same `extra`.
+    pub fn restore(&mut self, physics: &[f64], derived: &[f64], extra: &[Derived]) -> Result<(), String> {
+        let nphysics = self.model().state_size(INTEGRATION_STATE);
+        let nbody = self.nbody();
+        let nderived = nbody * 9 + extra.iter().map(|f| self.derived(*f).len()).sum::<usize>();
+        if physics.len() != nphysics {
+            return Err(format!("physics has {} values, expected {nphysics}", physics.len()));
+        }
+        if derived.len() != nderived {
+            return Err(format!("derived has {} values, expected {nderived}", derived.len()));
         }
         self.data.set_state(physics, INTEGRATION_STATE).map_err(|e| e.to_string())?;
-        let (xpos, cfrc) = derived.split_at(nbody * 3);
-        for (dst, src) in self.data.xpos_mut().iter_mut().zip(xpos.chunks_exact(3)) {
+        let (xpos, rest) = derived.split_at(nbody * 3);
+        let (cfrc, mut rest) = rest.split_at(nbody * 6);
+        self.data.xpos_mut().as_flattened_mut().copy_from_slice(xpos);
+        self.data.cfrc_ext_mut().as_flattened_mut().copy_from_slice(cfrc);
+        for field in extra {
+            let dst = self.derived_mut(*field);
+            let (src, tail) = rest.split_at(dst.len());
             dst.copy_from_slice(src);
-        }
-        for (dst, src) in self.data.cfrc_ext_mut().iter_mut().zip(cfrc.chunks_exact(6)) {
-            dst.copy_from_slice(src);
+            rest = tail;
         }
         Ok(())
     }
+}
+
+/// A derived quantity beyond `xpos` and `cfrc_ext` that a task reads
+/// before the next physics step recomputes it, and which an
+/// [`EnvState`](super::EnvState) must therefore carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Derived {
+    /// Bodies' centres of mass.
+    Xipos,
+    /// Site positions.
+    SiteXpos,
+    /// Com-based inertias.
+    Cinert,
+    /// Com-based velocities.
+    Cvel,
+    /// Actuator forces in joint space.
+    QfrcActuator,
+    /// Constraint forces in joint space.
+    QfrcConstraint,
 }

@@ -51,6 +51,28 @@ pub(crate) fn sum_of_squares(a: &[f64]) -> f64 {
     pairwise_sum(&buf[..a.len()])
 }
 
+/// `np.linalg.norm` of a short vector: `sqrt(x·x)`, where numpy's
+/// OpenBLAS `ddot` sums the squares of a vector shorter than its 32-element
+/// block in its scalar tail, one fused multiply-add after the first square
+/// (checked against numpy 2.4.6 on random 2- and 3-vectors).
+pub(crate) fn norm(x: &[f64]) -> f64 {
+    assert!(x.len() < 32, "norm: {} values, the kernel's block path is not reproduced", x.len());
+    let Some((first, rest)) = x.split_first() else { return 0.0 };
+    rest.iter().fold(first * first, |acc, &v| v.mul_add(v, acc)).sqrt()
+}
+
+/// numpy's `np.clip(x, low, high)` of a number (NaN stays NaN; the bounds
+/// may be infinite).
+pub(crate) fn clip(x: f64, low: f64, high: f64) -> f64 {
+    if x < low {
+        low
+    } else if x > high {
+        high
+    } else {
+        x
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

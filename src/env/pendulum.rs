@@ -10,19 +10,29 @@ use std::f64::consts::PI;
 
 use rand::RngExt;
 
+use super::args::task_args;
+use super::registry::TaskDef;
 use super::{Env, EnvError, EnvSpec, EnvState, Step, StepInfo, check_action, check_qpos_qvel};
 use crate::rng::SeededRng;
 
 const MAX_SPEED: f64 = 8.0;
 const MAX_TORQUE: f64 = 2.0;
 const DT: f64 = 0.05;
-const G: f64 = 10.0;
 const M: f64 = 1.0;
 const L: f64 = 1.0;
 
-/// Gymnasium's `Pendulum-v1` with default arguments (g = 10).
+task_args! {
+    /// `Pendulum-v1`'s keyword arguments.
+    pub struct PendulumArgs {
+        /// Gravitational acceleration.
+        g: f64 = 10.0,
+    }
+}
+
+/// Gymnasium's `Pendulum-v1`.
 pub struct Pendulum {
     spec: EnvSpec,
+    g: f64,
     theta: f64,
     theta_dot: f64,
     elapsed_steps: usize,
@@ -35,19 +45,36 @@ impl Default for Pendulum {
 }
 
 impl Pendulum {
-    /// A pendulum hanging down at rest (call [`Env::reset`] to start).
+    /// A pendulum hanging down at rest, default arguments (call
+    /// [`Env::reset`] to start).
     pub fn new() -> Self {
+        Self::with_args(Self::ID.to_owned(), &PendulumArgs::default())
+    }
+
+    /// A pendulum of the (canonical) id `id` with arguments `args`.
+    pub fn with_args(id: String, args: &PendulumArgs) -> Self {
         let spec = EnvSpec {
-            id: "Pendulum-v1",
+            id,
             obs_dim: 3,
             action_low: vec![-MAX_TORQUE],
             action_high: vec![MAX_TORQUE],
             dt: DT,
-            max_episode_steps: 200,
+            max_episode_steps: <Self as TaskDef>::MAX_EPISODE_STEPS,
             nq: 1,
             nv: 1,
         };
-        Self { spec, theta: 0.0, theta_dot: 0.0, elapsed_steps: 0 }
+        Self { spec, g: args.g, theta: 0.0, theta_dot: 0.0, elapsed_steps: 0 }
+    }
+}
+
+impl TaskDef for Pendulum {
+    const ID: &'static str = "Pendulum-v1";
+    const MAX_EPISODE_STEPS: usize = 200;
+    const SUMMARY: &'static str = "classic-control swing-up, pure Rust";
+    type Args = PendulumArgs;
+
+    fn make(id: String, args: PendulumArgs) -> Result<Box<dyn Env>, EnvError> {
+        Ok(Box::new(Self::with_args(id, &args)))
     }
 }
 
@@ -81,7 +108,7 @@ impl Env for Pendulum {
         let (th, thdot) = (self.theta, self.theta_dot);
         let u = action[0].clamp(-MAX_TORQUE, MAX_TORQUE);
         let costs = angle_normalize(th).powi(2) + 0.1 * thdot.powi(2) + 0.001 * u.powi(2);
-        let new_thdot = thdot + (3.0 * G / (2.0 * L) * th.sin() + 3.0 / (M * L.powi(2)) * u) * DT;
+        let new_thdot = thdot + (3.0 * self.g / (2.0 * L) * th.sin() + 3.0 / (M * L.powi(2)) * u) * DT;
         let new_thdot = new_thdot.clamp(-MAX_SPEED, MAX_SPEED);
         self.theta = th + new_thdot * DT;
         self.theta_dot = new_thdot;
@@ -112,7 +139,7 @@ impl Env for Pendulum {
 
     fn save_state(&self) -> EnvState {
         EnvState {
-            env_id: self.spec.id.to_owned(),
+            env_id: self.spec.id.clone(),
             elapsed_steps: self.elapsed_steps as u64,
             physics: vec![self.theta, self.theta_dot],
             derived: Vec::new(),
@@ -122,7 +149,7 @@ impl Env for Pendulum {
     fn restore_state(&mut self, state: &EnvState) -> Result<(), EnvError> {
         if state.env_id != self.spec.id || state.physics.len() != 2 || !state.derived.is_empty() {
             return Err(EnvError::StateMismatch {
-                env: self.spec.id,
+                env: self.spec.id.clone(),
                 reason: format!(
                     "expected a {} state with 2 physics values, got {} with {}",
                     self.spec.id,

@@ -1,0 +1,198 @@
+//! What every MuJoCo task shares: [`MujocoEnv`] holds the simulator, the
+//! spec and the time limit and implements [`Env`]; a [`Task`] adds only its
+//! observation, reward, termination and reset distribution (one file each
+//! under `tasks/`).
+//!
+//! Every arithmetic step of a task follows Gymnasium's expression order
+//! (and numpy's summation order), so that rewards agree bit for bit.
+
+use rand::RngExt;
+use rand_distr::StandardNormal;
+
+use super::model::ModelSource;
+use super::mujoco::{Derived, Sim};
+use super::{Env, EnvError, EnvSpec, EnvState, Step, StepInfo, check_action, check_qpos_qvel};
+use crate::rng::SeededRng;
+
+/// The rules that make a MuJoCo model a task.
+pub trait Task: Send + 'static {
+    /// Whether the task reads `cfrc_ext`, which costs an
+    /// `mj_rnePostConstraint` per step. Gymnasium calls it for every task;
+    /// it only computes derived quantities (`cacc`, `cfrc_int`,
+    /// `cfrc_ext`) that no later physics step reads, so skipping it where
+    /// they are not read changes no number.
+    fn contact_forces(&self) -> bool {
+        false
+    }
+
+    /// Derived quantities besides `xpos` and `cfrc_ext` that the
+    /// observation or the next step reads (saved in [`EnvState`]).
+    fn derived(&self) -> &'static [Derived] {
+        &[]
+    }
+
+    /// Draws the initial `(qpos, qvel)` (the simulator has just been
+    /// reset), in numpy's draw order.
+    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>);
+
+    /// The observation of the current state.
+    fn observe(&self, sim: &Sim) -> Vec<f64>;
+
+    /// What the reward needs from before the physics steps (a position).
+    fn before(&self, _sim: &Sim) -> [f64; 2] {
+        [0.0; 2]
+    }
+
+    /// Reward, its terms, and `terminated`, after the physics steps.
+    fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool);
+}
+
+/// A MuJoCo environment: a [`Sim`] stepped by the rules of task `T`.
+pub struct MujocoEnv<T: Task> {
+    sim: Sim,
+    task: T,
+    spec: EnvSpec,
+    elapsed_steps: usize,
+}
+
+impl<T: Task> MujocoEnv<T> {
+    /// Loads `xml_file` and makes the task from the model (`task` may look
+    /// up bodies and refuse a model that lacks them).
+    ///
+    /// # Errors
+    /// [`EnvError::Model`] for a file that cannot be read or lacks what the
+    /// task needs, [`EnvError::Mujoco`] if it does not compile.
+    pub fn load(
+        id: String,
+        xml_file: &str,
+        frame_skip: usize,
+        max_episode_steps: usize,
+        task: impl FnOnce(&Sim) -> Result<T, EnvError>,
+    ) -> Result<Self, EnvError> {
+        let task_name = id.split(':').next().unwrap_or(&id).to_owned();
+        let source = ModelSource::resolve(&task_name, xml_file)?;
+        let sim = Sim::from_source(&source, frame_skip)?;
+        let task = task(&sim)?;
+        let (action_low, action_high) = sim.ctrl_range();
+        let spec = EnvSpec {
+            id,
+            obs_dim: task.observe(&sim).len(),
+            action_low,
+            action_high,
+            dt: sim.dt(),
+            max_episode_steps,
+            nq: sim.init_qpos.len(),
+            nv: sim.init_qvel.len(),
+        };
+        Ok(Self { sim, task, spec, elapsed_steps: 0 })
+    }
+
+    /// The simulator, for benchmarks and diagnostics.
+    pub fn sim_mut(&mut self) -> &mut Sim {
+        &mut self.sim
+    }
+}
+
+impl<T: Task> Env for MujocoEnv<T> {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self, rng: &mut SeededRng) -> Vec<f64> {
+        self.sim.reset_data();
+        let (qpos, qvel) = self.task.reset_state(&self.sim, rng);
+        self.sim.set_qpos_qvel(&qpos, &qvel);
+        self.elapsed_steps = 0;
+        self.task.observe(&self.sim)
+    }
+
+    fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
+        check_action(&self.spec, action)?;
+        let before = self.task.before(&self.sim);
+        self.sim.step(action, self.task.contact_forces());
+        self.elapsed_steps += 1;
+        let (reward, info, terminated) = self.task.outcome(&self.sim, before, action, self.spec.dt);
+        Ok(Step {
+            obs: self.task.observe(&self.sim),
+            reward,
+            info,
+            terminated,
+            truncated: self.elapsed_steps >= self.spec.max_episode_steps,
+        })
+    }
+
+    fn observation(&self) -> Vec<f64> {
+        self.task.observe(&self.sim)
+    }
+
+    fn qpos_qvel(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.sim.qpos().to_vec(), self.sim.qvel().to_vec())
+    }
+
+    fn set_qpos_qvel(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<(), EnvError> {
+        check_qpos_qvel(&self.spec, qpos, qvel)?;
+        self.sim.set_qpos_qvel(qpos, qvel);
+        Ok(())
+    }
+
+    fn save_state(&self) -> EnvState {
+        let (physics, derived) = self.sim.save(self.task.derived());
+        EnvState { env_id: self.spec.id.clone(), elapsed_steps: self.elapsed_steps as u64, physics, derived }
+    }
+
+    fn restore_state(&mut self, state: &EnvState) -> Result<(), EnvError> {
+        let env = || self.spec.id.clone();
+        if state.env_id != self.spec.id {
+            return Err(EnvError::StateMismatch { env: env(), reason: format!("the state is of {}", state.env_id) });
+        }
+        self.sim
+            .restore(&state.physics, &state.derived, self.task.derived())
+            .map_err(|reason| EnvError::StateMismatch { env: env(), reason })?;
+        self.elapsed_steps = state.elapsed_steps as usize;
+        Ok(())
+    }
+
+    fn sim(&self) -> Option<&Sim> {
+        Some(&self.sim)
+    }
+}
+
+/// numpy's `uniform(low, high)`: `low + (high - low) · U[0, 1)`.
+pub(crate) fn uniform(rng: &mut SeededRng, low: f64, high: f64) -> f64 {
+    low + (high - low) * rng.random::<f64>()
+}
+
+/// `init + U(-scale, scale)` for each component.
+pub(crate) fn add_uniform(init: &[f64], scale: f64, rng: &mut SeededRng) -> Vec<f64> {
+    init.iter().map(|&x| x + uniform(rng, -scale, scale)).collect()
+}
+
+/// `init + scale · N(0, 1)` for each component.
+pub(crate) fn add_normal(init: &[f64], scale: f64, rng: &mut SeededRng) -> Vec<f64> {
+    init.iter().map(|&x| x + scale * rng.sample::<f64, _>(StandardNormal)).collect()
+}
+
+/// `bool * x` in Python: `x` if true, `0 * x` (which keeps the sign of x)
+/// if false.
+pub(crate) fn gate(flag: bool, x: f64) -> f64 {
+    f64::from(u8::from(flag)) * x
+}
+
+/// The index of body `name` in `sim`'s model, or an error naming the task,
+/// the model file and the body.
+pub(crate) fn require_body(sim: &Sim, task: &str, xml_file: &str, name: &str) -> Result<usize, EnvError> {
+    sim.body_id(name).ok_or_else(|| EnvError::ModelLacks {
+        task: task.to_owned(),
+        file: xml_file.to_owned(),
+        what: format!("a body named `{name}`"),
+    })
+}
+
+/// An error unless `sim`'s model has at least `n` entries of `what`
+/// (e.g. qpos values), which the task's code indexes.
+pub(crate) fn require_len(task: &str, xml_file: &str, what: &str, got: usize, n: usize) -> Result<(), EnvError> {
+    if got >= n {
+        return Ok(());
+    }
+    Err(EnvError::ModelLacks { task: task.to_owned(), file: xml_file.to_owned(), what: format!("at least {n} {what} (it has {got})") })
+}

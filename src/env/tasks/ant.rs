@@ -1,0 +1,147 @@
+//! `Ant-v5`: a four-legged ant rewarded for walking forward (along x) and
+//! for staying healthy, charged for its controls and its contact forces.
+
+use std::num::NonZeroUsize;
+
+use crate::env::args::{BodyRef, Range, range, skip, task_args};
+use crate::env::mujoco::Sim;
+use crate::env::mujoco_env::{MujocoEnv, Task, add_normal, add_uniform, gate, require_body, require_len};
+use crate::env::numpy::{clip, norm, sum_of_squares};
+use crate::env::registry::TaskDef;
+use crate::env::{Env, EnvError, StepInfo};
+use crate::rng::SeededRng;
+
+task_args! {
+    /// `Ant-v5`'s keyword arguments.
+    pub struct AntArgs {
+        /// The MJCF model (see [`crate::env::model`]).
+        xml_file: String = "ant.xml".into(),
+        /// Physics steps per environment step.
+        frame_skip: NonZeroUsize = skip(5),
+        /// Weight of the forward velocity in the reward.
+        forward_reward_weight: f64 = 1.0,
+        /// Weight of the squared action in the cost.
+        ctrl_cost_weight: f64 = 0.5,
+        /// Weight of the squared clipped contact forces in the cost.
+        contact_cost_weight: f64 = 5e-4,
+        /// Reward for each step the ant is healthy.
+        healthy_reward: f64 = 1.0,
+        /// The body whose x/y velocity is rewarded (index or name).
+        main_body: BodyRef = BodyRef::Index(1),
+        /// End the episode when the ant is unhealthy.
+        terminate_when_unhealthy: bool = true,
+        /// Healthy while the state is finite and the torso's height is inside (inclusive).
+        healthy_z_range: Range = range(0.2, 1.0),
+        /// Contact forces are clipped to this range (cost and observation).
+        contact_force_range: Range = range(-1.0, 1.0),
+        /// Reset noise: qpos + U(±s), qvel + s·N(0, 1).
+        reset_noise_scale: f64 = 0.1,
+        /// Leave the root's x and y out of the observation.
+        exclude_current_positions_from_observation: bool = true,
+        /// Append the clipped contact forces of every body but the world.
+        include_cfrc_ext_in_observation: bool = true,
+    }
+}
+
+/// The task: observation `qpos[2:] ++ qvel ++ clip(cfrc_ext[1:])` (13 + 14 +
+/// 78 = 105); the reset leaves the quaternion unnormalised, as Gymnasium
+/// does.
+pub struct Ant {
+    args: AntArgs,
+    main_body: usize,
+}
+
+impl TaskDef for Ant {
+    const ID: &'static str = "Ant-v5";
+    const MAX_EPISODE_STEPS: usize = 1000;
+    const SUMMARY: &'static str = "four-legged ant, walk forward";
+    type Args = AntArgs;
+
+    fn make(id: String, args: AntArgs) -> Result<Box<dyn Env>, EnvError> {
+        let (xml, skip) = (args.xml_file.clone(), args.frame_skip.get());
+        Ok(Box::new(MujocoEnv::load(id, &xml, skip, Self::MAX_EPISODE_STEPS, |sim| {
+            require_len(Self::ID, &xml, "qpos values (x, y, z)", sim.init_qpos.len(), 3)?;
+            let main_body = body_index(sim, Self::ID, &xml, &args.main_body)?;
+            Ok(Ant { args, main_body })
+        })?))
+    }
+
+    fn xml_file(args: &AntArgs) -> Option<&str> {
+        Some(&args.xml_file)
+    }
+}
+
+/// The index of `body` in `sim`'s model, or an error saying what is missing.
+pub(crate) fn body_index(sim: &Sim, task: &str, xml: &str, body: &BodyRef) -> Result<usize, EnvError> {
+    match body {
+        BodyRef::Index(i) if *i < sim.nbody() => Ok(*i),
+        BodyRef::Index(i) => {
+            Err(EnvError::ModelLacks { task: task.to_owned(), file: xml.to_owned(), what: format!("a body {i} (it has {})", sim.nbody()) })
+        }
+        BodyRef::Name(name) => require_body(sim, task, xml, name),
+    }
+}
+
+impl Ant {
+    /// `np.clip(cfrc_ext, *contact_force_range)`, every body's 6 values.
+    fn clipped_forces(&self, sim: &Sim) -> Vec<f64> {
+        let r = self.args.contact_force_range;
+        sim.cfrc_ext().iter().flatten().map(|&f| clip(f, r.low, r.high)).collect()
+    }
+}
+
+impl Task for Ant {
+    fn contact_forces(&self) -> bool {
+        true
+    }
+
+    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
+        let s = self.args.reset_noise_scale;
+        let qpos = add_uniform(&sim.init_qpos, s, rng);
+        (qpos, add_normal(&sim.init_qvel, s, rng))
+    }
+
+    fn observe(&self, sim: &Sim) -> Vec<f64> {
+        let mut obs = super::positions_and_velocities(sim, self.args.exclude_current_positions_from_observation, 2, None);
+        if self.args.include_cfrc_ext_in_observation {
+            obs.extend_from_slice(&self.clipped_forces(sim)[6..]);
+        }
+        obs
+    }
+
+    fn before(&self, sim: &Sim) -> [f64; 2] {
+        let p = sim.xpos(self.main_body);
+        [p[0], p[1]]
+    }
+
+    fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
+        let a = &self.args;
+        let after = self.before(sim);
+        let x_velocity = (after[0] - before[0]) / dt;
+        let y_velocity = (after[1] - before[1]) / dt;
+        let (qpos, qvel) = (sim.qpos(), sim.qvel());
+        let z = a.healthy_z_range;
+        let healthy = qpos.iter().chain(qvel).all(|s| s.is_finite()) && z.low <= qpos[2] && qpos[2] <= z.high;
+        let forward_reward = x_velocity * a.forward_reward_weight;
+        let healthy_reward = gate(healthy, a.healthy_reward);
+        let rewards = forward_reward + healthy_reward;
+        let ctrl_cost = a.ctrl_cost_weight * sum_of_squares(action);
+        let forces = self.clipped_forces(sim);
+        let contact_cost = a.contact_cost_weight * sum_of_squares(&forces);
+        let costs = ctrl_cost + contact_cost;
+        let reward = rewards - costs;
+        let info = StepInfo {
+            reward_forward: Some(forward_reward),
+            reward_ctrl: Some(-ctrl_cost),
+            reward_contact: Some(-contact_cost),
+            reward_survive: Some(healthy_reward),
+            x_position: Some(qpos[0]),
+            y_position: Some(qpos[1]),
+            distance_from_origin: Some(norm(&qpos[..2])),
+            x_velocity: Some(x_velocity),
+            y_velocity: Some(y_velocity),
+            ..StepInfo::default()
+        };
+        (reward, info, !healthy && a.terminate_when_unhealthy)
+    }
+}
