@@ -90,6 +90,10 @@ fn replays_match_gymnasium() {
         let name = path.file_name().unwrap().to_string_lossy();
         let worst = compare(&name, &got, &fixture.expected);
         assert!(worst <= TOLERANCE, "{name}: max difference {worst:e}");
+        // The fixtures' ids are written canonically by hand (keys sorted,
+        // Python's repr): the canonicaliser must agree.
+        assert_eq!(mgail::env::canonical_id(&input.env_id).unwrap(), input.env_id, "{name}: id not canonical");
+        eprintln!("{:<100} max|Δ| {worst:e}", input.env_id);
         envs_seen.insert(input.env_id.clone());
     }
     for id in mgail::env::env_ids() {

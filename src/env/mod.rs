@@ -100,6 +100,33 @@ pub struct StepInfo {
     pub z_distance_from_origin: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub distance_from_origin: Option<f64>,
+    /// Reacher, Pusher: −‖distance to the target‖ × weight.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_dist: Option<f64>,
+    /// Pusher: −‖arm tip to object‖ × weight.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_near: Option<f64>,
+    /// InvertedDoublePendulum: −(0.01 x² + (y − 2)²) of the pole's tip.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distance_penalty: Option<f64>,
+    /// InvertedDoublePendulum: −(1e-3 ω₁² + 5e-3 ω₂²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_penalty: Option<f64>,
+    /// HumanoidStandup: the torso's height over the time step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_linup: Option<f64>,
+    /// HumanoidStandup: −ctrl_cost_weight · Σ ctrl².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_quadctrl: Option<f64>,
+    /// HumanoidStandup: −(clipped impact cost of the contact forces).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_impact: Option<f64>,
+    /// Humanoid, HumanoidStandup: the tendons' lengths.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tendon_length: Option<Vec<f64>>,
+    /// Humanoid, HumanoidStandup: the tendons' velocities.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tendon_velocity: Option<Vec<f64>>,
 }
 
 /// The outcome of one [`Env::step`].

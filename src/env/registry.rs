@@ -11,7 +11,11 @@
 use super::args::{ArgInfo, TaskArgs};
 use super::id::{self, Literal, ParsedId};
 use super::model::ModelSource;
-use super::tasks::{ant::Ant, half_cheetah::HalfCheetah, hopper::Hopper, walker2d::Walker2d};
+use super::tasks::{
+    ant::Ant, half_cheetah::HalfCheetah, hopper::Hopper, humanoid::Humanoid, humanoid_standup::HumanoidStandup,
+    inverted_double_pendulum::InvertedDoublePendulum, inverted_pendulum::InvertedPendulum, pusher::Pusher, reacher::Reacher, swimmer::Swimmer,
+    walker2d::Walker2d,
+};
 use super::{Env, EnvError, pendulum::Pendulum};
 
 /// A task: its Gymnasium id, time limit, argument struct and constructor.
@@ -77,6 +81,13 @@ pub const TASKS: &[Registration] = &[
     Registration::of::<Hopper>(),
     Registration::of::<Walker2d>(),
     Registration::of::<Ant>(),
+    Registration::of::<InvertedPendulum>(),
+    Registration::of::<InvertedDoublePendulum>(),
+    Registration::of::<Reacher>(),
+    Registration::of::<Swimmer>(),
+    Registration::of::<Pusher>(),
+    Registration::of::<Humanoid>(),
+    Registration::of::<HumanoidStandup>(),
 ];
 
 /// Ant-v5 made with `include_cfrc_ext_in_observation=False`: the

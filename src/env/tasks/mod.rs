@@ -5,6 +5,13 @@
 pub mod ant;
 pub mod half_cheetah;
 pub mod hopper;
+pub mod humanoid;
+pub mod humanoid_standup;
+pub mod inverted_double_pendulum;
+pub mod inverted_pendulum;
+pub mod pusher;
+pub mod reacher;
+pub mod swimmer;
 pub mod walker2d;
 
 use super::mujoco::Sim;
