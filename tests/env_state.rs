@@ -95,6 +95,11 @@ fn reset_distributions_match_gymnasium() {
     check_reset_noise("Walker2d-v5", 0.005, false);
     check_reset_noise("HalfCheetah-v5", 0.1, true);
     check_reset_noise("Ant-v5", 0.1, true);
+    check_reset_noise("InvertedPendulum-v5", 0.01, false);
+    check_reset_noise("InvertedDoublePendulum-v5", 0.1, true);
+    check_reset_noise("Swimmer-v5", 0.1, false);
+    check_reset_noise("Humanoid-v5", 0.01, false);
+    check_reset_noise("HumanoidStandup-v5", 0.01, false);
     // The scale is an argument.
     check_reset_noise("Hopper-v5:reset_noise_scale=0.05", 0.05, false);
     check_reset_noise("Ant-v5:reset_noise_scale=0.02", 0.02, true);
@@ -143,6 +148,34 @@ fn mujoco_time_limit_is_1000_steps() {
     }
     e.reset(&mut rng::from_seed(0));
     assert!(!e.step(&[0.0; 6]).unwrap().truncated, "reset restarts the clock");
+}
+
+/// Reacher and Pusher: the target in its disc, the object away from the
+/// goal, both drawn by rejection; and their short time limits.
+#[test]
+fn goal_resets_and_short_time_limits() {
+    let mut seeded = rng::from_seed(9);
+    let mut reacher = env::make("Reacher-v5").unwrap();
+    let mut pusher = env::make("Pusher-v5").unwrap();
+    for _ in 0..500 {
+        reacher.reset(&mut seeded);
+        let (q, v) = reacher.qpos_qvel();
+        let (gx, gy) = (q[q.len() - 2], q[q.len() - 1]);
+        assert!(gx.hypot(gy) < 0.2 && v[v.len() - 2..] == [0.0, 0.0]);
+        pusher.reset(&mut seeded);
+        let (q, v) = pusher.qpos_qvel();
+        let n = q.len();
+        assert!(q[n - 4].hypot(q[n - 3]) > 0.17 && (-0.3..=0.0).contains(&q[n - 4]) && q[n - 2..] == [0.0, 0.0]);
+        assert!(v[v.len() - 4..].iter().all(|&x| x == 0.0));
+    }
+    for (e, limit) in [(&mut reacher, 50), (&mut pusher, 100)] {
+        e.reset(&mut seeded);
+        let n = e.spec().action_dim();
+        for t in 1..=limit + 1 {
+            let step = e.step(&vec![0.0; n]).unwrap();
+            assert_eq!(step.truncated, t >= limit, "step {t}");
+        }
+    }
 }
 
 #[test]
