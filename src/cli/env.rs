@@ -91,12 +91,13 @@ fn replay_file(input: &std::path::Path, output: Option<&std::path::Path>) -> Res
 }
 
 fn print_bench(ids: &[String], steps: usize, seed: u64) -> Result<()> {
-    println!("{:<22} {:>6} {:>14} {:>14} {:>18} {:>10}", "env", "skip", "env steps/s", "mj_step/s", "skip×env / mj_step", "overhead");
+    let w = ids.iter().map(String::len).max().unwrap_or(3).max(3);
+    println!("{:<w$} {:>6} {:>14} {:>14} {:>18} {:>10}", "env", "skip", "env steps/s", "mj_step/s", "skip×env / mj_step", "overhead");
     for id in ids {
         let r = bench::bench(id, steps, seed)?;
         match (r.mj_steps_per_sec, r.efficiency()) {
             (Some(raw), Some(eff)) => println!(
-                "{:<22} {:>6} {:>14.0} {:>14.0} {:>18.3} {:>9.1}%",
+                "{:<w$} {:>6} {:>14.0} {:>14.0} {:>18.3} {:>9.1}%",
                 r.env_id,
                 r.frame_skip,
                 r.env_steps_per_sec,
@@ -104,7 +105,7 @@ fn print_bench(ids: &[String], steps: usize, seed: u64) -> Result<()> {
                 eff,
                 (1.0 / eff - 1.0) * 100.0
             ),
-            _ => println!("{:<22} {:>6} {:>14.0} {:>14} {:>18} {:>10}", r.env_id, r.frame_skip, r.env_steps_per_sec, "-", "-", "-"),
+            _ => println!("{:<w$} {:>6} {:>14.0} {:>14} {:>18} {:>10}", r.env_id, r.frame_skip, r.env_steps_per_sec, "-", "-", "-"),
         }
     }
     Ok(())

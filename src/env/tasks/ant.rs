@@ -14,7 +14,7 @@ use crate::rng::SeededRng;
 task_args! {
     /// `Ant-v5`'s keyword arguments.
     pub struct AntArgs {
-        /// The MJCF model (see [`crate::env::model`]).
+        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
         xml_file: String = "ant.xml".into(),
         /// Physics steps per environment step.
         frame_skip: NonZeroUsize = skip(5),

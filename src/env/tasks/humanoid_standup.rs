@@ -15,7 +15,7 @@ use crate::rng::SeededRng;
 task_args! {
     /// `HumanoidStandup-v5`'s keyword arguments.
     pub struct HumanoidStandupArgs {
-        /// The MJCF model (see [`crate::env::model`]).
+        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
         xml_file: String = "humanoidstandup.xml".into(),
         /// Physics steps per environment step.
         frame_skip: NonZeroUsize = skip(5),

@@ -14,7 +14,7 @@ use crate::rng::SeededRng;
 task_args! {
     /// `InvertedDoublePendulum-v5`'s keyword arguments.
     pub struct InvertedDoublePendulumArgs {
-        /// The MJCF model (see [`crate::env::model`]).
+        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
         xml_file: String = "inverted_double_pendulum.xml".into(),
         /// Physics steps per environment step.
         frame_skip: NonZeroUsize = skip(5),

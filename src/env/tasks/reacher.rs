@@ -13,7 +13,7 @@ use crate::rng::SeededRng;
 task_args! {
     /// `Reacher-v5`'s keyword arguments.
     pub struct ReacherArgs {
-        /// The MJCF model (see [`crate::env::model`]).
+        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
         xml_file: String = "reacher.xml".into(),
         /// Physics steps per environment step.
         frame_skip: NonZeroUsize = skip(2),

@@ -15,7 +15,7 @@ use crate::rng::SeededRng;
 task_args! {
     /// `Walker2d-v5`'s keyword arguments.
     pub struct Walker2dArgs {
-        /// The MJCF model (see [`crate::env::model`]).
+        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
         xml_file: String = "walker2d_v5.xml".into(),
         /// Physics steps per environment step.
         frame_skip: NonZeroUsize = skip(4),
