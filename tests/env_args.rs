@@ -19,7 +19,10 @@ fn canonical_ids_sort_keys_drop_defaults_and_write_repr() {
         ("Hopper-v5:ctrl_cost_weight=1e-3,frame_skip=4,xml_file=hopper.xml", "Hopper-v5"),
         ("Hopper-v5:healthy_z_range=( 0.7, inf )", "Hopper-v5"),
         ("Walker2d-v5:forward_reward_weight=-1", "Walker2d-v5:forward_reward_weight=-1.0"),
-        ("Walker2d-v5:healthy_z_range=(0.5, 3),forward_reward_weight=-.2", "Walker2d-v5:forward_reward_weight=-0.2,healthy_z_range=(0.5,3.0)"),
+        (
+            "Walker2d-v5:healthy_z_range=(0.5, 3),forward_reward_weight=-.2",
+            "Walker2d-v5:forward_reward_weight=-0.2,healthy_z_range=(0.5,3.0)",
+        ),
         ("Ant-v5:forward_reward_weight=1,include_cfrc_ext_in_observation=False", "Ant-v5:include_cfrc_ext_in_observation=False"),
         ("Ant-v5:main_body=1", "Ant-v5"),
         ("Ant-v5:main_body='torso'", "Ant-v5:main_body=torso"),
@@ -135,7 +138,8 @@ fn contact_forces_are_the_last_part_of_the_observation() {
     assert_eq!(env::observation_prefix("Humanoid-v5", "Humanoid-v5:include_cfrc_ext_in_observation=False"), Some(348 - 78));
     assert_eq!(env::observation_prefix(env::ANT_NO_CONTACT_OBS, "Ant-v5"), None);
     assert_eq!(env::observation_prefix("Hopper-v5", "Walker2d-v5"), None);
-    let (mut full, mut short) = (env::make("Humanoid-v5").unwrap(), env::make("Humanoid-v5:include_cfrc_ext_in_observation=False").unwrap());
+    let (mut full, mut short) =
+        (env::make("Humanoid-v5").unwrap(), env::make("Humanoid-v5:include_cfrc_ext_in_observation=False").unwrap());
     let (a, b) = (full.reset(&mut rng::from_seed(2)), short.reset(&mut rng::from_seed(2)));
     assert_eq!(a[..270], b[..]);
     let step = vec![0.1; 17];

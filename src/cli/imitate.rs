@@ -6,11 +6,11 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use mgail::eval::{final_return, mean_se, total_return};
 use mgail::eval::stats::compare::{CompareConfig, compare};
 use mgail::eval::stats::permutation_p;
 use mgail::eval::stats::robust::{iqm, iqm_ci};
 use mgail::eval::stats::verdict::{Claim, verdict};
+use mgail::eval::{final_return, mean_se, total_return};
 use mgail::il::run::{self, RunSummary};
 use mgail::il::{GailConfig, Method};
 

@@ -67,7 +67,9 @@ impl ArgValue for NonZeroUsize {
     const TYPE: &'static str = "int";
     fn from_literal(literal: &Literal) -> Result<Self, Misfit> {
         match *literal {
-            Literal::Int(i) => usize::try_from(i).ok().and_then(NonZeroUsize::new).ok_or_else(|| Misfit::Range("must be at least 1".into())),
+            Literal::Int(i) => {
+                usize::try_from(i).ok().and_then(NonZeroUsize::new).ok_or_else(|| Misfit::Range("must be at least 1".into()))
+            }
             _ => Err(Misfit::Type),
         }
     }
@@ -190,7 +192,8 @@ pub trait TaskArgs: Default + Sized {
     /// key order: what a canonical id writes.
     fn non_default(&self) -> Vec<(&'static str, Literal)> {
         let defaults = Self::default().to_kwargs();
-        let mut out: Vec<_> = self.to_kwargs().into_iter().zip(defaults).filter(|((_, v), (_, d))| v.repr() != d.repr()).map(|(kv, _)| kv).collect();
+        let mut out: Vec<_> =
+            self.to_kwargs().into_iter().zip(defaults).filter(|((_, v), (_, d))| v.repr() != d.repr()).map(|(kv, _)| kv).collect();
         out.sort_by_key(|(k, _)| *k);
         out
     }
@@ -216,7 +219,11 @@ const RENDERING: &[&str] =
 /// The error for a key `task` does not take.
 pub fn unknown(task: &str, key: &str, known: &'static [&'static str]) -> EnvError {
     if RENDERING.contains(&key) {
-        return EnvError::UnsupportedArgument { task: task.to_owned(), key: key.to_owned(), reason: "it only affects rendering, which mgail does not do" };
+        return EnvError::UnsupportedArgument {
+            task: task.to_owned(),
+            key: key.to_owned(),
+            reason: "it only affects rendering, which mgail does not do",
+        };
     }
     EnvError::UnknownArgument { task: task.to_owned(), key: key.to_owned(), known: known.to_vec() }
 }

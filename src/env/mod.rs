@@ -297,7 +297,10 @@ mod tests {
             assert_eq!(from_gymnasium_call(base, &kwargs).as_deref(), Some(id));
         }
         // Arguments at their defaults name the default environment.
-        assert_eq!(from_gymnasium_call("Ant-v5", &serde_json::json!({ "include_cfrc_ext_in_observation": true })).as_deref(), Some("Ant-v5"));
+        assert_eq!(
+            from_gymnasium_call("Ant-v5", &serde_json::json!({ "include_cfrc_ext_in_observation": true })).as_deref(),
+            Some("Ant-v5")
+        );
         assert_eq!(from_gymnasium_call("Ant-v5", &serde_json::json!({ "no_such_argument": true })), None);
         assert_eq!(from_gymnasium_call("Ant-v5", &serde_json::Value::Null).as_deref(), Some("Ant-v5"));
         let (_, kwargs) = gymnasium_call("Hopper-v5:healthy_z_range=(0.5,3.0)");

@@ -13,8 +13,8 @@ use super::id::{self, Literal, ParsedId};
 use super::model::ModelSource;
 use super::tasks::{
     ant::Ant, half_cheetah::HalfCheetah, hopper::Hopper, humanoid::Humanoid, humanoid_standup::HumanoidStandup,
-    inverted_double_pendulum::InvertedDoublePendulum, inverted_pendulum::InvertedPendulum, pusher::Pusher, reacher::Reacher, swimmer::Swimmer,
-    walker2d::Walker2d,
+    inverted_double_pendulum::InvertedDoublePendulum, inverted_pendulum::InvertedPendulum, pusher::Pusher, reacher::Reacher,
+    swimmer::Swimmer, walker2d::Walker2d,
 };
 use super::{Env, EnvError, pendulum::Pendulum};
 
@@ -191,9 +191,7 @@ pub fn from_gymnasium_call(gym_id: &str, kwargs: &serde_json::Value) -> Option<S
     let reg = task(gym_id)?;
     let args = match kwargs {
         serde_json::Value::Null => Default::default(),
-        serde_json::Value::Object(map) => {
-            map.iter().map(|(k, v)| Some((k.clone(), Literal::from_json(v)?))).collect::<Option<_>>()?
-        }
+        serde_json::Value::Object(map) => map.iter().map(|(k, v)| Some((k.clone(), Literal::from_json(v)?))).collect::<Option<_>>()?,
         _ => return None,
     };
     canonical(&ParsedId { task: reg.id.to_owned(), args }, reg).ok()

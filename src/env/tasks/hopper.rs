@@ -90,13 +90,29 @@ impl Task for Hopper {
 
     fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
         let a = &self.args;
-        runner_outcome(sim, before, action, dt, self.is_healthy(sim), [a.forward_reward_weight, a.healthy_reward, a.ctrl_cost_weight], a.terminate_when_unhealthy)
+        runner_outcome(
+            sim,
+            before,
+            action,
+            dt,
+            self.is_healthy(sim),
+            [a.forward_reward_weight, a.healthy_reward, a.ctrl_cost_weight],
+            a.terminate_when_unhealthy,
+        )
     }
 }
 
 /// Hopper's and Walker2d's reward: `w_f·ẋ + healthy·w_h − w_c·Σa²`, and
 /// `terminated = !healthy && terminate`; `weights` = `[w_f, w_h, w_c]`.
-pub(crate) fn runner_outcome(sim: &Sim, before: [f64; 2], action: &[f64], dt: f64, healthy: bool, weights: [f64; 3], terminate: bool) -> (f64, StepInfo, bool) {
+pub(crate) fn runner_outcome(
+    sim: &Sim,
+    before: [f64; 2],
+    action: &[f64],
+    dt: f64,
+    healthy: bool,
+    weights: [f64; 3],
+    terminate: bool,
+) -> (f64, StepInfo, bool) {
     let [forward_weight, healthy_weight, ctrl_weight] = weights;
     let x_after = sim.qpos()[0];
     let x_velocity = (x_after - before[0]) / dt;

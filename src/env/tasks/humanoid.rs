@@ -166,7 +166,11 @@ impl Task for Humanoid {
         let healthy_reward = gate(healthy, a.healthy_reward);
         let rewards = forward_reward + healthy_reward;
         let ctrl_cost = a.ctrl_cost_weight * sum_of_squares(sim.ctrl());
-        let contact_cost = clip(a.contact_cost_weight * sum_of_squares(sim.cfrc_ext().as_flattened()), a.contact_cost_range.low, a.contact_cost_range.high);
+        let contact_cost = clip(
+            a.contact_cost_weight * sum_of_squares(sim.cfrc_ext().as_flattened()),
+            a.contact_cost_range.low,
+            a.contact_cost_range.high,
+        );
         let costs = ctrl_cost + contact_cost;
         let reward = rewards - costs;
         let info = StepInfo {

@@ -98,8 +98,12 @@ impl Task for Pusher {
         let reward_dist = -norm(&minus(object, goal)) * a.reward_dist_weight;
         let reward_ctrl = -sum_of_squares(action) * a.reward_control_weight;
         let reward = reward_dist + reward_ctrl + reward_near;
-        let info =
-            StepInfo { reward_dist: Some(reward_dist), reward_ctrl: Some(reward_ctrl), reward_near: Some(reward_near), ..StepInfo::default() };
+        let info = StepInfo {
+            reward_dist: Some(reward_dist),
+            reward_ctrl: Some(reward_ctrl),
+            reward_near: Some(reward_near),
+            ..StepInfo::default()
+        };
         (reward, info, false)
     }
 }

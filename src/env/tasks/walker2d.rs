@@ -80,7 +80,18 @@ impl Task for Walker2d {
     fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
         let a = &self.args;
         let (z, angle) = (sim.qpos()[1], sim.qpos()[2]);
-        let healthy = a.healthy_z_range.low < z && z < a.healthy_z_range.high && a.healthy_angle_range.low < angle && angle < a.healthy_angle_range.high;
-        runner_outcome(sim, before, action, dt, healthy, [a.forward_reward_weight, a.healthy_reward, a.ctrl_cost_weight], a.terminate_when_unhealthy)
+        let healthy = a.healthy_z_range.low < z
+            && z < a.healthy_z_range.high
+            && a.healthy_angle_range.low < angle
+            && angle < a.healthy_angle_range.high;
+        runner_outcome(
+            sim,
+            before,
+            action,
+            dt,
+            healthy,
+            [a.forward_reward_weight, a.healthy_reward, a.ctrl_cost_weight],
+            a.terminate_when_unhealthy,
+        )
     }
 }

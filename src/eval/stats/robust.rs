@@ -100,9 +100,7 @@ pub fn aggregate(tasks: &[(Vec<f64>, Vec<f64>)], draws: usize, seed: u64) -> Opt
     let ys: Vec<&[f64]> = tasks.iter().map(|(_, y)| y.as_slice()).collect();
     // Groups interleaved x₁, y₁, x₂, y₂, …: one stratum per task and side.
     let both: Vec<&[f64]> = tasks.iter().flat_map(|(x, y)| [x.as_slice(), y.as_slice()]).collect();
-    let mean_poi = |gs: &[Vec<f64>]| {
-        gs.chunks(2).map(|p| probability_of_improvement(&p[0], &p[1])).sum::<f64>() / (gs.len() / 2) as f64
-    };
+    let mean_poi = |gs: &[Vec<f64>]| gs.chunks(2).map(|p| probability_of_improvement(&p[0], &p[1])).sum::<f64>() / (gs.len() / 2) as f64;
     let owned: Vec<Vec<f64>> = both.iter().map(|g| g.to_vec()).collect();
     Some(Aggregate {
         tasks: tasks.len(),

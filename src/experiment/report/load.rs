@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::ReportError;
-use super::model::{Cell, CellCompute, CellStats, ColKey, Entry, Metric, ReportModel, Row, RowKey};
 use super::against;
+use super::model::{Cell, CellCompute, CellStats, ColKey, Entry, Metric, ReportModel, Row, RowKey};
 use crate::eval::stats::bootstrap::DRAWS;
 use crate::eval::stats::robust::{iqm, iqm_ci};
 use crate::eval::stats::{bootstrap_ci, permutation_p};
@@ -78,6 +78,7 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
         rows: Vec::new(),
         per_cell: Vec::new(),
         missing: Vec::new(),
+        non_expert_definitions: super::extras::definitions(dir, &plan.grid.envs),
         references: BTreeMap::new(),
         aggregates: [Vec::new(), Vec::new()],
     };
@@ -106,7 +107,14 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
         let empty = || ReportError::EmptyCurve { path: path.clone() };
         let entry = &mut row.iter_mut().find(|(c, _)| *c == ck).expect("inserted").1;
         entry.total.push(total_return(&curve).ok_or_else(empty)?);
-        entry.final_.push(final_return(&curve, cell.config.iterations).ok_or_else(empty)?.value);
+        let fin = final_return(&curve, cell.config.iterations).ok_or_else(empty)?;
+        entry.final_.push(fin.value);
+        let extras = super::extras::read(&cdir, fin.after_iteration);
+        entry.final_eval.extend(extras.final_eval);
+        if let Some((acc, loss)) = extras.heldout {
+            entry.heldout_acc.push(acc);
+            entry.heldout_logloss.push(loss);
+        }
         for &(it, r) in &curve {
             entry.curve.entry(it).or_default().push(r);
         }
@@ -169,7 +177,12 @@ fn row_with_stats(key: RowKey, entries: Vec<(ColKey, Entry)>) -> Row {
     };
     let cells = entries
         .iter()
-        .map(|(col, e)| Cell { col: col.clone(), stats: Metric::ALL.map(|m| stats(col, e, m)), against_gail: [None, None], runs: e.clone() })
+        .map(|(col, e)| Cell {
+            col: col.clone(),
+            stats: Metric::ALL.map(|m| stats(col, e, m)),
+            against_gail: [None, None],
+            runs: e.clone(),
+        })
         .collect();
     Row { key, cells }
 }

@@ -34,6 +34,7 @@ pub fn render(model: &ReportModel, figures: bool) -> String {
         }
     }
     let _ = writeln!(md, "## Who leads where\n\n{}\n", leads.join("\n"));
+    super::extras::render(&mut md, model);
     super::markdown_against::render(&mut md, model);
     let _ = writeln!(md, "## Learning curves (mean ± SE over seeds)\n");
     if figures {
@@ -59,6 +60,7 @@ fn header(model: &ReportModel) -> String {
         let _ = write!(md, "; compute: at least {:.1} CPU-hours over the {} that recorded it", model.cpu_secs / 3600.0, model.with_usage);
     }
     md.push_str(".\n\n");
+    super::extras::render_definitions(&mut md, &model.non_expert_definitions);
     if model.shared_gail {
         md.push_str(
             "GAIL does not learn from the non-expert set: its runs, made with the first set, are the GAIL column of every set's row \

@@ -19,6 +19,7 @@ use super::grid::Plan;
 use crate::io::write_atomic;
 
 mod against;
+pub mod extras;
 pub mod figures;
 pub mod latex;
 mod load;

@@ -92,6 +92,13 @@ pub struct Entry {
     pub wall_secs: Vec<f64>,
     /// CPU seconds per run, of the runs that recorded them.
     pub cpu_secs: Vec<f64>,
+    /// Dedicated final evaluation per seed, of the runs that made one.
+    pub final_eval: Vec<f64>,
+    /// Held-out expert-vs-agent accuracy per seed (final window), of the
+    /// runs that logged it.
+    pub heldout_acc: Vec<f64>,
+    /// The same runs' held-out log-loss.
+    pub heldout_logloss: Vec<f64>,
 }
 
 impl Entry {
@@ -251,6 +258,9 @@ pub struct ReportModel {
     pub per_cell: Vec<CellCompute>,
     /// Cells of the plan not finished, in plan order.
     pub missing: Vec<String>,
+    /// Each task's non-expert definition (`from_random` or `plain`), for
+    /// the tasks whose data build summary is there.
+    pub non_expert_definitions: Vec<(String, String)>,
     /// Random and expert returns per task, for normalised scores.
     pub references: BTreeMap<String, Reference>,
     /// Per metric, every method's aggregate against GAIL over the rows that
