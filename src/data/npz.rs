@@ -29,29 +29,39 @@ fn npy_bytes<T: npyz::AutoSerialize + Copy>(data: &[T], shape: &[u64]) -> std::i
 /// Writes `dataset` to `path` atomically.
 pub fn save(dataset: &Dataset, path: &Path) -> Result<(), DataError> {
     let io = |source: std::io::Error| DataError::Io { path: path.to_owned(), source };
+    let bytes = archive(dataset, zip::CompressionMethod::Deflated, None).map_err(io)?;
+    write_atomic(path, &bytes).map_err(io)
+}
+
+/// The `.npz` bytes of `dataset`, its members compressed with `method` at
+/// `level` (the zip crate's default when `None`). [`save`] writes deflated
+/// members at the default level; the tests also make stored members and
+/// deflate's stored blocks (level 0), in which a flipped bit stays a valid
+/// stream.
+fn archive(dataset: &Dataset, method: zip::CompressionMethod, level: Option<i64>) -> std::io::Result<Vec<u8>> {
     let n = dataset.len() as u64;
     let (d, k) = (dataset.obs_dim() as u64, dataset.act_dim() as u64);
     let meta = serde_json::to_vec(&dataset.meta).expect("metadata serialises");
     let entries: Vec<(&str, Vec<u8>)> = vec![
-        ("observations", npy_bytes(&dataset.observations, &[n, d]).map_err(io)?),
-        ("actions", npy_bytes(&dataset.actions, &[n, k]).map_err(io)?),
-        ("rewards", npy_bytes(&dataset.rewards, &[n]).map_err(io)?),
-        ("next_observations", npy_bytes(&dataset.next_observations, &[n, d]).map_err(io)?),
-        ("terminated", npy_bytes(&dataset.terminated, &[n]).map_err(io)?),
-        ("truncated", npy_bytes(&dataset.truncated, &[n]).map_err(io)?),
-        ("episode_id", npy_bytes(&dataset.episode_id, &[n]).map_err(io)?),
-        ("metadata", npy_bytes(&meta, &[meta.len() as u64]).map_err(io)?),
+        ("observations", npy_bytes(&dataset.observations, &[n, d])?),
+        ("actions", npy_bytes(&dataset.actions, &[n, k])?),
+        ("rewards", npy_bytes(&dataset.rewards, &[n])?),
+        ("next_observations", npy_bytes(&dataset.next_observations, &[n, d])?),
+        ("terminated", npy_bytes(&dataset.terminated, &[n])?),
+        ("truncated", npy_bytes(&dataset.truncated, &[n])?),
+        ("episode_id", npy_bytes(&dataset.episode_id, &[n])?),
+        ("metadata", npy_bytes(&meta, &[meta.len() as u64])?),
     ];
     let mut zip = zip::ZipWriter::new(Cursor::new(Vec::new()));
     let options = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Deflated)
+        .compression_method(method)
+        .compression_level(level)
         .large_file(n * d * 8 > u32::MAX as u64 / 2);
     for (name, bytes) in entries {
-        zip.start_file(format!("{name}.npy"), options).map_err(|e| io(std::io::Error::other(e)))?;
-        zip.write_all(&bytes).map_err(io)?;
+        zip.start_file(format!("{name}.npy"), options).map_err(std::io::Error::other)?;
+        zip.write_all(&bytes)?;
     }
-    let bytes = zip.finish().map_err(|e| io(std::io::Error::other(e)))?.into_inner();
-    write_atomic(path, &bytes).map_err(io)
+    Ok(zip.finish().map_err(std::io::Error::other)?.into_inner())
 }
 
 /// Reads and validates the dataset at `path`; every error names the file
@@ -73,8 +83,16 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Dataset, DataError> {
         if size > packed.saturating_mul(MAX_RATIO).saturating_add(1 << 20) {
             return Err(bad(name, format!("claims {size} bytes from {packed} compressed")));
         }
+        let stored_crc = f.crc32();
         let mut data = Vec::with_capacity(size as usize);
         f.take(size).read_to_end(&mut data).map_err(|e| bad(name, format!("unreadable: {e}")))?;
+        // Reading stops at the declared size, before the zip reader's own
+        // check at end of stream; without this a flipped bit in a stored
+        // (or a valid but altered deflated) member loads silently.
+        let crc = crc32fast::hash(&data);
+        if crc != stored_crc {
+            return Err(bad(name, format!("CRC-32 {crc:08x} of the member differs from the archive's {stored_crc:08x}: the file is corrupt")));
+        }
         NpyFile::new(Cursor::new(data)).map_err(|e| bad(name, format!("not a .npy array: {e}")))
     };
     fn shaped<T: npyz::Deserialize>(name: &str, npy: NpyFile<Cursor<Vec<u8>>>, dims: usize) -> Result<(Vec<u64>, Vec<T>), DataError> {
@@ -137,6 +155,42 @@ mod tests {
         let back = load(&path).unwrap();
         assert_eq!(back, d);
         assert_eq!(back.rewards[1].to_bits(), (0.1f64 + 0.2).to_bits());
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// A flipped bit in a member's data that leaves a readable archive is
+    /// found by the member's CRC-32 and named (issue #16, item 4): a stored
+    /// member with a flipped action, and a deflated one whose recorded
+    /// CRC-32 (in the local and the central header) no longer matches its
+    /// data, the same mismatch seen from the other side.
+    #[test]
+    fn a_flipped_bit_in_any_member_fails_its_crc() {
+        let d = Dataset::new(meta("Toy-v0"), arrays()).unwrap();
+        let stored = archive(&d, zip::CompressionMethod::Stored, None).unwrap();
+        assert_eq!(from_bytes(&stored).unwrap(), d);
+        // The actions are all 0.5, a value no other member holds.
+        let at = stored.windows(8).position(|w| w == 0.5f64.to_le_bytes()).expect("actions are stored uncompressed");
+        let mut flipped = stored.clone();
+        flipped[at + 6] ^= 1; // 0.5 → 0.500030517578125: still a valid float
+        let deflated = archive(&d, zip::CompressionMethod::Deflated, None).unwrap();
+        let mut bad_crc = deflated.clone();
+        for (sig, crc_at) in [(b"PK\x03\x04", 14), (b"PK\x01\x02", 16)] {
+            let name_at = if sig[2] == 3 { 30 } else { 46 };
+            let header = (0..bad_crc.len() - name_at)
+                .find(|&i| bad_crc[i..].starts_with(sig) && bad_crc[i + name_at..].starts_with(b"actions.npy"))
+                .expect("a header of actions.npy");
+            bad_crc[header + crc_at] ^= 1;
+        }
+        let dir = std::env::temp_dir().join(format!("mgail-npz-crc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (what, bad) in [("stored", flipped), ("deflated", bad_crc)] {
+            let err = from_bytes(&bad).expect_err("a corrupt member must not load").to_string();
+            assert!(err.contains("actions") && err.contains("CRC-32"), "{what}: {err}");
+            let path = dir.join("flipped.npz");
+            std::fs::write(&path, &bad).unwrap();
+            let err = load(&path).unwrap_err().to_string();
+            assert!(err.contains("flipped.npz") && err.contains("actions"), "{what}: {err}");
+        }
         std::fs::remove_dir_all(dir).unwrap();
     }
 
