@@ -15,8 +15,15 @@ use super::DataError;
 use super::dataset::{Arrays, Dataset, DatasetMeta};
 use crate::io::write_atomic;
 
-/// Largest expansion of a compressed array we accept.
-const MAX_RATIO: u64 = 200;
+/// Most bytes of array data (dtype size × shape, summed over the members)
+/// a dataset file may declare: 32 GiB, ten times a 2M-transition Ant-v5
+/// dataset (105-wide observations). A fixed number, not this machine's
+/// memory, so that a file loads or not the same everywhere.
+pub const MAX_DATA_BYTES: u64 = 32 << 30;
+
+/// Longest `.npy` header text accepted (numpy writes 118 bytes or so; the
+/// format's 4-byte length field would otherwise let a file claim 4 GiB).
+const MAX_HEADER_BYTES: usize = 1 << 16;
 
 fn npy_bytes<T: npyz::AutoSerialize + Copy>(data: &[T], shape: &[u64]) -> std::io::Result<Vec<u8>> {
     let mut buf = Vec::new();
@@ -39,10 +46,16 @@ pub fn save(dataset: &Dataset, path: &Path) -> Result<(), DataError> {
 /// deflate's stored blocks (level 0), in which a flipped bit stays a valid
 /// stream.
 fn archive(dataset: &Dataset, method: zip::CompressionMethod, level: Option<i64>) -> std::io::Result<Vec<u8>> {
+    let large = dataset.len() as u64 * dataset.obs_dim() as u64 * 8 > u32::MAX as u64 / 2;
+    zip_members(&members(dataset)?, method, level, large)
+}
+
+/// The `.npy` bytes of each array of `dataset`, by member name.
+fn members(dataset: &Dataset) -> std::io::Result<Vec<(&'static str, Vec<u8>)>> {
     let n = dataset.len() as u64;
     let (d, k) = (dataset.obs_dim() as u64, dataset.act_dim() as u64);
     let meta = serde_json::to_vec(&dataset.meta).expect("metadata serialises");
-    let entries: Vec<(&str, Vec<u8>)> = vec![
+    Ok(vec![
         ("observations", npy_bytes(&dataset.observations, &[n, d])?),
         ("actions", npy_bytes(&dataset.actions, &[n, k])?),
         ("rewards", npy_bytes(&dataset.rewards, &[n])?),
@@ -51,15 +64,21 @@ fn archive(dataset: &Dataset, method: zip::CompressionMethod, level: Option<i64>
         ("truncated", npy_bytes(&dataset.truncated, &[n])?),
         ("episode_id", npy_bytes(&dataset.episode_id, &[n])?),
         ("metadata", npy_bytes(&meta, &[meta.len() as u64])?),
-    ];
+    ])
+}
+
+/// A zip archive of `members` as `NAME.npy`.
+fn zip_members(
+    members: &[(&str, Vec<u8>)],
+    method: zip::CompressionMethod,
+    level: Option<i64>,
+    large: bool,
+) -> std::io::Result<Vec<u8>> {
     let mut zip = zip::ZipWriter::new(Cursor::new(Vec::new()));
-    let options = zip::write::SimpleFileOptions::default()
-        .compression_method(method)
-        .compression_level(level)
-        .large_file(n * d * 8 > u32::MAX as u64 / 2);
-    for (name, bytes) in entries {
+    let options = zip::write::SimpleFileOptions::default().compression_method(method).compression_level(level).large_file(large);
+    for (name, bytes) in members {
         zip.start_file(format!("{name}.npy"), options).map_err(std::io::Error::other)?;
-        zip.write_all(&bytes)?;
+        zip.write_all(bytes)?;
     }
     Ok(zip.finish().map_err(std::io::Error::other)?.into_inner())
 }
@@ -73,28 +92,104 @@ pub fn load(path: &Path) -> Result<Dataset, DataError> {
 
 /// [`load`] from the bytes of a file (errors without the file name).
 pub fn from_bytes(bytes: &[u8]) -> Result<Dataset, DataError> {
+    from_bytes_within(bytes, MAX_DATA_BYTES)
+}
+
+/// The `.npy` member `name` of `zip`, read after checking what its header
+/// declares: the data size (dtype × shape) plus the header must equal the
+/// zip entry's declared size, and the declared data of all members read so
+/// far (`declared`, updated) must stay within `cap`. Only then is memory
+/// allocated, and for exactly that size; a member that inflates past it,
+/// or whose bytes fail its CRC-32, is an error. This replaces a guard on
+/// the compression ratio, which refused valid data (an all-false bool
+/// array deflates about 1000:1) while a consistent header is what bounds
+/// the allocation.
+fn member(
+    zip: &mut zip::ZipArchive<Cursor<&[u8]>>,
+    name: &str,
+    declared: &mut u64,
+    cap: u64,
+) -> Result<NpyFile<Cursor<Vec<u8>>>, DataError> {
+    let bad = |message: String| DataError::Invalid { field: name.to_owned(), message };
+    let mut f = zip.by_name(&format!("{name}.npy")).map_err(|_| bad("missing array".into()))?;
+    let (entry_size, stored_crc) = (f.size(), f.crc32());
+    let unreadable = |e: std::io::Error| bad(format!("unreadable: {e}"));
+    // Magic (6 bytes), version (2), header length (2 bytes in version 1,
+    // 4 in versions 2 and 3), header text.
+    let mut head = vec![0u8; 10];
+    f.read_exact(&mut head).map_err(unreadable)?;
+    let text_len = match head[6] {
+        1 => u16::from_le_bytes([head[8], head[9]]) as usize,
+        2 | 3 => {
+            let mut rest = [0u8; 2];
+            f.read_exact(&mut rest).map_err(unreadable)?;
+            head.extend_from_slice(&rest);
+            u32::from_le_bytes([head[8], head[9], head[10], head[11]]) as usize
+        }
+        v => return Err(bad(format!("not a .npy array: format version {v}"))),
+    };
+    if text_len > MAX_HEADER_BYTES {
+        return Err(bad(format!("not a .npy array: header of {text_len} bytes (at most {MAX_HEADER_BYTES})")));
+    }
+    let start = head.len();
+    head.resize(start + text_len, 0);
+    f.read_exact(&mut head[start..]).map_err(unreadable)?;
+    let header = npyz::NpyHeader::from_reader(&head[..]).map_err(|e| bad(format!("not a .npy array: {e}")))?;
+    let dtype = header.dtype();
+    let item = dtype.num_bytes().ok_or_else(|| bad(format!("dtype {} has no fixed size", dtype_str(&dtype))))? as u64;
+    let shape = header.shape().to_vec();
+    let data_len = shape
+        .iter()
+        .try_fold(item, |a, &b| a.checked_mul(b))
+        .filter(|&n| n <= cap)
+        .ok_or_else(|| bad(format!("shape {shape:?} of {} declares more than the {cap} bytes a dataset file may hold", dtype_str(&dtype))))?;
+    if head.len() as u64 + data_len != entry_size {
+        return Err(bad(format!(
+            "shape {shape:?} of {} needs {} bytes with its header, but the zip entry declares {entry_size}",
+            dtype_str(&dtype),
+            head.len() as u64 + data_len
+        )));
+    }
+    *declared = declared.saturating_add(data_len);
+    if *declared > cap {
+        return Err(bad(format!("the arrays up to this one declare {} bytes, more than the {cap} a dataset file may hold", *declared)));
+    }
+    let mut data = Vec::new();
+    data.try_reserve_exact(data_len as usize).map_err(|e| bad(format!("cannot allocate {data_len} bytes: {e}")))?;
+    (&mut f).take(data_len).read_to_end(&mut data).map_err(unreadable)?;
+    if (data.len() as u64) < data_len {
+        return Err(bad(format!("truncated: {} of {data_len} bytes of data", data.len())));
+    }
+    let mut crc = crc32fast::Hasher::new();
+    crc.update(&head);
+    crc.update(&data);
+    let crc = crc.finalize();
+    // Reading stops at the declared size, before the zip reader's own
+    // check at end of stream; without this a flipped bit in a stored
+    // (or a valid but altered deflated) member loads silently.
+    if crc != stored_crc {
+        return Err(bad(format!("CRC-32 {crc:08x} of the member differs from the archive's {stored_crc:08x}: the file is corrupt")));
+    }
+    if !matches!(f.read(&mut [0u8]), Ok(0)) {
+        return Err(bad(format!("inflates past its declared {entry_size} bytes")));
+    }
+    Ok(NpyFile::with_header(header, Cursor::new(data)))
+}
+
+/// A dtype as numpy writes it, e.g. `<f8`.
+fn dtype_str(dtype: &npyz::DType) -> String {
+    match dtype {
+        npyz::DType::Plain(t) => t.to_string(),
+        other => other.descr(),
+    }
+}
+
+/// [`from_bytes`] with `cap` bytes of declared array data at most.
+fn from_bytes_within(bytes: &[u8], cap: u64) -> Result<Dataset, DataError> {
     let bad = |field: &str, message: String| DataError::Invalid { field: field.to_owned(), message };
     let mut zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| bad("file", format!("not an .npz (zip) archive: {e}")))?;
-    let mut entry = |name: &str| -> Result<NpyFile<Cursor<Vec<u8>>>, DataError> {
-        let f = zip.by_name(&format!("{name}.npy")).map_err(|_| bad(name, "missing array".into()))?;
-        // Our arrays compress by far less than MAX_RATIO; a larger claim is
-        // corruption or a decompression bomb, refused before allocating.
-        let (size, packed) = (f.size(), f.compressed_size());
-        if size > packed.saturating_mul(MAX_RATIO).saturating_add(1 << 20) {
-            return Err(bad(name, format!("claims {size} bytes from {packed} compressed")));
-        }
-        let stored_crc = f.crc32();
-        let mut data = Vec::with_capacity(size as usize);
-        f.take(size).read_to_end(&mut data).map_err(|e| bad(name, format!("unreadable: {e}")))?;
-        // Reading stops at the declared size, before the zip reader's own
-        // check at end of stream; without this a flipped bit in a stored
-        // (or a valid but altered deflated) member loads silently.
-        let crc = crc32fast::hash(&data);
-        if crc != stored_crc {
-            return Err(bad(name, format!("CRC-32 {crc:08x} of the member differs from the archive's {stored_crc:08x}: the file is corrupt")));
-        }
-        NpyFile::new(Cursor::new(data)).map_err(|e| bad(name, format!("not a .npy array: {e}")))
-    };
+    let mut declared = 0u64;
+    let mut entry = |name: &str| member(&mut zip, name, &mut declared, cap);
     fn shaped<T: npyz::Deserialize>(name: &str, npy: NpyFile<Cursor<Vec<u8>>>, dims: usize) -> Result<(Vec<u64>, Vec<T>), DataError> {
         let shape = npy.shape().to_vec();
         if shape.len() != dims {
@@ -192,6 +287,103 @@ mod tests {
             assert!(err.contains("flipped.npz") && err.contains("actions"), "{what}: {err}");
         }
         std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// The local and central headers of member `name` in `zip`: offsets of
+    /// each header's CRC-32 and uncompressed size fields.
+    fn header_fields(zip: &[u8], name: &str) -> Vec<(usize, usize)> {
+        let file = format!("{name}.npy");
+        let mut fields = Vec::new();
+        for (sig, name_at, crc_at, size_at) in [(b"PK\x03\x04", 30, 14, 22), (b"PK\x01\x02", 46, 16, 24)] {
+            let at = (0..zip.len() - name_at)
+                .find(|&i| zip[i..].starts_with(sig) && zip[i + name_at..].starts_with(file.as_bytes()))
+                .expect("a header of the member");
+            fields.push((at + crc_at, at + size_at));
+        }
+        fields
+    }
+
+    /// Issue #16, item 5: two million transitions (an all-false bool array
+    /// that deflates about 1000:1) load; the old ratio guard refused them.
+    #[test]
+    fn a_two_million_transition_file_loads() {
+        let n = 2_000_000;
+        let mut truncated = vec![false; n];
+        truncated[n - 1] = true;
+        let a = Arrays {
+            obs_dim: 1,
+            act_dim: 1,
+            observations: (0..n).map(|t| t as f64).collect(),
+            actions: vec![0.0; n],
+            rewards: vec![1.0; n],
+            next_observations: (1..=n).map(|t| t as f64).collect(),
+            terminated: vec![false; n],
+            truncated,
+            episode_id: vec![0; n],
+        };
+        let d = Dataset::new(meta("Toy-v0"), a).unwrap();
+        let dir = std::env::temp_dir().join(format!("mgail-npz-2m-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("big.npz");
+        save(&d, &path).unwrap();
+        let back = load(&path).unwrap();
+        assert!(back == d, "the 2M-transition file reads back different");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// Decompression bombs are refused before any large allocation: a
+    /// member hiding 64 MiB of zeros behind a small declared size (and a
+    /// CRC-32 of the declared part), a header declaring 8 TiB, a zip entry
+    /// declaring more than its header, and files within the per-file cap
+    /// only while they are.
+    #[test]
+    fn bombs_are_refused_by_what_the_headers_declare() {
+        let d = Dataset::new(meta("Toy-v0"), arrays()).unwrap();
+        let good = members(&d).unwrap();
+        let with = |name: &str, bytes: Vec<u8>| -> Vec<(&'static str, Vec<u8>)> {
+            good.iter().map(|(n, b)| (*n, if *n == name { bytes.clone() } else { b.clone() })).collect()
+        };
+        let deflated = |m: &[(&str, Vec<u8>)]| zip_members(m, zip::CompressionMethod::Deflated, None, false).unwrap();
+        let actions = good.iter().find(|(n, _)| *n == "actions").unwrap().1.clone();
+
+        // 64 MiB of zeros after the actions, the headers patched to declare
+        // (and checksum) the actions alone.
+        let mut inflated = actions.clone();
+        inflated.resize(actions.len() + (64 << 20), 0);
+        let mut bomb = deflated(&with("actions", inflated));
+        assert!(bomb.len() < 1 << 20, "a bomb is small");
+        let crc = crc32fast::hash(&actions);
+        for (crc_at, size_at) in header_fields(&bomb, "actions") {
+            bomb[crc_at..crc_at + 4].copy_from_slice(&crc.to_le_bytes());
+            bomb[size_at..size_at + 4].copy_from_slice(&(actions.len() as u32).to_le_bytes());
+        }
+        let err = from_bytes(&bomb).unwrap_err().to_string();
+        assert!(err.contains("actions") && err.contains("inflates past"), "{err}");
+
+        // The same zeros declared by the zip entry, not by the header.
+        let mut padded = actions.clone();
+        padded.resize(actions.len() + (64 << 20), 0);
+        let err = from_bytes(&deflated(&with("actions", padded))).unwrap_err().to_string();
+        assert!(err.contains("actions") && err.contains("the zip entry declares"), "{err}");
+
+        // A header declaring 2^40 × 1 float64 (8 TiB) over five values.
+        let text = String::from_utf8_lossy(&actions[10..]).into_owned();
+        let (shape, huge) = ("(5, 1", "(1099511627776, 1");
+        assert!(text.contains(shape), "{text}");
+        let padding = huge.len() - shape.len();
+        let mut header = text.replacen(shape, huge, 1).into_bytes();
+        let newline = header.iter().position(|&b| b == b'\n').unwrap();
+        header.drain(newline - padding..newline); // keep the header's length
+        let mut claim = actions[..10].to_vec();
+        claim.extend_from_slice(&header);
+        let err = from_bytes(&deflated(&with("actions", claim))).unwrap_err().to_string();
+        assert!(err.contains("actions") && err.contains("declares more than"), "{err}");
+
+        // A cap on the total data declared, whichever member crosses it.
+        let valid = deflated(&good);
+        assert!(from_bytes_within(&valid, 1000).is_ok());
+        let err = from_bytes_within(&valid, 100).unwrap_err().to_string();
+        assert!(err.contains("a dataset file may hold"), "{err}");
     }
 
     #[test]
