@@ -190,7 +190,14 @@ fn from_bytes_within(bytes: &[u8], cap: u64) -> Result<Dataset, DataError> {
     let mut zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| bad("file", format!("not an .npz (zip) archive: {e}")))?;
     let mut declared = 0u64;
     let mut entry = |name: &str| member(&mut zip, name, &mut declared, cap);
-    fn shaped<T: npyz::Deserialize>(name: &str, npy: NpyFile<Cursor<Vec<u8>>>, dims: usize) -> Result<(Vec<u64>, Vec<T>), DataError> {
+    /// The values of `npy`, which must have `dims` dimensions and numpy's
+    /// dtype `expected` (e.g. `<f8`), as a shape and a flat vector.
+    fn shaped<T: npyz::Deserialize>(
+        name: &str,
+        npy: NpyFile<Cursor<Vec<u8>>>,
+        dims: usize,
+        expected: &str,
+    ) -> Result<(Vec<u64>, Vec<T>), DataError> {
         let shape = npy.shape().to_vec();
         if shape.len() != dims {
             return Err(DataError::Invalid { field: name.into(), message: format!("shape {shape:?}, expected {dims} dimensions") });
@@ -198,27 +205,27 @@ fn from_bytes_within(bytes: &[u8], cap: u64) -> Result<Dataset, DataError> {
         if npy.order() != npyz::Order::C {
             return Err(DataError::Invalid { field: name.into(), message: "Fortran order is not supported".into() });
         }
-        let dtype = npy.dtype();
-        let expected = shape.iter().try_fold(1u64, |a, &b| a.checked_mul(b));
+        let dtype = dtype_str(&npy.dtype());
+        let count = shape.iter().try_fold(1u64, |a, &b| a.checked_mul(b));
         let data: Vec<T> =
-            npy.into_vec().map_err(|e| DataError::Invalid { field: name.into(), message: format!("dtype {dtype:?}: {e}") })?;
-        if expected != Some(data.len() as u64) {
+            npy.into_vec().map_err(|e| DataError::Invalid { field: name.into(), message: format!("dtype {dtype}, expected {expected}: {e}") })?;
+        if count != Some(data.len() as u64) {
             return Err(DataError::Invalid { field: name.into(), message: format!("shape {shape:?} but {} values", data.len()) });
         }
         Ok((shape, data))
     }
-    let (_, meta_bytes) = shaped::<u8>("metadata", entry("metadata")?, 1)?;
+    let (_, meta_bytes) = shaped::<u8>("metadata", entry("metadata")?, 1, "|u1")?;
     let meta: DatasetMeta = serde_json::from_slice(&meta_bytes).map_err(|e| bad("metadata", e.to_string()))?;
-    let (obs_shape, observations) = shaped::<f64>("observations", entry("observations")?, 2)?;
-    let (act_shape, actions) = shaped::<f64>("actions", entry("actions")?, 2)?;
-    let (next_shape, next_observations) = shaped::<f64>("next_observations", entry("next_observations")?, 2)?;
+    let (obs_shape, observations) = shaped::<f64>("observations", entry("observations")?, 2, "<f8")?;
+    let (act_shape, actions) = shaped::<f64>("actions", entry("actions")?, 2, "<f8")?;
+    let (next_shape, next_observations) = shaped::<f64>("next_observations", entry("next_observations")?, 2, "<f8")?;
     if next_shape != obs_shape {
         return Err(bad("next_observations", format!("shape {next_shape:?} differs from observations' {obs_shape:?}")));
     }
-    let (_, rewards) = shaped::<f64>("rewards", entry("rewards")?, 1)?;
-    let (_, terminated) = shaped::<bool>("terminated", entry("terminated")?, 1)?;
-    let (_, truncated) = shaped::<bool>("truncated", entry("truncated")?, 1)?;
-    let (_, episode_id) = shaped::<i64>("episode_id", entry("episode_id")?, 1)?;
+    let (_, rewards) = shaped::<f64>("rewards", entry("rewards")?, 1, "<f8")?;
+    let (_, terminated) = shaped::<bool>("terminated", entry("terminated")?, 1, "|b1")?;
+    let (_, truncated) = shaped::<bool>("truncated", entry("truncated")?, 1, "|b1")?;
+    let (_, episode_id) = shaped::<i64>("episode_id", entry("episode_id")?, 1, "<i8")?;
     let arrays = Arrays {
         obs_dim: obs_shape[1] as usize,
         act_dim: act_shape[1] as usize,
@@ -384,6 +391,27 @@ mod tests {
         assert!(from_bytes_within(&valid, 1000).is_ok());
         let err = from_bytes_within(&valid, 100).unwrap_err().to_string();
         assert!(err.contains("a dataset file may hold"), "{err}");
+    }
+
+    /// Issue #16, item 11: a wrong dtype is named as numpy writes it, with
+    /// the dtype expected, the member and the file (not Rust debug text).
+    #[test]
+    fn a_wrong_dtype_is_named_as_numpy_writes_it() {
+        let d = Dataset::new(meta("Toy-v0"), arrays()).unwrap();
+        let ids: Vec<i32> = d.episode_id.iter().map(|&i| i as i32).collect();
+        let m: Vec<(&str, Vec<u8>)> = members(&d)
+            .unwrap()
+            .into_iter()
+            .map(|(n, b)| (n, if n == "episode_id" { npy_bytes(&ids, &[ids.len() as u64]).unwrap() } else { b }))
+            .collect();
+        let dir = std::env::temp_dir().join(format!("mgail-npz-dtype-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("int32.npz");
+        std::fs::write(&path, zip_members(&m, zip::CompressionMethod::Deflated, None, false).unwrap()).unwrap();
+        let err = load(&path).unwrap_err().to_string();
+        assert!(err.contains("int32.npz") && err.contains("episode_id") && err.contains("dtype <i4, expected <i8"), "{err}");
+        assert!(!err.contains("TypeStr") && !err.contains("Plain"), "{err}");
+        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
