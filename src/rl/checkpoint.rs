@@ -1,11 +1,21 @@
 //! Policy and trainer files: safetensors (readable by numpy and PyTorch
 //! without our code) with the context as string metadata, written
 //! atomically.
+//!
+//! Integrity: every file written records two SHA-256 digests in its
+//! metadata, checked on load, so that a flipped bit cannot silently change
+//! a resumed run or a policy. `tensors_sha256` ([`tensors_sha256`]) covers
+//! the tensors, by name in sorted order: for each, the name, the dtype
+//! (safetensors' string, `F32`), the shape and the data bytes, each
+//! length-prefixed. `metadata_sha256` covers the other metadata entries,
+//! by key in sorted order, each key and value length-prefixed. A file
+//! without them (written before they existed) still loads, with a warning.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use safetensors::{Dtype, SafeTensors, tensor::TensorView};
+use sha2::{Digest, Sha256};
 
 use super::GaussianPolicy;
 use crate::io::write_atomic;
@@ -21,15 +31,71 @@ pub enum CheckpointError {
     Format { path: PathBuf, message: String },
     #[error("{path}: field `{field}`: {message}")]
     Field { path: PathBuf, field: String, message: String },
+    #[error("{path}: the {what} do not match their SHA-256 `{key}` (recorded {recorded}, computed {computed}): the file is corrupt")]
+    Checksum { path: PathBuf, what: &'static str, key: &'static str, recorded: String, computed: String },
+}
+
+/// Metadata key of the tensors' digest.
+pub const TENSORS_SHA256: &str = "tensors_sha256";
+/// Metadata key of the other metadata entries' digest.
+pub const METADATA_SHA256: &str = "metadata_sha256";
+
+/// Feeds `bytes` to `h` after its length (u64, little-endian), so that no
+/// two sequences of fields hash alike.
+fn feed(h: &mut Sha256, bytes: &[u8]) {
+    h.update((bytes.len() as u64).to_le_bytes());
+    h.update(bytes);
+}
+
+/// SHA-256 (hex) of `tensors` = `(name, dtype, shape, little-endian data)`,
+/// taken in name order: per tensor the name, the dtype string, the number
+/// of dimensions and each dimension (u64 LE), and the data.
+pub fn tensors_sha256<'a>(tensors: impl IntoIterator<Item = (&'a str, Dtype, &'a [usize], &'a [u8])>) -> String {
+    let mut sorted: Vec<_> = tensors.into_iter().collect();
+    sorted.sort_by(|a, b| a.0.cmp(b.0));
+    let mut h = Sha256::new();
+    for (name, dtype, shape, data) in sorted {
+        feed(&mut h, name.as_bytes());
+        feed(&mut h, dtype.to_string().as_bytes());
+        h.update((shape.len() as u64).to_le_bytes());
+        for &d in shape {
+            h.update((d as u64).to_le_bytes());
+        }
+        feed(&mut h, data);
+    }
+    hex(&h.finalize())
+}
+
+/// SHA-256 (hex) of the metadata entries other than the two digests, by
+/// key: each key and value, length-prefixed.
+fn metadata_sha256<'a>(metadata: impl IntoIterator<Item = (&'a String, &'a String)>) -> String {
+    let mut sorted: Vec<_> = metadata.into_iter().filter(|(k, _)| *k != TENSORS_SHA256 && *k != METADATA_SHA256).collect();
+    sorted.sort();
+    let mut h = Sha256::new();
+    for (k, v) in sorted {
+        feed(&mut h, k.as_bytes());
+        feed(&mut h, v.as_bytes());
+    }
+    hex(&h.finalize())
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Format tag of policy files.
 pub const POLICY_FORMAT: &str = "mgail-policy/1";
 
-/// Writes named f32 tensors (1-D) and metadata to `path`, atomically.
-pub fn save_tensors(path: &Path, tensors: &[(&str, &[f32])], metadata: BTreeMap<String, String>) -> Result<(), CheckpointError> {
+/// Writes named f32 tensors (1-D) and metadata to `path`, atomically,
+/// with the digests of both (module doc) added to the metadata.
+pub fn save_tensors(path: &Path, tensors: &[(&str, &[f32])], mut metadata: BTreeMap<String, String>) -> Result<(), CheckpointError> {
     let bytes: Vec<(String, Vec<u8>, usize)> =
         tensors.iter().map(|(name, data)| (name.to_string(), data.iter().flat_map(|x| x.to_le_bytes()).collect(), data.len())).collect();
+    let shapes: Vec<[usize; 1]> = bytes.iter().map(|(_, _, n)| [*n]).collect();
+    let digest = tensors_sha256(bytes.iter().zip(&shapes).map(|((name, b, _), shape)| (name.as_str(), Dtype::F32, &shape[..], &b[..])));
+    let meta_digest = metadata_sha256(&metadata);
+    metadata.insert(TENSORS_SHA256.into(), digest);
+    metadata.insert(METADATA_SHA256.into(), meta_digest);
     let views: Vec<(String, TensorView<'_>)> =
         bytes.iter().map(|(name, b, n)| (name.clone(), TensorView::new(Dtype::F32, vec![*n], b).expect("sizes agree"))).collect();
     let info: HashMap<String, String> = metadata.into_iter().collect();
@@ -64,15 +130,42 @@ pub struct TensorFile {
     tensors: HashMap<String, Vec<f32>>,
     /// The string metadata.
     pub metadata: HashMap<String, String>,
+    /// Whether the file recorded its digests (and they matched; a mismatch
+    /// is an error). `false` for files written before digests existed.
+    pub verified: bool,
 }
 
 impl TensorFile {
-    /// Reads `path`; every tensor must be f32.
+    /// Reads `path`; every tensor must be f32, and the digests recorded in
+    /// the metadata must match (module doc). A file without digests loads
+    /// with a one-line warning on stderr and `verified == false`.
     pub fn read(path: &Path) -> Result<Self, CheckpointError> {
         let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io { path: path.into(), source })?;
         let format = |message: String| CheckpointError::Format { path: path.into(), message };
         let (_, meta) = SafeTensors::read_metadata(&bytes).map_err(|e| format(e.to_string()))?;
         let st = SafeTensors::deserialize(&bytes).map_err(|e| format(e.to_string()))?;
+        let metadata = meta.metadata().clone().unwrap_or_default();
+        let views = st.tensors();
+        let computed = [
+            (TENSORS_SHA256, "tensors", tensors_sha256(views.iter().map(|(n, v)| (n.as_str(), v.dtype(), v.shape(), v.data())))),
+            (METADATA_SHA256, "metadata entries", metadata_sha256(&metadata)),
+        ];
+        let mut verified = true;
+        for (key, what, computed) in computed {
+            match metadata.get(key) {
+                Some(recorded) if *recorded == computed => {}
+                Some(recorded) => {
+                    return Err(CheckpointError::Checksum { path: path.into(), what, key, recorded: recorded.clone(), computed });
+                }
+                None => verified = false,
+            }
+        }
+        if !verified {
+            eprintln!(
+                "warning: {}: no {TENSORS_SHA256} / {METADATA_SHA256} in its metadata (written by an older mgail); loaded without an integrity check",
+                path.display()
+            );
+        }
         let mut tensors = HashMap::new();
         for name in st.names() {
             let view = st.tensor(name).map_err(|e| format(e.to_string()))?;
@@ -86,7 +179,7 @@ impl TensorFile {
             let data = view.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
             tensors.insert(name.to_string(), data);
         }
-        Ok(Self { path: path.into(), tensors, metadata: meta.metadata().clone().unwrap_or_default() })
+        Ok(Self { path: path.into(), tensors, metadata, verified })
     }
 
     fn field_error(&self, field: &str, message: impl Into<String>) -> CheckpointError {
@@ -191,6 +284,51 @@ mod tests {
         std::fs::remove_dir_all(dir).unwrap();
     }
 
+    /// Issue #16, item 7: a flipped bit in a tensor or in the metadata of a
+    /// policy or state file is an error naming the file and the digest; a
+    /// file written without digests (by an older mgail) still loads,
+    /// marked unverified.
+    #[test]
+    fn a_flipped_bit_in_a_tensor_or_the_metadata_is_an_error() {
+        let dir = std::env::temp_dir().join(format!("mgail-ckpt-flip-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let policy = GaussianPolicy::new(3, &[4], 2, -0.5, &mut rng::from_seed(1));
+        let file = PolicyFile { env_id: "Pendulum-v1".into(), policy, iteration: 40, info: BTreeMap::new() };
+        let path = dir.join("policy.safetensors");
+        file.save(&path).unwrap();
+        let good = std::fs::read(&path).unwrap();
+        assert!(TensorFile::read(&path).unwrap().verified);
+
+        // The last byte is the high byte of the last f32 (log σ = -0.5):
+        // flipping its low bit gives another finite value.
+        let mut bad = good.clone();
+        *bad.last_mut().unwrap() ^= 1;
+        std::fs::write(&path, &bad).unwrap();
+        let err = PolicyFile::load(&path).unwrap_err().to_string();
+        assert!(err.contains("policy.safetensors") && err.contains(TENSORS_SHA256), "{err}");
+
+        // "iteration":"40" → "41" in the JSON header.
+        let at = good.windows(4).position(|w| w == b"\"40\"").expect("the iteration in the header");
+        let mut bad = good.clone();
+        bad[at + 2] = b'1';
+        std::fs::write(&path, &bad).unwrap();
+        let err = PolicyFile::load(&path).unwrap_err().to_string();
+        assert!(err.contains("policy.safetensors") && err.contains(METADATA_SHA256), "{err}");
+
+        // The same file as an older mgail wrote it: no digests.
+        let params: Vec<u8> = file.policy.params.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let view = TensorView::new(Dtype::F32, vec![file.policy.params.len()], &params).unwrap();
+        let st = SafeTensors::deserialize(&good).unwrap();
+        let (_, meta) = SafeTensors::read_metadata(&good).unwrap();
+        let mut old_meta = meta.metadata().clone().unwrap();
+        old_meta.retain(|k, _| k != TENSORS_SHA256 && k != METADATA_SHA256);
+        assert_eq!(st.names().len(), 1);
+        std::fs::write(&path, safetensors::serialize([("params", view)], Some(old_meta)).unwrap()).unwrap();
+        assert!(!TensorFile::read(&path).unwrap().verified);
+        assert_eq!(PolicyFile::load(&path).unwrap(), file);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
     /// The same tensors and metadata give the same bytes (the metadata's
     /// order in the header would otherwise follow a `HashMap`'s).
     #[test]
@@ -209,7 +347,7 @@ mod tests {
         assert!(files.iter().all(|f| f == &files[0]), "files of the same content differ");
         let back = TensorFile::read(&dir.join("0.safetensors")).unwrap();
         assert_eq!(back.tensor("c", 3).unwrap(), vec![4.0, 5.0, 6.0]);
-        assert_eq!(back.metadata.len(), 12);
+        assert_eq!(back.metadata.len(), 14, "12 entries and the two digests");
         assert_eq!(back.metadata["key7"], "\"value 7\"");
         std::fs::remove_dir_all(dir).unwrap();
     }
