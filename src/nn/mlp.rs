@@ -13,6 +13,60 @@ use rand::RngExt;
 use super::Scalar;
 use crate::rng::SeededRng;
 
+/// Most parameters (weights and biases) a network may have: 50 million,
+/// 200 MB in `f32`, some 400 times the paper's largest network
+/// (105 → 100 → 100 → 1). A fixed number rather than a check of the
+/// machine's memory, so that a config is valid or not the same everywhere;
+/// it turns `hidden = [100000, 100000]` into an error instead of a 40 GB
+/// allocation.
+pub const MAX_PARAMS: usize = 50_000_000;
+
+/// Invalid layer sizes, each error with the sizes given.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum MlpError {
+    /// Fewer than two sizes (an input and an output).
+    #[error("network sizes {sizes:?}: need at least an input and an output size")]
+    TooFewSizes {
+        /// `[n_in, hidden..., n_out]` as given.
+        sizes: Vec<usize>,
+    },
+    /// A layer of width zero.
+    #[error("network sizes {sizes:?}: size {index} is 0; every layer needs at least one unit")]
+    ZeroSize {
+        /// `[n_in, hidden..., n_out]` as given.
+        sizes: Vec<usize>,
+        /// Position of the zero in `sizes`.
+        index: usize,
+    },
+    /// More than [`MAX_PARAMS`] parameters.
+    #[error("network sizes {sizes:?}: {params} parameters, more than the {max} allowed", max = MAX_PARAMS)]
+    TooLarge {
+        /// `[n_in, hidden..., n_out]` as given.
+        sizes: Vec<usize>,
+        /// Parameters the network would have (saturated at `u128::MAX`).
+        params: u128,
+    },
+}
+
+/// Checks `sizes = [n_in, hidden..., n_out]`: at least two entries, none
+/// zero, at most [`MAX_PARAMS`] parameters. Config validation calls it so
+/// that bad sizes are an error naming them, never a panic or an abort.
+pub fn validate_sizes(sizes: &[usize]) -> Result<(), MlpError> {
+    if sizes.len() < 2 {
+        return Err(MlpError::TooFewSizes { sizes: sizes.to_vec() });
+    }
+    if let Some(index) = sizes.iter().position(|&s| s == 0) {
+        return Err(MlpError::ZeroSize { sizes: sizes.to_vec(), index });
+    }
+    // u128: a product of two usizes plus a usize cannot overflow it, and
+    // the running sum saturates.
+    let params = sizes.windows(2).fold(0u128, |a, w| a.saturating_add(w[0] as u128 * w[1] as u128 + w[1] as u128));
+    if params > MAX_PARAMS as u128 {
+        return Err(MlpError::TooLarge { sizes: sizes.to_vec(), params });
+    }
+    Ok(())
+}
+
 /// Layer sizes and the offsets of their parameters in the flat vector.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct MlpShape {
@@ -21,14 +75,20 @@ pub struct MlpShape {
 }
 
 impl MlpShape {
-    /// `sizes = [n_in, hidden..., n_out]`, at least two entries, none zero.
+    /// `sizes = [n_in, hidden..., n_out]`, valid by [`validate_sizes`];
+    /// panics otherwise (use [`MlpShape::try_new`] on sizes from a user).
     pub fn new(sizes: &[usize]) -> Self {
-        assert!(sizes.len() >= 2 && sizes.iter().all(|&s| s > 0), "bad MLP sizes {sizes:?}");
+        Self::try_new(sizes).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// `sizes = [n_in, hidden..., n_out]`, checked by [`validate_sizes`].
+    pub fn try_new(sizes: &[usize]) -> Result<Self, MlpError> {
+        validate_sizes(sizes)?;
         let mut offsets = vec![0];
         for w in sizes.windows(2) {
             offsets.push(offsets.last().unwrap() + w[0] * w[1] + w[1]);
         }
-        Self { sizes: sizes.to_vec(), offsets }
+        Ok(Self { sizes: sizes.to_vec(), offsets })
     }
 
     /// `[n_in, hidden..., n_out]`.
@@ -230,6 +290,23 @@ pub fn jvp<T: Scalar>(shape: &MlpShape, params: &[T], tape: &Tape<T>, v: &[T], j
 mod tests {
     use super::*;
     use crate::rng;
+
+    /// Issue #16, item 6: zero widths and oversized networks are errors
+    /// naming the sizes (they panicked, or aborted on a 40 GB allocation).
+    #[test]
+    fn bad_sizes_are_errors_that_name_them() {
+        assert_eq!(validate_sizes(&[11, 0, 100, 3]), Err(MlpError::ZeroSize { sizes: vec![11, 0, 100, 3], index: 1 }));
+        assert!(matches!(MlpShape::try_new(&[11, 0]), Err(MlpError::ZeroSize { index: 1, .. })));
+        assert!(matches!(validate_sizes(&[11]), Err(MlpError::TooFewSizes { .. })));
+        let err = MlpShape::try_new(&[11, 100_000, 100_000, 3]).unwrap_err();
+        assert!(matches!(err, MlpError::TooLarge { params, .. } if params > 10_000_000_000));
+        assert!(err.to_string().contains("[11, 100000, 100000, 3]") && err.to_string().contains("50000000"), "{err}");
+        assert!(matches!(validate_sizes(&[usize::MAX, usize::MAX, 1]), Err(MlpError::TooLarge { .. })));
+        // The paper's networks, and the cap itself, are fine.
+        assert!(validate_sizes(&[105, 100, 100, 8]).is_ok());
+        assert!(validate_sizes(&[1, MAX_PARAMS / 3 - 1, 1]).is_ok());
+        assert_eq!(MlpShape::try_new(&[4, 7, 3]).unwrap().n_params(), 4 * 7 + 7 + 7 * 3 + 3);
+    }
 
     fn setup() -> (MlpShape, Vec<f64>, Vec<f64>, usize) {
         let shape = MlpShape::new(&[4, 7, 5, 3]);

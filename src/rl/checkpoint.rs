@@ -240,13 +240,29 @@ impl PolicyFile {
             return Err(file.field_error("format", format!("`{format}`, expected `{POLICY_FORMAT}`")));
         }
         let sizes: Vec<usize> = file.meta("sizes")?;
-        if sizes.len() < 2 || sizes.contains(&0) {
-            return Err(file.field_error("sizes", format!("{sizes:?} is not a network shape")));
-        }
-        let shape = MlpShape::new(&sizes);
+        let shape = MlpShape::try_new(&sizes).map_err(|e| file.field_error("sizes", e.to_string()))?;
         let params = file.tensor("params", shape.n_params() + shape.n_out())?;
+        let env_id: String = file.meta("env_id")?;
+        // A policy for an environment of other widths would panic in the
+        // first forward pass; an unknown id is left to whoever makes the
+        // environment (it says which ids exist).
+        if let Ok(env) = crate::env::make(&env_id) {
+            let spec = env.spec();
+            if (shape.n_in(), shape.n_out()) != (spec.obs_dim, spec.action_dim()) {
+                return Err(file.field_error(
+                    "sizes",
+                    format!(
+                        "{sizes:?} maps {} observations to {} actions, but {env_id} has {} and {}",
+                        shape.n_in(),
+                        shape.n_out(),
+                        spec.obs_dim,
+                        spec.action_dim()
+                    ),
+                ));
+            }
+        }
         Ok(Self {
-            env_id: file.meta("env_id")?,
+            env_id,
             policy: GaussianPolicy { shape, params },
             iteration: file.meta("iteration")?,
             info: file.meta("info")?,
@@ -292,7 +308,7 @@ mod tests {
     fn a_flipped_bit_in_a_tensor_or_the_metadata_is_an_error() {
         let dir = std::env::temp_dir().join(format!("mgail-ckpt-flip-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let policy = GaussianPolicy::new(3, &[4], 2, -0.5, &mut rng::from_seed(1));
+        let policy = GaussianPolicy::new(3, &[4], 1, -0.5, &mut rng::from_seed(1));
         let file = PolicyFile { env_id: "Pendulum-v1".into(), policy, iteration: 40, info: BTreeMap::new() };
         let path = dir.join("policy.safetensors");
         file.save(&path).unwrap();
@@ -326,6 +342,32 @@ mod tests {
         std::fs::write(&path, safetensors::serialize([("params", view)], Some(old_meta)).unwrap()).unwrap();
         assert!(!TensorFile::read(&path).unwrap().verified);
         assert_eq!(PolicyFile::load(&path).unwrap(), file);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// Issue #16, item 6: a policy file whose sizes are not a network, or
+    /// do not fit its environment, is an error naming the file and
+    /// `sizes` (it panicked in `nn/mlp.rs` at evaluation).
+    #[test]
+    fn policy_sizes_are_checked_against_the_network_rules_and_the_env() {
+        let dir = std::env::temp_dir().join(format!("mgail-ckpt-sizes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("other-env.safetensors");
+        // A Hopper-v5 policy (11 → 3) relabelled as Pendulum-v1 (3 → 1).
+        let policy = GaussianPolicy::new(11, &[8], 3, -0.5, &mut rng::from_seed(0));
+        PolicyFile { env_id: "Pendulum-v1".into(), policy, iteration: 0, info: BTreeMap::new() }.save(&path).unwrap();
+        let err = PolicyFile::load(&path).unwrap_err().to_string();
+        assert!(err.contains("other-env.safetensors") && err.contains("sizes") && err.contains("Pendulum-v1"), "{err}");
+        for sizes in ["[11, 0, 3]", "[11]", "[11, 100000, 100000, 3]"] {
+            let mut meta = BTreeMap::new();
+            meta.insert("format".to_string(), format!("{POLICY_FORMAT:?}"));
+            meta.insert("env_id".to_string(), "\"Hopper-v5\"".to_string());
+            meta.insert("sizes".to_string(), sizes.to_string());
+            let bad = dir.join("bad-sizes.safetensors");
+            save_tensors(&bad, &[("params", &[0.0; 5])], meta).unwrap();
+            let err = PolicyFile::load(&bad).unwrap_err().to_string();
+            assert!(err.contains("bad-sizes.safetensors") && err.contains("`sizes`"), "{sizes}: {err}");
+        }
         std::fs::remove_dir_all(dir).unwrap();
     }
 
