@@ -113,17 +113,37 @@ enum GridCommand {
     Slurm {
         /// Grid directory.
         dir: std::path::PathBuf,
-        /// Partition.
+        /// Partition (letters, digits and `_.,-`).
         #[arg(long)]
         partition: Option<String>,
-        /// Time limit of each job.
+        /// Account to charge (letters, digits and `_.,-`).
+        #[arg(long)]
+        account: Option<String>,
+        /// Quality of service (letters, digits and `_.,-`).
+        #[arg(long)]
+        qos: Option<String>,
+        /// Memory per node, an integer with an optional unit K, M, G or T
+        /// (e.g. `4G`).
+        #[arg(long)]
+        mem: Option<String>,
+        /// Time limit of each job, in one of sbatch's formats: minutes,
+        /// minutes:seconds, hours:minutes:seconds, days-hours,
+        /// days-hours:minutes, days-hours:minutes:seconds.
         #[arg(long, default_value = "24:00:00")]
         time: String,
-        /// CPUs per task (results do not depend on it).
+        /// CPUs per task, at least 1 (results do not depend on it).
         #[arg(long, default_value_t = 2)]
         cpus_per_task: usize,
-        /// Most tasks per job array (the cluster's MaxArraySize − 1; Slurm's
-        /// default allows 1000); more cells get several arrays.
+        /// A further #SBATCH directive, one line starting with `--`, e.g.
+        /// `--constraint=avx2` (repeatable).
+        #[arg(long, value_name = "LINE")]
+        sbatch_line: Vec<String>,
+        /// A shell command run before mgail in every job, e.g. `module load
+        /// gcc` (repeatable; written as given, one line each).
+        #[arg(long, value_name = "CMD")]
+        setup_command: Vec<String>,
+        /// Most tasks per job array, at least 1 (the cluster's MaxArraySize
+        /// − 1; Slurm's default allows 1000); more cells get several arrays.
         #[arg(long, default_value_t = 1000)]
         max_array_size: usize,
         /// Only the cells whose id matches this glob (repeatable; any
@@ -191,8 +211,32 @@ pub fn run() -> Result<()> {
         }
         Command::Grid(GridCommand::Cell { dir, id }) => Ok(mgail::experiment::runner::run_cell(&dir, &id)?),
         Command::Grid(GridCommand::Data { dir, only }) => Ok(mgail::experiment::runner::build_data(&dir, &only, &mut |_| {})?),
-        Command::Grid(GridCommand::Slurm { dir, partition, time, cpus_per_task, max_array_size, only, submit }) => {
-            let options = mgail::experiment::slurm::SlurmOptions { partition, time, cpus_per_task, max_array_size, only };
+        Command::Grid(GridCommand::Slurm {
+            dir,
+            partition,
+            account,
+            qos,
+            mem,
+            time,
+            cpus_per_task,
+            max_array_size,
+            only,
+            sbatch_line,
+            setup_command,
+            submit,
+        }) => {
+            let options = mgail::experiment::slurm::SlurmOptions {
+                partition,
+                account,
+                qos,
+                mem,
+                time,
+                cpus_per_task,
+                max_array_size,
+                only,
+                sbatch_lines: sbatch_line,
+                setup_commands: setup_command,
+            };
             let s = mgail::experiment::slurm::write_slurm(&dir, &std::env::current_exe()?, &options)?;
             if s.cells == 0 {
                 println!("wrote {}; no cell left to run, nothing to submit", s.data.display());

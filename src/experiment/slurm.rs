@@ -7,27 +7,166 @@ use std::path::{Path, PathBuf};
 
 use super::runner::{CellStatus, RunnerError, Selection, cell_status, load_plan, schedule};
 
-/// Slurm settings of [`write_slurm`].
+/// Slurm settings of [`write_slurm`]. Every value that goes into a script
+/// is checked by [`SlurmOptions::validate`] (Slurm's own formats, no
+/// control characters); paths and ids are shell-quoted.
 #[derive(Debug, Clone)]
 pub struct SlurmOptions {
-    /// `--partition`, if any.
+    /// `--partition`, if any: `[A-Za-z0-9_.,-]+`.
     pub partition: Option<String>,
-    /// `--time` of each cell, e.g. `24:00:00`.
+    /// `--account`, if any: `[A-Za-z0-9_.,-]+`.
+    pub account: Option<String>,
+    /// `--qos`, if any: `[A-Za-z0-9_.,-]+`.
+    pub qos: Option<String>,
+    /// `--mem` per node, if any: an integer with an optional unit
+    /// `K`, `M`, `G` or `T`, e.g. `4G`.
+    pub mem: Option<String>,
+    /// `--time` of each cell in one of sbatch's formats: `minutes`,
+    /// `minutes:seconds`, `hours:minutes:seconds`, `days-hours`,
+    /// `days-hours:minutes`, `days-hours:minutes:seconds`, e.g. `24:00:00`.
     pub time: String,
-    /// `--cpus-per-task`; results do not depend on it (the worker count is
-    /// in each cell's config).
+    /// `--cpus-per-task`, at least 1; results do not depend on it (the
+    /// worker count is in each cell's config).
     pub cpus_per_task: usize,
-    /// Most tasks in one job array; larger grids get several arrays (Slurm's
-    /// default `MaxArraySize` of 1001 allows indices up to 1000).
+    /// Most tasks in one job array, at least 1; larger grids get several
+    /// arrays (Slurm's default `MaxArraySize` of 1001 allows indices up to
+    /// 1000).
     pub max_array_size: usize,
     /// Glob patterns of the cell ids to run (all cells if empty), as in
     /// [`Selection`]; the data job builds only the selected cells' tasks.
     pub only: Vec<String>,
+    /// Further `#SBATCH` directives, each one line starting with `--`
+    /// (e.g. `--constraint=avx2`), written after the others.
+    pub sbatch_lines: Vec<String>,
+    /// Shell commands run before mgail in every job (e.g. `module load
+    /// gcc`), each written as given on its own line: they are shell by
+    /// intent, so only control characters (a newline would hide a second
+    /// command in one option) are refused.
+    pub setup_commands: Vec<String>,
 }
 
 impl Default for SlurmOptions {
     fn default() -> Self {
-        Self { partition: None, time: "24:00:00".into(), cpus_per_task: 2, max_array_size: 1000, only: Vec::new() }
+        Self {
+            partition: None,
+            account: None,
+            qos: None,
+            mem: None,
+            time: "24:00:00".into(),
+            cpus_per_task: 2,
+            max_array_size: 1000,
+            only: Vec::new(),
+            sbatch_lines: Vec::new(),
+            setup_commands: Vec::new(),
+        }
+    }
+}
+
+/// Errors of [`write_slurm`].
+#[derive(Debug, thiserror::Error)]
+pub enum SlurmError {
+    /// An option's value that cannot go into a job script.
+    #[error("{option} {value:?}: {reason}")]
+    Invalid {
+        /// The option, as on the command line (`--time`).
+        option: &'static str,
+        /// The value given.
+        value: String,
+        /// What is wrong and what is expected.
+        reason: String,
+    },
+    /// Reading the plan or writing the scripts.
+    #[error(transparent)]
+    Runner(#[from] RunnerError),
+}
+
+fn invalid(option: &'static str, value: &str, reason: impl Into<String>) -> SlurmError {
+    SlurmError::Invalid { option, value: value.to_owned(), reason: reason.into() }
+}
+
+fn digits(s: &str) -> bool {
+    !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit())
+}
+
+/// Whether `time` is in one of sbatch's `--time` formats (see
+/// [`SlurmOptions::time`]).
+pub fn is_slurm_time(time: &str) -> bool {
+    let (days, rest) = match time.split_once('-') {
+        Some((d, r)) => (Some(d), r),
+        None => (None, time),
+    };
+    let parts: Vec<&str> = rest.split(':').collect();
+    days.is_none_or(digits) && parts.iter().all(|p| digits(p)) && (1..=3).contains(&parts.len())
+}
+
+impl SlurmOptions {
+    /// Checks every value that goes into a script; the error names the
+    /// option and the value.
+    pub fn validate(&self) -> Result<(), SlurmError> {
+        if !is_slurm_time(&self.time) {
+            return Err(invalid(
+                "--time",
+                &self.time,
+                "expected minutes, minutes:seconds, hours:minutes:seconds, days-hours, days-hours:minutes or days-hours:minutes:seconds",
+            ));
+        }
+        for (option, value) in [("--partition", &self.partition), ("--account", &self.account), ("--qos", &self.qos)] {
+            if let Some(v) = value
+                && (v.is_empty() || !v.chars().all(|c| c.is_ascii_alphanumeric() || "_.,-".contains(c)))
+            {
+                return Err(invalid(option, v, "expected a Slurm name: letters, digits and `_.,-`"));
+            }
+        }
+        if let Some(m) = &self.mem
+            && !digits(m.strip_suffix(['K', 'M', 'G', 'T']).unwrap_or(m))
+        {
+            return Err(invalid("--mem", m, "expected an integer with an optional unit K, M, G or T, e.g. 4G"));
+        }
+        if self.cpus_per_task == 0 {
+            return Err(invalid("--cpus-per-task", "0", "must be at least 1"));
+        }
+        if self.max_array_size == 0 {
+            return Err(invalid("--max-array-size", "0", "must be at least 1"));
+        }
+        for line in &self.sbatch_lines {
+            if line.chars().any(char::is_control) {
+                return Err(invalid("--sbatch-line", line, "must be one line without control characters"));
+            }
+            if !line.starts_with("--") {
+                return Err(invalid("--sbatch-line", line, "must be an sbatch option starting with `--`, e.g. --constraint=avx2"));
+            }
+        }
+        for command in &self.setup_commands {
+            if command.chars().any(char::is_control) {
+                return Err(invalid("--setup-command", command, "must be one line without control characters"));
+            }
+        }
+        for glob in &self.only {
+            if glob.chars().any(char::is_control) {
+                return Err(invalid("--only", glob, "must not contain control characters"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `path` as an `#SBATCH --output` value. sbatch reads its directives with
+/// a parser of its own (no shell): `%` starts a filename pattern (`%j`, so
+/// a literal one is `%%`), whitespace ends the value and `#` starts a
+/// comment unless quoted, and a backslash escapes the next character. A
+/// plain path is written as it is; any other is double-quoted with `"` and
+/// `\` escaped. A path with a control character cannot be written into a
+/// one-line directive at all.
+fn sbatch_path(path: &Path) -> Result<String, SlurmError> {
+    let text = path.to_str().ok_or_else(|| invalid("DIR", &path.display().to_string(), "must be valid UTF-8 to go into a job script"))?;
+    if text.chars().any(char::is_control) {
+        return Err(invalid("DIR", text, "must not contain control characters (a newline would end an #SBATCH line)"));
+    }
+    let text = text.replace('%', "%%");
+    if text.chars().all(|c| c.is_ascii_alphanumeric() || "/_.,+-=:@%".contains(c)) {
+        Ok(text)
+    } else {
+        Ok(format!("\"{}\"", text.replace('\\', "\\\\").replace('"', "\\\"")))
     }
 }
 
@@ -48,7 +187,9 @@ pub struct SlurmScripts {
 /// sbatch copies at submission, so a later `grid slurm` cannot change what
 /// a queued array runs. All are requeueable: a requeued cell resumes from
 /// its checkpoint. Array scripts of an earlier call are removed first.
-pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<SlurmScripts, RunnerError> {
+/// The options are validated before any file is touched.
+pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<SlurmScripts, SlurmError> {
+    options.validate()?;
     let plan = load_plan(dir)?;
     let dir = std::path::absolute(dir).map_err(|source| RunnerError::Io { path: dir.to_owned(), source })?;
     let slurm = dir.join("slurm");
@@ -75,38 +216,46 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<Slu
         .filter(|c| cell_status(&dir, &c.id) != CellStatus::Done)
         .map(|c| c.id.as_str())
         .collect();
+    // Shell lines quote every path and id (POSIX single quotes); #SBATCH
+    // values are validated (SlurmOptions::validate) or, for the log path,
+    // quoted for sbatch's own parser (sbatch_path).
     let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', "'\\''"));
-    // Job names and #SBATCH values are not shell-quoted: keep them plain.
     let name: String = plan.grid.name.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
-    let header = |job: &str| {
+    let logs = slurm.join("logs");
+    // `array`: the last index of a job array, if the job is one.
+    let header = |job: &str, output: &str, array: Option<usize>| -> Result<String, SlurmError> {
         let mut h = format!(
             "#!/bin/bash\n#SBATCH --job-name=mgail-{name}-{job}\n#SBATCH --cpus-per-task={}\n#SBATCH --time={}\n#SBATCH --requeue\n",
             options.cpus_per_task, options.time
         );
-        if let Some(p) = &options.partition {
-            h.push_str(&format!("#SBATCH --partition={p}\n"));
+        if let Some(last) = array {
+            h.push_str(&format!("#SBATCH --array=0-{last}\n"));
         }
-        h
+        for (option, value) in [("partition", &options.partition), ("account", &options.account), ("qos", &options.qos), ("mem", &options.mem)] {
+            if let Some(v) = value {
+                h.push_str(&format!("#SBATCH --{option}={v}\n"));
+            }
+        }
+        for line in &options.sbatch_lines {
+            h.push_str(&format!("#SBATCH {line}\n"));
+        }
+        h.push_str(&format!("#SBATCH --output={}\nset -euo pipefail\n", sbatch_path(&logs.join(output))?));
+        for command in &options.setup_commands {
+            h.push_str(command);
+            h.push('\n');
+        }
+        Ok(h)
     };
-    let logs = slurm.join("logs");
     let data = slurm.join("data.sbatch");
     let only: String = options.only.iter().map(|p| format!(" --only {}", q(Path::new(p)))).collect();
-    let data_text = format!(
-        "{}#SBATCH --output={}/data-%j.out\nset -euo pipefail\nexec {} grid data {}{only}\n",
-        header("data"),
-        logs.display(),
-        q(exe),
-        q(&dir)
-    );
+    let data_text = format!("{}exec {} grid data {}{only}\n", header("data", "data-%j.out", None)?, q(exe), q(&dir));
     crate::io::write_atomic(&data, data_text.as_bytes()).map_err(io(&data))?;
     let mut arrays = Vec::new();
-    for (i, chunk) in todo.chunks(options.max_array_size.max(1)).enumerate() {
+    for (i, chunk) in todo.chunks(options.max_array_size).enumerate() {
         let ids: String = chunk.iter().map(|id| format!("  {}\n", q(Path::new(id)))).collect();
         let text = format!(
-            "{}#SBATCH --array=0-{}\n#SBATCH --output={}/cell-%A_%a.out\nset -euo pipefail\nIDS=(\n{ids})\nexec {} grid cell {} \"${{IDS[$SLURM_ARRAY_TASK_ID]}}\"\n",
-            header("cells"),
-            chunk.len() - 1,
-            logs.display(),
+            "{}IDS=(\n{ids})\nexec {} grid cell {} \"${{IDS[$SLURM_ARRAY_TASK_ID]}}\"\n",
+            header("cells", "cell-%A_%a.out", Some(chunk.len() - 1))?,
             q(exe),
             q(&dir)
         );
@@ -120,6 +269,117 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<Slu
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Issue #16, item 2: values with newlines, `$(…)`, quotes or
+    /// backticks are refused in every option that goes into a directive;
+    /// sbatch's formats are accepted.
+    #[test]
+    fn every_option_is_validated_and_named() {
+        let ok = SlurmOptions::default();
+        for time in ["60", "60:30", "24:00:00", "2-12", "2-12:30", "2-12:30:15"] {
+            assert!(SlurmOptions { time: time.into(), ..ok.clone() }.validate().is_ok(), "{time}");
+        }
+        let good = SlurmOptions {
+            partition: Some("gpu-a100_x.1,cpu".into()),
+            account: Some("proj-42".into()),
+            qos: Some("normal".into()),
+            mem: Some("4G".into()),
+            sbatch_lines: vec!["--constraint=avx2".into()],
+            setup_commands: vec!["module load gcc/12 && echo \"$(hostname)\"".into()],
+            ..ok.clone()
+        };
+        assert!(good.validate().is_ok());
+        let attacks = ["1:00:00\ntouch X", "$(touch X)", "`touch X`", "a'b", "a\"b", "a b", ""];
+        let cases: Vec<(&str, Box<dyn Fn(&str) -> SlurmOptions>)> = vec![
+            ("--time", Box::new(|v| SlurmOptions { time: v.into(), ..SlurmOptions::default() })),
+            ("--partition", Box::new(|v| SlurmOptions { partition: Some(v.into()), ..SlurmOptions::default() })),
+            ("--account", Box::new(|v| SlurmOptions { account: Some(v.into()), ..SlurmOptions::default() })),
+            ("--qos", Box::new(|v| SlurmOptions { qos: Some(v.into()), ..SlurmOptions::default() })),
+            ("--mem", Box::new(|v| SlurmOptions { mem: Some(v.into()), ..SlurmOptions::default() })),
+        ];
+        for (option, make) in &cases {
+            for value in attacks {
+                let err = make(value).validate().expect_err(value).to_string();
+                assert!(err.starts_with(option), "{option} {value:?}: {err}");
+            }
+        }
+        for time in ["1:2:3:4", "1-", "-1", "1::2", "24h", "1-2-3"] {
+            assert!(SlurmOptions { time: time.into(), ..ok.clone() }.validate().is_err(), "{time}");
+        }
+        for mem in ["4GB", "G", "-1G", "4 G"] {
+            assert!(SlurmOptions { mem: Some(mem.into()), ..ok.clone() }.validate().is_err(), "{mem}");
+        }
+        for line in ["--x=1\ntouch X", "touch X", "#SBATCH --x", "--x\r"] {
+            let err = SlurmOptions { sbatch_lines: vec![line.into()], ..ok.clone() }.validate().unwrap_err().to_string();
+            assert!(err.starts_with("--sbatch-line"), "{err}");
+        }
+        let err = SlurmOptions { setup_commands: vec!["module load x\ntouch X".into()], ..ok.clone() }.validate().unwrap_err();
+        assert!(err.to_string().starts_with("--setup-command"), "{err}");
+        let err = SlurmOptions { only: vec!["*\n".into()], ..ok.clone() }.validate().unwrap_err();
+        assert!(err.to_string().starts_with("--only"), "{err}");
+        let err = SlurmOptions { cpus_per_task: 0, ..ok.clone() }.validate().unwrap_err();
+        assert!(err.to_string().starts_with("--cpus-per-task"), "{err}");
+        let err = SlurmOptions { max_array_size: 0, ..ok.clone() }.validate().unwrap_err();
+        assert!(err.to_string().starts_with("--max-array-size"), "{err}");
+    }
+
+    /// A grid directory (and executable, and --only glob) whose path holds
+    /// spaces, quotes, `$(…)`, backticks, `#` and `%` gives scripts that
+    /// bash parses and that run mgail with exactly those arguments, without
+    /// running anything the path spells.
+    #[test]
+    fn scripts_quote_every_path_and_run_with_a_hostile_directory() {
+        let root = std::env::temp_dir().join(format!("mgail-slurm-quote-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let dir = root.join("grid 'a' \"b\" $(touch pwned) `touch pwned2` #c %j \\ d");
+        std::fs::create_dir_all(&dir).unwrap();
+        let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/paper-small.toml")).unwrap();
+        let grid: crate::experiment::grid::Grid = toml::from_str(&text).unwrap();
+        let plan = grid.plan().unwrap();
+        std::fs::write(dir.join("plan.json"), serde_json::to_string(&plan).unwrap()).unwrap();
+        // A stub for mgail: writes its arguments, one a line.
+        let exe = dir.join("mgail $(touch pwned3)");
+        std::fs::write(&exe, "#!/bin/sh\nprintf '%s\\n' \"$@\" > \"$STUB_OUT\"\n").unwrap();
+        std::fs::set_permissions(&exe, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+        // Matches the seed-0 cells (ids hold none of the bracket's characters).
+        let glob = "[!$(touch pwned4) '`]*_s0_*";
+        let options = SlurmOptions {
+            only: vec![glob.into()],
+            setup_commands: vec!["export SETUP_RAN=1".into()],
+            ..SlurmOptions::default()
+        };
+        let s = write_slurm(&dir, &exe, &options).unwrap();
+        let out = root.join("args.txt");
+        for (script, task) in [(&s.data, None), (&s.arrays[0], Some("0"))] {
+            let check = std::process::Command::new("bash").arg("-n").arg(script).status().unwrap();
+            assert!(check.success(), "bash -n {}", script.display());
+            let mut run = std::process::Command::new("bash");
+            run.arg(script).env("STUB_OUT", &out).current_dir(&root);
+            if let Some(t) = task {
+                run.env("SLURM_ARRAY_TASK_ID", t);
+            }
+            assert!(run.status().unwrap().success(), "{}", script.display());
+            let args: Vec<String> = std::fs::read_to_string(&out).unwrap().lines().map(str::to_owned).collect();
+            let dir_text = dir.display().to_string();
+            match task {
+                None => assert_eq!(args, ["grid", "data", dir_text.as_str(), "--only", glob]),
+                Some(_) => {
+                    assert_eq!(args[..3], ["grid", "cell", dir_text.as_str()]);
+                    assert!(plan.cells.iter().any(|c| c.id == args[3]), "{args:?}");
+                }
+            }
+            let text = std::fs::read_to_string(script).unwrap();
+            // The log path: one quoted sbatch value, `%` doubled so that
+            // sbatch does not expand it.
+            let output = text.lines().find(|l| l.starts_with("#SBATCH --output=")).unwrap();
+            assert!(output.starts_with("#SBATCH --output=\"") && output.contains("%%j") && output.contains("\\\"b\\\""), "{output}");
+            assert!(text.contains("\nexport SETUP_RAN=1\n"));
+        }
+        for name in ["pwned", "pwned2", "pwned3", "pwned4"] {
+            assert!(!root.join(name).exists() && !dir.join(name).exists(), "{name} was created");
+        }
+        std::fs::remove_dir_all(root).unwrap();
+    }
 
     #[test]
     fn large_grids_get_several_arrays_within_the_size_limit() {
