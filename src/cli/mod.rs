@@ -136,7 +136,7 @@ enum GridCommand {
         cpus_per_task: usize,
         /// A further #SBATCH directive, one line starting with `--`, e.g.
         /// `--constraint=avx2` (repeatable).
-        #[arg(long, value_name = "LINE")]
+        #[arg(long, value_name = "LINE", allow_hyphen_values = true)]
         sbatch_line: Vec<String>,
         /// A shell command run before mgail in every job, e.g. `module load
         /// gcc` (repeatable; written as given, one line each).
