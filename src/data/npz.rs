@@ -68,12 +68,7 @@ fn members(dataset: &Dataset) -> std::io::Result<Vec<(&'static str, Vec<u8>)>> {
 }
 
 /// A zip archive of `members` as `NAME.npy`.
-fn zip_members(
-    members: &[(&str, Vec<u8>)],
-    method: zip::CompressionMethod,
-    level: Option<i64>,
-    large: bool,
-) -> std::io::Result<Vec<u8>> {
+fn zip_members(members: &[(&str, Vec<u8>)], method: zip::CompressionMethod, level: Option<i64>, large: bool) -> std::io::Result<Vec<u8>> {
     let mut zip = zip::ZipWriter::new(Cursor::new(Vec::new()));
     let options = zip::write::SimpleFileOptions::default().compression_method(method).compression_level(level).large_file(large);
     for (name, bytes) in members {
@@ -138,11 +133,9 @@ fn member(
     let dtype = header.dtype();
     let item = dtype.num_bytes().ok_or_else(|| bad(format!("dtype {} has no fixed size", dtype_str(&dtype))))? as u64;
     let shape = header.shape().to_vec();
-    let data_len = shape
-        .iter()
-        .try_fold(item, |a, &b| a.checked_mul(b))
-        .filter(|&n| n <= cap)
-        .ok_or_else(|| bad(format!("shape {shape:?} of {} declares more than the {cap} bytes a dataset file may hold", dtype_str(&dtype))))?;
+    let data_len = shape.iter().try_fold(item, |a, &b| a.checked_mul(b)).filter(|&n| n <= cap).ok_or_else(|| {
+        bad(format!("shape {shape:?} of {} declares more than the {cap} bytes a dataset file may hold", dtype_str(&dtype)))
+    })?;
     if head.len() as u64 + data_len != entry_size {
         return Err(bad(format!(
             "shape {shape:?} of {} needs {} bytes with its header, but the zip entry declares {entry_size}",
@@ -207,8 +200,9 @@ fn from_bytes_within(bytes: &[u8], cap: u64) -> Result<Dataset, DataError> {
         }
         let dtype = dtype_str(&npy.dtype());
         let count = shape.iter().try_fold(1u64, |a, &b| a.checked_mul(b));
-        let data: Vec<T> =
-            npy.into_vec().map_err(|e| DataError::Invalid { field: name.into(), message: format!("dtype {dtype}, expected {expected}: {e}") })?;
+        let data: Vec<T> = npy
+            .into_vec()
+            .map_err(|e| DataError::Invalid { field: name.into(), message: format!("dtype {dtype}, expected {expected}: {e}") })?;
         if count != Some(data.len() as u64) {
             return Err(DataError::Invalid { field: name.into(), message: format!("shape {shape:?} but {} values", data.len()) });
         }

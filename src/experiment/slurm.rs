@@ -231,7 +231,9 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<Slu
         if let Some(last) = array {
             h.push_str(&format!("#SBATCH --array=0-{last}\n"));
         }
-        for (option, value) in [("partition", &options.partition), ("account", &options.account), ("qos", &options.qos), ("mem", &options.mem)] {
+        for (option, value) in
+            [("partition", &options.partition), ("account", &options.account), ("qos", &options.qos), ("mem", &options.mem)]
+        {
             if let Some(v) = value {
                 h.push_str(&format!("#SBATCH --{option}={v}\n"));
             }
@@ -343,11 +345,8 @@ mod tests {
         std::fs::set_permissions(&exe, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
         // Matches the seed-0 cells (ids hold none of the bracket's characters).
         let glob = "[!$(touch pwned4) '`]*_s0_*";
-        let options = SlurmOptions {
-            only: vec![glob.into()],
-            setup_commands: vec!["export SETUP_RAN=1".into()],
-            ..SlurmOptions::default()
-        };
+        let options =
+            SlurmOptions { only: vec![glob.into()], setup_commands: vec!["export SETUP_RAN=1".into()], ..SlurmOptions::default() };
         let s = write_slurm(&dir, &exe, &options).unwrap();
         let out = root.join("args.txt");
         for (script, task) in [(&s.data, None), (&s.arrays[0], Some("0"))] {

@@ -126,6 +126,9 @@ impl GailConfig {
         if let Some((_, msg)) = checks.iter().find(|(bad, _)| *bad) {
             return Err((*msg).to_owned());
         }
+        crate::nn::check_hidden("policy.hidden", &self.policy.hidden)?;
+        crate::nn::check_hidden("value.hidden", &self.value.hidden)?;
+        crate::nn::check_hidden("discriminator.hidden", &self.discriminator.hidden)?;
         self.method.validate(sets)
     }
 

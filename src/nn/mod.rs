@@ -19,5 +19,16 @@ pub mod mlp;
 mod scalar;
 
 pub use adam::{Adam, AdamConfig};
-pub use mlp::{MlpShape, Scratch, Tape, backward, forward, jvp};
+pub use mlp::{MlpError, MlpShape, Scratch, Tape, backward, forward, jvp};
+
+/// Checks the hidden widths of a network in a config (`field` names it):
+/// no zero width, and within [`mlp::MAX_PARAMS`] with an input and an
+/// output of one (the real ones are the task's, known later; a network of
+/// hidden widths this large is refused whatever they are).
+pub fn check_hidden(field: &str, hidden: &[usize]) -> Result<(), String> {
+    let mut sizes = vec![1];
+    sizes.extend_from_slice(hidden);
+    sizes.push(1);
+    mlp::validate_sizes(&sizes).map_err(|e| format!("{field} = {hidden:?}: {e}"))
+}
 pub use scalar::Scalar;

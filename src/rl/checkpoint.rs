@@ -261,12 +261,7 @@ impl PolicyFile {
                 ));
             }
         }
-        Ok(Self {
-            env_id,
-            policy: GaussianPolicy { shape, params },
-            iteration: file.meta("iteration")?,
-            info: file.meta("info")?,
-        })
+        Ok(Self { env_id, policy: GaussianPolicy { shape, params }, iteration: file.meta("iteration")?, info: file.meta("info")? })
     }
 }
 

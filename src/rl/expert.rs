@@ -120,10 +120,11 @@ impl ExpertConfig {
             (!(self.gae.lambda >= 0.0 && self.gae.lambda <= 1.0), "gae.lambda must be in [0, 1]"),
             (self.value.minibatch == 0, "value.minibatch must be at least 1"),
         ];
-        match checks.iter().find(|(bad, _)| *bad) {
-            Some((_, msg)) => Err((*msg).to_owned()),
-            None => Ok(()),
+        if let Some((_, msg)) = checks.iter().find(|(bad, _)| *bad) {
+            return Err((*msg).to_owned());
         }
+        crate::nn::check_hidden("policy.hidden", &self.policy.hidden)?;
+        crate::nn::check_hidden("value.hidden", &self.value.hidden)
     }
 }
 
