@@ -120,6 +120,15 @@ pub enum LockError {
     },
 }
 
+/// Checks that `name` (read from a file or a grid: a cell id, an
+/// environment name) is one plain path component, so that joining it to a
+/// folder stays inside that folder: not empty, not `.` or `..`, no `/`,
+/// `\\` or control character. `what` names it in the error.
+pub fn check_component(what: &str, name: &str) -> Result<(), String> {
+    let bad = name.is_empty() || name == "." || name == ".." || name.chars().any(|c| c == '/' || c == '\\' || c.is_control());
+    if bad { Err(format!("{what} `{}` cannot name a folder (one path component, no `/`, `..` or control characters)", name.escape_debug())) } else { Ok(()) }
+}
+
 /// The name of the lock file in a locked directory.
 pub const LOCK_FILE: &str = ".mgail-lock";
 
@@ -165,6 +174,17 @@ impl DirLock {
 #[cfg(test)]
 mod lock_tests {
     use super::*;
+
+    #[test]
+    fn path_components_that_would_leave_their_folder_are_refused() {
+        for bad in ["", ".", "..", "../../escaped_cell", "a/b", "a\\b", "x\ny"] {
+            let e = check_component("cell id", bad).unwrap_err();
+            assert!(e.starts_with("cell id `"), "{e}");
+        }
+        for good in ["hopper-v5_ne50_n100_k1000_gail_s0_aae9742f", "Ant-v5:include_cfrc_ext_in_observation=False", "..x"] {
+            check_component("cell id", good).unwrap();
+        }
+    }
 
     /// flock locks belong to open file descriptions: a second open in the
     /// same process conflicts just as another process would, which is what

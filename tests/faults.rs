@@ -61,3 +61,37 @@ fn network_sizes_in_configs_are_validated() {
     assert!(e.contains("discriminator.hidden = [0]"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Issue #16 item 3: a cell id edited to leave the grid, or an env name
+/// that would, is refused before anything is written outside the grid.
+#[test]
+fn ids_and_env_names_cannot_leave_the_grid() {
+    let root = std::env::temp_dir().join(format!("mgail-faults-paths-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let mgail = || std::process::Command::new(env!("CARGO_BIN_EXE_mgail"));
+    let grid = root.join("g.toml");
+    let text = |env: &str| format!("name = \"t\"\nenvs = [\"{env}\"]\nnon_expert = [0.5]\nn = [100]\nk = [300]\nseeds = [0]\niterations = 2\neval_every = 1\n[[methods]]\nmethod = \"gail\"\n");
+    std::fs::write(&grid, text("../../x")).unwrap();
+    let out = mgail().args(["grid", "plan"]).arg(&grid).arg("--out").arg(root.join("a/grid")).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("environment `../../x`"), "{err}");
+    assert!(!root.join("x").exists() && !root.join("a/grid/plan.json").exists());
+    std::fs::write(&grid, text("Bogus-v0")).unwrap();
+    let out = mgail().args(["grid", "plan"]).arg(&grid).arg("--out").arg(root.join("b")).output().unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("Bogus-v0"));
+    // A plan edited by hand.
+    std::fs::write(&grid, text("Pendulum-v1")).unwrap();
+    let dir = root.join("c/grid");
+    assert!(mgail().args(["grid", "plan"]).arg(&grid).arg("--out").arg(&dir).status().unwrap().success());
+    let plan = std::fs::read_to_string(dir.join("plan.json")).unwrap();
+    let id = plan.split("\"id\": \"").nth(1).unwrap().split('"').next().unwrap().to_owned();
+    std::fs::write(dir.join("plan.json"), plan.replace(&id, "../../escaped_cell")).unwrap();
+    for cmd in [&["grid", "run"][..], &["grid", "status"][..]] {
+        let out = mgail().args(cmd).arg(&dir).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains("plan.json") && err.contains("../../escaped_cell"), "{cmd:?}: {err}");
+    }
+    assert!(!root.join("escaped_cell").exists() && !root.join("c/escaped_cell").exists());
+    std::fs::remove_dir_all(&root).unwrap();
+}

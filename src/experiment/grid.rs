@@ -167,6 +167,11 @@ impl Grid {
         if self.non_expert.is_empty() && self.methods.iter().any(|m| m.method != Method::Gail) {
             return Err("axis `non_expert` is empty, but methods other than GAIL need a non-expert set".into());
         }
+        for env in &self.envs {
+            // An env name names the task's data folder and prefixes its cell ids.
+            crate::io::check_component("environment", env)?;
+            crate::env::canonical_id(env).map_err(|e| format!("envs: {e}"))?;
+        }
         if let Some(env) = self.data.keys().find(|e| !self.envs.contains(e)) {
             return Err(format!("data.{env}: not one of the grid's envs"));
         }

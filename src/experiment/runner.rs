@@ -115,7 +115,15 @@ pub fn schedule<'a>(cells: impl IntoIterator<Item = &'a Cell>) -> Vec<&'a Cell> 
 pub fn load_plan(dir: &Path) -> Result<Plan, RunnerError> {
     let path = dir.join("plan.json");
     let text = std::fs::read_to_string(&path).map_err(|source| RunnerError::Io { path: path.clone(), source })?;
-    serde_json::from_str(&text).map_err(|e| RunnerError::Plan { path, message: e.to_string() })
+    let plan: Plan = serde_json::from_str(&text).map_err(|e| RunnerError::Plan { path: path.clone(), message: e.to_string() })?;
+    // Ids and env names become folder names under the grid: an edited plan
+    // must not write outside it.
+    let names = plan.cells.iter().map(|c| ("cell id", c.id.as_str())).chain(plan.data.keys().map(|e| ("environment", e.as_str())));
+    let names = names.chain(plan.cells.iter().map(|c| ("environment", c.env_id.as_str())));
+    for (what, name) in names {
+        crate::io::check_component(what, name).map_err(|message| RunnerError::Plan { path: path.clone(), message })?;
+    }
+    Ok(plan)
 }
 
 /// Where a cell's data comes from: (expert demonstrations, non-expert set).
