@@ -47,8 +47,9 @@ fn model_of_a_committed_grid() {
     }
 }
 
-/// The committed report (made before the comparisons with GAIL were added)
-/// is the new one less the added sections.
+/// The committed report is what the report command writes today, byte for
+/// byte (it was regenerated when the comparisons with GAIL and the
+/// non-expert definitions were added; its earlier tables were kept).
 #[test]
 fn rendering_keeps_the_committed_bytes() {
     let dir = grid_dir();
@@ -57,13 +58,11 @@ fn rendering_keeps_the_committed_bytes() {
     let _ = std::fs::remove_dir_all(&out);
     report::report(&dir, &plan, &out).unwrap();
     let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/ablation-lambda");
-    let old = std::fs::read_to_string(committed.join("report.md")).unwrap();
-    let new = std::fs::read_to_string(out.join("report.md")).unwrap();
-    let (start, end) = (new.find("## Against GAIL").unwrap(), new.find("## Learning curves").unwrap());
-    assert_eq!(format!("{}{}", &new[..start], &new[end..]), old);
-    let old_tex = std::fs::read_to_string(committed.join("tables.tex")).unwrap();
-    let new_tex = std::fs::read_to_string(out.join("tables.tex")).unwrap();
-    assert!(new_tex.starts_with(&old_tex) && new_tex.len() > old_tex.len());
+    for name in ["report.md", "tables.tex"] {
+        let old = std::fs::read_to_string(committed.join(name)).unwrap();
+        let new = std::fs::read_to_string(out.join(name)).unwrap();
+        assert_eq!(new, old, "{name}: regenerate with `mgail report docs/results/ablation-lambda --out docs/ablation-lambda`");
+    }
     for f in std::fs::read_dir(&committed).unwrap() {
         let name = f.unwrap().file_name();
         if name.to_string_lossy().starts_with("curves-") {
