@@ -126,7 +126,11 @@ pub enum LockError {
 /// `\\` or control character. `what` names it in the error.
 pub fn check_component(what: &str, name: &str) -> Result<(), String> {
     let bad = name.is_empty() || name == "." || name == ".." || name.chars().any(|c| c == '/' || c == '\\' || c.is_control());
-    if bad { Err(format!("{what} `{}` cannot name a folder (one path component, no `/`, `..` or control characters)", name.escape_debug())) } else { Ok(()) }
+    if bad {
+        Err(format!("{what} `{}` cannot name a folder (one path component, no `/`, `..` or control characters)", name.escape_debug()))
+    } else {
+        Ok(())
+    }
 }
 
 /// The name of the lock file in a locked directory.

@@ -71,7 +71,11 @@ fn ids_and_env_names_cannot_leave_the_grid() {
     std::fs::create_dir_all(&root).unwrap();
     let mgail = || std::process::Command::new(env!("CARGO_BIN_EXE_mgail"));
     let grid = root.join("g.toml");
-    let text = |env: &str| format!("name = \"t\"\nenvs = [\"{env}\"]\nnon_expert = [0.5]\nn = [100]\nk = [300]\nseeds = [0]\niterations = 2\neval_every = 1\n[[methods]]\nmethod = \"gail\"\n");
+    let text = |env: &str| {
+        format!(
+            "name = \"t\"\nenvs = [\"{env}\"]\nnon_expert = [0.5]\nn = [100]\nk = [300]\nseeds = [0]\niterations = 2\neval_every = 1\n[[methods]]\nmethod = \"gail\"\n"
+        )
+    };
     std::fs::write(&grid, text("../../x")).unwrap();
     let out = mgail().args(["grid", "plan"]).arg(&grid).arg("--out").arg(root.join("a/grid")).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
