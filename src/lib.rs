@@ -17,6 +17,8 @@
 //! - [`io`]: atomic file writes.
 //! - [`config`]: partial TOML tables overlaid on task defaults.
 //! - [`rng`]: the seeded generators every random draw comes from.
+//! - [`run`]: the run machinery: one run directory and one driver loop for
+//!   every trainer.
 //!
 //! ```no_run
 //! use mgail::{env, rng};
@@ -45,6 +47,7 @@ pub mod plot;
 pub mod reference;
 pub mod rl;
 pub mod rng;
+pub mod run;
 
 /// mgail's version, recorded in every file it writes.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,177 @@
+//! The run directory's tables as typed records, written and read by column
+//! name with the `csv` crate.
+//!
+//! Numbers are written with Rust's shortest round-trip `Display` ([`Decimal`]),
+//! as every mgail file has been, so that a file written through these
+//! records is byte for byte the file written before them.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize, Serializer};
+
+use super::RunError;
+
+/// An `f64` written in Rust's `Display` form (`1`, `0.25`, `-3e-7` is
+/// `-0.0000003`), not the `csv` crate's `ryu` form (`1.0`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decimal(pub f64);
+
+impl Serialize for Decimal {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(&self.0)
+    }
+}
+
+/// The timing columns every progress row ends with: work items per second
+/// of the iteration, and wall seconds since this process started the run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Timing {
+    samples_per_sec: Option<String>,
+    wall_sec: Option<String>,
+}
+
+impl Timing {
+    /// The timings of one iteration (`{:.1}` and `{:.3}`).
+    pub fn new(samples_per_sec: f64, wall_sec: f64) -> Self {
+        Self { samples_per_sec: Some(format!("{samples_per_sec:.1}")), wall_sec: Some(format!("{wall_sec:.3}")) }
+    }
+
+    /// No timings (row 0, the evaluation before training).
+    pub fn blank() -> Self {
+        Self { samples_per_sec: None, wall_sec: None }
+    }
+}
+
+/// A row of `checkpoints.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct IndexRow {
+    /// Iteration of the checkpoint.
+    pub iteration: u64,
+    /// The policy file, relative to the run directory.
+    pub path: String,
+    /// Its evaluation return, when evaluated.
+    pub eval_return: Option<Decimal>,
+}
+
+/// A row of `checkpoints.csv`, read back.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct IndexEntry {
+    /// Iteration of the checkpoint.
+    pub iteration: u64,
+    /// The policy file, relative to the run directory.
+    pub path: String,
+    /// Its evaluation return, when evaluated.
+    pub eval_return: Option<f64>,
+}
+
+/// Appends serialised records to a CSV file, writing the header first if
+/// the file is new. Rows reach the file at [`Appender::flush_rows`] or when
+/// the appender is dropped.
+pub(super) struct Appender {
+    path: PathBuf,
+    writer: csv::Writer<std::fs::File>,
+}
+
+impl Appender {
+    /// Opens `path` for appending; a missing file is created with `header`.
+    pub(super) fn open<S: AsRef<str>>(path: &Path, header: &[S]) -> Result<Self, RunError> {
+        let io = |source| RunError::Io { path: path.to_owned(), source };
+        if !path.exists() {
+            let mut text = header.iter().map(|h| h.as_ref()).collect::<Vec<_>>().join(",");
+            text.push('\n');
+            crate::io::write_atomic(path, text.as_bytes()).map_err(io)?;
+        }
+        let file = std::fs::OpenOptions::new().append(true).open(path).map_err(io)?;
+        let writer = csv::WriterBuilder::new().has_headers(false).from_writer(file);
+        Ok(Self { path: path.to_owned(), writer })
+    }
+
+    /// Appends one record (a struct, or a tuple of structs written side by
+    /// side).
+    pub(super) fn append(&mut self, record: &impl Serialize) -> Result<(), RunError> {
+        self.writer.serialize(record).map_err(|e| csv_error(&self.path, e))
+    }
+
+    /// Writes the buffered rows to the file.
+    pub(super) fn flush(&mut self) -> Result<(), RunError> {
+        // Flushes the csv buffer, then the file.
+        self.writer.flush().map_err(|source| RunError::Io { path: self.path.clone(), source })
+    }
+}
+
+fn csv_error(path: &Path, e: csv::Error) -> RunError {
+    RunError::Io { path: path.to_owned(), source: std::io::Error::other(e.to_string()) }
+}
+
+/// Reads every row of the CSV file at `path` into `R`, by column name
+/// (columns `R` does not name are ignored; an empty field is `None`).
+pub fn read_rows<R: for<'de> Deserialize<'de>>(path: &Path) -> Result<Vec<R>, RunError> {
+    let mut reader = csv::Reader::from_path(path).map_err(|e| csv_error(path, e))?;
+    reader.deserialize().enumerate().map(|(n, row)| row.map_err(|e| bad_row(path, n, e))).collect()
+}
+
+fn bad_row(path: &Path, n: usize, e: csv::Error) -> RunError {
+    RunError::Resume { path: path.to_owned(), message: format!("line {}: {e}", n + 2) }
+}
+
+#[derive(Deserialize)]
+struct CurvePoint {
+    iteration: u64,
+    eval_return: Option<f64>,
+}
+
+/// `(iteration, eval_return)` of the evaluated rows of a `progress.csv`.
+pub fn read_curve(path: &Path) -> Result<Vec<(u64, f64)>, RunError> {
+    let rows: Vec<CurvePoint> = read_rows(path)?;
+    Ok(rows.into_iter().filter_map(|r| Some((r.iteration, r.eval_return?))).collect())
+}
+
+/// The rows of a `checkpoints.csv`.
+pub fn read_index(path: &Path) -> Result<Vec<IndexEntry>, RunError> {
+    read_rows(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Serialize)]
+    struct Row {
+        iteration: u64,
+        eval_return: Option<Decimal>,
+        posteriors: Vec<Decimal>,
+    }
+
+    #[test]
+    fn records_write_as_the_hand_formatted_rows_did_and_read_back_by_name() {
+        let dir = std::env::temp_dir().join(format!("mgail-records-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("progress.csv");
+        let _ = std::fs::remove_file(&path);
+        let header = ["iteration", "eval_return", "p1", "p2", "samples_per_sec", "wall_sec"];
+        let mut a = Appender::open(&path, &header).unwrap();
+        a.append(&(Row { iteration: 0, eval_return: Some(Decimal(-1.0)), posteriors: vec![Decimal(0.5), Decimal(1e-7)] }, Timing::blank()))
+            .unwrap();
+        a.append(&(Row { iteration: 1, eval_return: None, posteriors: vec![Decimal(1e16), Decimal(0.25)] }, Timing::new(1234.56, 0.5)))
+            .unwrap();
+        a.flush().unwrap();
+        drop(a);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let by_hand = format!(
+            "iteration,eval_return,p1,p2,samples_per_sec,wall_sec\n0,{},{},{},,\n1,,{},{},{:.1},{:.3}\n",
+            -1.0f64, 0.5f64, 1e-7f64, 1e16f64, 0.25f64, 1234.56f64, 0.5f64
+        );
+        assert_eq!(text, by_hand);
+        assert_eq!(read_curve(&path).unwrap(), vec![(0, -1.0)]);
+        // Reopening appends after the existing rows, without a second header.
+        let mut a = Appender::open(&path, &header).unwrap();
+        a.append(&(Row { iteration: 2, eval_return: Some(Decimal(3.5)), posteriors: vec![Decimal(0.0), Decimal(1.0)] }, Timing::blank()))
+            .unwrap();
+        a.flush().unwrap();
+        assert_eq!(read_curve(&path).unwrap(), vec![(0, -1.0), (2, 3.5)]);
+        std::fs::write(&path, "iteration,eval_return\n0,1\nx,2\n").unwrap();
+        let e = read_curve(&path).unwrap_err().to_string();
+        assert!(e.contains("progress.csv") && e.contains("line 3"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
