@@ -41,9 +41,146 @@ pub fn overlay<T: serde::Serialize + serde::de::DeserializeOwned>(defaults: &T, 
     toml::Value::Table(base).try_into::<T>().map_err(|e| e.to_string().split_whitespace().collect::<Vec<_>>().join(" "))
 }
 
+/// A config whose every numeric field has a documented range: `check`
+/// reports each field outside it to `c`, by its dotted path.
+pub trait Validate {
+    /// Reports every field of `self` outside its range.
+    fn check(&self, c: &mut Checks);
+
+    /// Every problem of `self`, or `Ok`.
+    fn validate(&self) -> Result<(), ConfigError> {
+        let mut c = Checks::default();
+        self.check(&mut c);
+        if c.problems.is_empty() { Ok(()) } else { Err(ConfigError { problems: c.problems }) }
+    }
+}
+
+/// The fields of a config that are outside their ranges.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}", problems.join("; "))]
+pub struct ConfigError {
+    /// One message per field: `` `trpo.max_kl` = NaN: must be in (0, 1] ``.
+    pub problems: Vec<String>,
+}
+
+/// Collects the problems of a config, each under its field's dotted path.
+#[derive(Debug, Default)]
+pub struct Checks {
+    path: Vec<String>,
+    problems: Vec<String>,
+}
+
+/// A bound of a numeric range.
+#[derive(Debug, Clone, Copy)]
+pub enum Bound {
+    /// `≥ x` or `≤ x`.
+    Closed(f64),
+    /// `> x` or `< x`.
+    Open(f64),
+}
+
+impl Checks {
+    fn name(&self, field: &str) -> String {
+        let mut path = self.path.clone();
+        path.push(field.to_owned());
+        path.join(".")
+    }
+
+    /// Checks the fields of table `field` with `f`, under `field.`.
+    pub fn nest(&mut self, field: &str, f: impl FnOnce(&mut Self)) {
+        self.path.push(field.to_owned());
+        f(self);
+        self.path.pop();
+    }
+
+    /// Reports `field` = `value` unless `ok`, with what it must be.
+    pub fn require(&mut self, field: &str, value: impl std::fmt::Display, ok: bool, must: &str) {
+        if !ok {
+            let name = self.name(field);
+            self.problems.push(format!("`{name}` = {value}: must be {must}"));
+        }
+    }
+
+    /// A finite `value` in the range from `lo` to `hi`.
+    pub fn real(&mut self, field: &str, value: f64, lo: Bound, hi: Bound) {
+        let above = match lo {
+            Bound::Closed(l) => value >= l,
+            Bound::Open(l) => value > l,
+        };
+        let below = match hi {
+            Bound::Closed(h) => value <= h,
+            Bound::Open(h) => value < h,
+        };
+        let l = match lo {
+            Bound::Closed(x) => format!("[{x}"),
+            Bound::Open(x) if x == f64::NEG_INFINITY => "(-∞".to_owned(),
+            Bound::Open(x) => format!("({x}"),
+        };
+        let h = match hi {
+            Bound::Closed(x) => format!("{x}]"),
+            Bound::Open(x) if x == f64::INFINITY => "∞)".to_owned(),
+            Bound::Open(x) => format!("{x})"),
+        };
+        self.require(field, value, value.is_finite() && above && below, &format!("finite, in {l}, {h}"));
+    }
+
+    /// An integer `value` in `lo..=hi`.
+    pub fn count(&mut self, field: &str, value: u64, lo: u64, hi: u64) {
+        self.require(field, value, (lo..=hi).contains(&value), &format!("from {lo} to {hi}"));
+    }
+
+    /// A list of hidden-layer widths ([`crate::nn::check_hidden`]).
+    pub fn hidden(&mut self, field: &str, hidden: &[usize]) {
+        if let Err(e) = crate::nn::check_hidden(&self.name(field), hidden) {
+            self.problems.push(e);
+        }
+    }
+
+    /// A problem that is not one field's range (e.g. two fields that must
+    /// agree).
+    pub fn problem(&mut self, message: String) {
+        self.problems.push(message);
+    }
+}
+
+/// Most iterations a run may ask for.
+pub const MAX_ITERATIONS: u64 = 1_000_000_000;
+/// Most transitions per iteration (a batch is held in memory).
+pub const MAX_SAMPLES_PER_ITERATION: u64 = 10_000_000;
+/// Most rollout workers or update threads.
+pub const MAX_THREADS: u64 = 1024;
+/// Most episodes of one evaluation.
+pub const MAX_EPISODES: u64 = 1_000_000;
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    struct Toy {
+        rate: f64,
+        n: u64,
+        inner: f64,
+    }
+
+    impl Validate for Toy {
+        fn check(&self, c: &mut Checks) {
+            c.real("rate", self.rate, Bound::Open(0.0), Bound::Closed(1.0));
+            c.count("n", self.n, 1, 10);
+            c.nest("inner", |c| c.real("x", self.inner, Bound::Closed(0.0), Bound::Open(f64::INFINITY)));
+        }
+    }
+
+    #[test]
+    fn checks_name_each_field_by_its_path_and_say_its_range() {
+        assert!(Toy { rate: 1.0, n: 10, inner: 0.0 }.validate().is_ok());
+        let e = Toy { rate: f64::NAN, n: 0, inner: -1.0 }.validate().unwrap_err();
+        assert_eq!(
+            e.problems,
+            ["`rate` = NaN: must be finite, in (0, 1]", "`n` = 0: must be from 1 to 10", "`inner.x` = -1: must be finite, in [0, ∞)"]
+        );
+        let e = Toy { rate: 0.0, n: 11, inner: f64::INFINITY }.validate().unwrap_err();
+        assert_eq!(e.problems.len(), 3, "{e}");
+    }
     use crate::data::build::DataBuildConfig;
 
     #[test]

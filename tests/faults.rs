@@ -57,7 +57,7 @@ fn network_sizes_in_configs_are_validated() {
     }
     let mut c = mgail::il::GailConfig::paper("Pendulum-v1", mgail::il::Method::MGail);
     c.discriminator.hidden = vec![0];
-    let e = c.validate(1).unwrap_err();
+    let e = c.validate_for(1).unwrap_err();
     assert!(e.contains("discriminator.hidden = [0]"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -98,4 +98,191 @@ fn ids_and_env_names_cannot_leave_the_grid() {
     }
     assert!(!root.join("escaped_cell").exists() && !root.join("c/escaped_cell").exists());
     std::fs::remove_dir_all(&root).unwrap();
+}
+
+/// The dotted paths of every numeric field (and numeric list element) of a
+/// serialised config.
+fn numeric_fields(value: &toml::Value, path: &str, out: &mut Vec<String>) {
+    match value {
+        toml::Value::Integer(_) | toml::Value::Float(_) => out.push(path.to_owned()),
+        toml::Value::Table(t) => {
+            for (k, v) in t {
+                numeric_fields(v, &if path.is_empty() { k.clone() } else { format!("{path}.{k}") }, out);
+            }
+        }
+        toml::Value::Array(a) => {
+            for (i, v) in a.iter().enumerate() {
+                numeric_fields(v, &format!("{path}[{i}]"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+fn set(value: &mut toml::Value, path: &str, new: toml::Value) {
+    let (head, rest) = path.split_once('.').map_or((path, None), |(h, r)| (h, Some(r)));
+    let (key, index) = match head.split_once('[') {
+        Some((k, i)) => (k, Some(i.trim_end_matches(']').parse::<usize>().unwrap())),
+        None => (head, None),
+    };
+    let mut slot = value.get_mut(key).unwrap();
+    if let Some(i) = index {
+        slot = slot.get_mut(i).unwrap();
+    }
+    match rest {
+        Some(r) => set(slot, r, new),
+        None => *slot = new,
+    }
+}
+
+/// Issue #16 item 10 / #15 item 5: every numeric field of the expert, the
+/// imitation and the data-build configs set to 0, −1, NaN, ±∞ and a huge
+/// value is either in the field's documented range or refused by
+/// validation (or by parsing, for a negative count) with the field named:
+/// nothing senseless reaches a run, and nothing panics. Counts the cases.
+#[test]
+fn every_numeric_field_is_range_checked() {
+    use mgail::config::Validate;
+    // Fields where the value is meaningful, by the ranges in the docs.
+    let accepted = |field: &str, v: &str| -> bool {
+        let f = field.rsplit('.').next().unwrap();
+        let f = f.split('[').next().unwrap();
+        match v {
+            "0" => {
+                matches!(
+                    f,
+                    "seed"
+                        | "expert_seeds"
+                        | "eval_every"
+                        | "checkpoint_every"
+                        | "entropy_coef"
+                        | "l2"
+                        | "cg_damping"
+                        | "beta1"
+                        | "beta2"
+                        | "lambda"
+                        | "lambdas"
+                        | "omega"
+                        | "init_log_std"
+                        | "final_eval_episodes"
+                        | "whole_trajectories_from"
+                        | "non_expert_fractions"
+                ) && field != "expert.checkpoint_every"
+            }
+            "-1" => f == "init_log_std",
+            "huge" => matches!(f, "seed" | "expert_seeds" | "whole_trajectories_from"),
+            _ => false,
+        }
+    };
+    fn check<T: serde::Serialize + serde::de::DeserializeOwned>(
+        name: &str,
+        default: &T,
+        validate: &dyn Fn(&T) -> Result<(), String>,
+        accepted: &dyn Fn(&str, &str) -> bool,
+    ) -> usize {
+        let base = toml::Value::try_from(default).unwrap();
+        assert!(validate(default).is_ok(), "{name}: the default is invalid: {:?}", validate(default));
+        let mut fields = Vec::new();
+        numeric_fields(&base, "", &mut fields);
+        let mut cases = 0;
+        for field in &fields {
+            let int = field_value(&base, field).is_some_and(|v| v.is_integer());
+            let values: Vec<(&str, toml::Value)> = if int {
+                vec![("0", toml::Value::Integer(0)), ("-1", toml::Value::Integer(-1)), ("huge", toml::Value::Integer(i64::MAX))]
+            } else {
+                vec![
+                    ("0", toml::Value::Float(0.0)),
+                    ("-1", toml::Value::Float(-1.0)),
+                    ("nan", toml::Value::Float(f64::NAN)),
+                    ("inf", toml::Value::Float(f64::INFINITY)),
+                    ("-inf", toml::Value::Float(f64::NEG_INFINITY)),
+                    ("huge", toml::Value::Float(1e300)),
+                ]
+            };
+            for (label, v) in values {
+                cases += 1;
+                let mut bad = base.clone();
+                set(&mut bad, field, v);
+                let outcome = bad.try_into::<T>().map_err(|e| e.to_string()).and_then(|c| validate(&c));
+                let leaf = field.rsplit('.').next().unwrap();
+                match outcome {
+                    Ok(()) => assert!(accepted(field, label), "{name}: `{field}` = {label} is accepted"),
+                    Err(e) => {
+                        assert!(!accepted(field, label), "{name}: `{field}` = {label} is refused: {e}");
+                        let named = e.contains(field.as_str()) || e.contains(leaf.split('[').next().unwrap());
+                        assert!(named, "{name}: `{field}` = {label}: the error does not name the field: {e}");
+                    }
+                }
+            }
+        }
+        cases
+    }
+    fn field_value<'a>(v: &'a toml::Value, path: &str) -> Option<&'a toml::Value> {
+        path.split('.').try_fold(v, |v, part| match part.split_once('[') {
+            Some((k, i)) => v.get(k)?.get(i.trim_end_matches(']').parse::<usize>().ok()?),
+            None => v.get(part),
+        })
+    }
+    let expert = mgail::rl::expert::ExpertConfig::paper("Pendulum-v1");
+    let gail = mgail::il::GailConfig::paper("Pendulum-v1", mgail::il::Method::MmGail);
+    let build = mgail::data::build::DataBuildConfig::paper("Pendulum-v1");
+    let v = |e: mgail::config::ConfigError| e.to_string();
+    let mut cases = check("expert", &expert, &|c| c.validate().map_err(v), &accepted);
+    // MM-GAIL needs ω in (0, 1) and λ > 0, so 0 is refused there.
+    let accepted_mm = |field: &str, label: &str| !matches!(field, "method.omega" | "method.lambda") && accepted(field, label);
+    cases += check("imitation", &gail, &|c| c.validate_for(1), &accepted_mm);
+    cases += check("data build", &build, &|c| c.validate().map_err(v), &accepted);
+    assert!(cases > 300, "{cases} cases");
+    eprintln!("{cases} numeric-field cases checked");
+}
+
+/// A bad value in `--config` is reported against that file, before the
+/// run directory is made.
+#[test]
+fn config_errors_name_the_users_file_and_write_nothing() {
+    let dir = std::env::temp_dir().join(format!("mgail-faults-range-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("mine.toml");
+    for (cmd, toml, field) in [
+        (&["expert", "train"][..], "[value.adam]\nlr = nan\n", "value.adam.lr"),
+        (&["expert", "train"][..], "[trpo]\nline_search_shrink = 2.0\n", "trpo.line_search_shrink"),
+        (&["data", "build"][..], "[expert.trpo]\nfisher_fraction = 0.0\n", "expert.trpo.fisher_fraction"),
+    ] {
+        std::fs::write(&cfg, toml).unwrap();
+        let out = dir.join("out");
+        let o = Command::new(env!("CARGO_BIN_EXE_mgail"))
+            .args(cmd)
+            .args(["--env", "Pendulum-v1", "--config"])
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains("mine.toml") && err.contains(field), "{toml}: {err}");
+        assert!(!out.exists(), "{toml}: the run directory was made");
+    }
+    // An imitation flag out of range names the flags.
+    let o = Command::new(env!("CARGO_BIN_EXE_mgail"))
+        .args([
+            "train",
+            "--env",
+            "Pendulum-v1",
+            "--method",
+            "m-gail",
+            "--lambda",
+            "1e308",
+            "--expert",
+            "e.npz",
+            "--non-expert",
+            "n.npz",
+            "--out",
+        ])
+        .arg(dir.join("gail"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("method.lambda") && err.contains("flags"), "{err}");
+    assert!(!dir.join("gail").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
 }

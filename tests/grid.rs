@@ -434,10 +434,13 @@ fn a_failed_data_build_stops_only_its_own_task() {
     let root = std::env::temp_dir().join(format!("mgail-grid-datafail-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     std::fs::create_dir_all(&root).unwrap();
-    // Hopper first, with a data build that cannot work (no expert seed);
-    // the Pendulum cells after it must still run.
+    // Hopper first, with a data build that passes validation but cannot
+    // work (one expert episode, too short to cut N = 200 from in pieces of
+    // 50); the Pendulum cells after it must still run.
     let grid = GRID.replacen(r#"envs = ["Pendulum-v1"]"#, r#"envs = ["Hopper-v5", "Pendulum-v1"]"#, 1)
-        + "\n[data.\"Hopper-v5\"]\nexpert_seeds = []\n";
+        + "\n[data.\"Hopper-v5\"]\nexpert_seeds = [0]\nexpert_episodes = 1\ncheckpoint_episodes = 1\nselection_episodes = 1\n\
+           non_expert_transitions = 100\n[data.\"Hopper-v5\".expert]\niterations = 1\nsamples_per_iteration = 200\n\
+           checkpoint_every = 1\neval_every = 1\neval_episodes = 1\n";
     let grid_file = root.join("two.toml");
     std::fs::write(&grid_file, grid).unwrap();
     let dir = root.join("grid");
@@ -446,7 +449,7 @@ fn a_failed_data_build_stops_only_its_own_task() {
     let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&dir).output().unwrap();
     let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(!out.status.success(), "the failed build makes the run fail");
-    assert!(stderr.contains("data build of Hopper-v5") && stderr.contains("expert_seeds is empty"), "{stderr}");
+    assert!(stderr.contains("data build of Hopper-v5") && stderr.contains("no trajectory has 50 transitions"), "{stderr}");
     assert!(stdout.contains("4 done"), "the Pendulum cells ran:\n{stdout}");
     let plan = mgail::experiment::runner::load_plan(&dir).unwrap();
     for cell in plan.cells.iter().filter(|c| c.env_id == "Pendulum-v1") {
@@ -455,7 +458,10 @@ fn a_failed_data_build_stops_only_its_own_task() {
     // The status counts each task apart.
     let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
     assert!(status.starts_with("4 done, 0 running, 0 failed, 4 pending"), "{status}");
-    assert!(status.contains("  Hopper-v5: 0 done, 0 running, 0 failed, 4 pending; data not built yet\n"), "{status}");
+    assert!(
+        status.contains("  Hopper-v5: 0 done, 0 running, 0 failed, 4 pending; data partly built (1 of 1 experts trained)\n"),
+        "{status}"
+    );
     assert!(status.contains("  Pendulum-v1: 4 done, 0 running, 0 failed, 0 pending; data ready\n"), "{status}");
     // A data folder built with another config does not count as ready.
     let config = dir.join("data/Pendulum-v1/config.toml");

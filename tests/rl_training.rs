@@ -106,7 +106,7 @@ fn resume_refuses_a_different_config() {
     let config = pendulum(2, 200);
     expert::run(&config, &dir, &mut |_| {}).unwrap();
     let err = expert::run(&ExpertConfig { samples_per_iteration: 300, ..config }, &dir, &mut |_| {}).unwrap_err();
-    assert!(err.to_string().contains("different config"), "{err}");
+    assert!(err.to_string().contains("another config"), "{err}");
     std::fs::remove_dir_all(dir).unwrap();
 }
 

@@ -188,6 +188,8 @@ fn info(file: &std::path::Path) -> Result<()> {
 fn build_cmd(args: BuildArgs) -> Result<()> {
     let mut config = super::train::overlay(DataBuildConfig::paper(&args.env), args.config.as_deref())?;
     config.env_id.clone_from(&args.env);
+    let config =
+        super::train::checked(config, args.config.as_deref(), |c| mgail::config::Validate::validate(c).map_err(|e| e.to_string()))?;
     let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template("{prefix:>22} {bar:30} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}")
@@ -202,7 +204,7 @@ fn build_cmd(args: BuildArgs) -> Result<()> {
         }
         BuildEvent::Step => bar.inc(1),
         BuildEvent::Expert { progress, .. } => {
-            bar.set_position(progress.stats.iteration);
+            bar.set_position(progress.iteration);
             if let Some(e) = progress.eval_return {
                 bar.set_message(format!("eval {e:.1}"));
             }

@@ -44,7 +44,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         }
         DemoEvent::Step | DemoEvent::Build(BuildEvent::Step) => bar.inc(1),
         DemoEvent::Build(BuildEvent::Expert { progress, .. }) => {
-            bar.set_position(progress.stats.iteration);
+            bar.set_position(progress.iteration);
             if let Some(e) = progress.eval_return {
                 bar.set_message(format!("eval {e:.1}"));
             }

@@ -102,6 +102,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
     if args.clip_actions {
         config.clip_actions = true;
     }
+    let config = super::train::checked(config, args.config.as_deref(), |c| c.validate_for(args.non_expert.len()))?;
     let bar = ProgressBar::new(config.iterations);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} it [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"),
@@ -109,11 +110,11 @@ pub fn train(args: TrainArgs) -> Result<()> {
     let mut last_eval = f64::NAN;
     let files = run::RunFiles { heldout_expert: args.heldout_expert.as_deref(), ..run::RunFiles::new(&args.expert, &args.non_expert) };
     let summary = run::run(&config, &files, &args.out, &mut |p| {
-        bar.set_position(p.stats.iteration);
+        bar.set_position(p.iteration);
         if let Some(e) = p.eval_return {
             last_eval = e;
         }
-        bar.set_message(format!("eval {last_eval:.1} | reward {:.3} | disc loss {:.3}", p.stats.mean_reward, p.stats.disc_loss));
+        bar.set_message(format!("eval {last_eval:.1} | reward {:.3} | disc loss {:.3}", p.step.mean_reward, p.step.disc_loss));
     })?;
     bar.finish_and_clear();
     print_summary(&args.out, &summary);

@@ -344,7 +344,7 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Resu
             bar.set_message(name);
         }
         RunnerEvent::Build(mgail::data::build::BuildEvent::Step) => bar.inc(1),
-        RunnerEvent::Build(mgail::data::build::BuildEvent::Expert { progress, .. }) => bar.set_position(progress.stats.iteration),
+        RunnerEvent::Build(mgail::data::build::BuildEvent::Expert { progress, .. }) => bar.set_position(progress.iteration),
         RunnerEvent::Cells { env, to_run, total } => {
             bar.reset();
             bar.set_prefix(format!("cells {env}"));

@@ -95,6 +95,16 @@ pub(crate) fn overlay<T: serde::Serialize + serde::de::DeserializeOwned>(default
     mgail::config::overlay(&defaults, file).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
+/// `config` if every field is in its range; otherwise an error that names
+/// where the values came from: the `--config` file (and the flags over it).
+pub(crate) fn checked<T>(config: T, file: Option<&std::path::Path>, check: impl FnOnce(&T) -> Result<(), String>) -> Result<T> {
+    check(&config).map_err(|e| match file {
+        Some(p) => anyhow::anyhow!("{} (with the command-line flags over it): {e}", p.display()),
+        None => anyhow::anyhow!("the command-line flags: {e}"),
+    })?;
+    Ok(config)
+}
+
 /// The paper's config for `env`, overlaid with the TOML file at `path`.
 fn load_config(env: &str, path: Option<&std::path::Path>) -> Result<ExpertConfig> {
     overlay(ExpertConfig::paper(env), path)
@@ -113,7 +123,7 @@ fn resolve(args: &TrainArgs) -> Result<ExpertConfig> {
     if let Some(w) = args.workers {
         config.workers = w;
     }
-    Ok(config)
+    checked(config, args.config.as_deref(), |c| mgail::config::Validate::validate(c).map_err(|e| e.to_string()))
 }
 
 pub fn expert(cmd: ExpertCommand) -> Result<()> {
@@ -125,11 +135,11 @@ pub fn expert(cmd: ExpertCommand) -> Result<()> {
     );
     let mut best_eval = f64::NEG_INFINITY;
     let summary = expert::run(&config, &args.out, &mut |p| {
-        bar.set_position(p.stats.iteration);
+        bar.set_position(p.iteration);
         if let Some(e) = p.eval_return {
             best_eval = best_eval.max(e);
         }
-        let ret = p.stats.mean_return.map(|r| format!("{r:.1}")).unwrap_or_else(|| "-".into());
+        let ret = p.step.mean_return.map(|r| format!("{r:.1}")).unwrap_or_else(|| "-".into());
         bar.set_message(format!("return {ret} | eval best {best_eval:.1} | {:.0} samples/s", p.samples_per_sec));
     })?;
     bar.finish_and_clear();

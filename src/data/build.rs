@@ -62,6 +62,28 @@ pub struct DataBuildConfig {
     pub seed: u64,
 }
 
+impl crate::config::Validate for DataBuildConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::Bound::Closed;
+        use crate::config::MAX_EPISODES;
+        c.require("expert_seeds", format!("{:?}", self.expert_seeds), !self.expert_seeds.is_empty(), "at least one seed");
+        c.nest("expert", |c| self.expert.check(c));
+        // The non-expert policies are chosen among the expert's checkpoints.
+        c.require("expert.checkpoint_every", self.expert.checkpoint_every, self.expert.checkpoint_every >= 1, "at least 1 in a data build");
+        c.count("selection_episodes", self.selection_episodes as u64, 1, MAX_EPISODES);
+        c.count("checkpoint_episodes", self.checkpoint_episodes as u64, 1, MAX_EPISODES);
+        for (j, &f) in self.non_expert_fractions.iter().enumerate() {
+            c.real(&format!("non_expert_fractions[{j}]"), f, Closed(0.0), Closed(1.0));
+        }
+        c.count("non_expert_transitions", self.non_expert_transitions as u64, 1, 1_000_000_000);
+        c.count("expert_episodes", self.expert_episodes as u64, 1, MAX_EPISODES);
+        for (j, &n) in self.demo_sizes.iter().enumerate() {
+            c.count(&format!("demo_sizes[{j}]"), n as u64, 1, 1_000_000_000);
+        }
+        c.nest("subsample", |c| self.subsample.check(c));
+    }
+}
+
 /// How the target fraction f of a non-expert set is read, both on returns
 /// under exploration noise measured by the build (R_random: the initial
 /// policy's, R_E: the chosen expert's final checkpoint's).
@@ -177,13 +199,15 @@ pub enum BuildError {
     Config(String),
     #[error(transparent)]
     Locked(#[from] crate::io::LockError),
+    #[error(transparent)]
+    Run(#[from] crate::run::RunError),
 }
 
 impl BuildError {
     /// Whether the build stopped because another process holds its folder
     /// or one of its experts' run directories.
     pub fn is_locked(&self) -> bool {
-        matches!(self, BuildError::Locked(_) | BuildError::Train(TrainError::Locked(_)))
+        matches!(self, BuildError::Locked(_) | BuildError::Train(TrainError::Run(crate::run::RunError::Locked(_))))
     }
 }
 
@@ -196,7 +220,7 @@ pub enum BuildEvent<'a> {
     /// One step of the current stage is done.
     Step,
     /// An expert candidate's training progress.
-    Expert { seed: u64, progress: &'a expert::Progress },
+    Expert { seed: u64, progress: &'a expert::Progress<'a> },
 }
 
 /// A measured checkpoint of the chosen expert.
@@ -383,12 +407,7 @@ pub fn completed(config: &DataBuildConfig, out: &Path) -> Option<BuildSummary> {
 /// resumes where a previous build left off; a build that completed with
 /// the same config returns its summary at once.
 pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(BuildEvent<'_>)) -> Result<BuildSummary, BuildError> {
-    if config.expert_seeds.is_empty() {
-        return Err(BuildError::Config("expert_seeds is empty".into()));
-    }
-    if config.non_expert_fractions.iter().any(|f| !(0.0..=1.0).contains(f)) {
-        return Err(BuildError::Config("non_expert_fractions must lie in [0, 1]".into()));
-    }
+    crate::config::Validate::validate(config).map_err(|e| BuildError::Config(e.to_string()))?;
     let names: std::collections::BTreeSet<String> = config.non_expert_fractions.iter().map(|t| non_expert_file(*t)).collect();
     if names.len() != config.non_expert_fractions.len() {
         return Err(BuildError::Config("non_expert_fractions must differ by at least 0.1 percentage point (they name the files)".into()));
@@ -427,16 +446,8 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     let expert_dir = out.join(format!("experts/seed-{expert_seed}"));
 
     // 2. Every checkpoint of the chosen expert, under exploration noise.
-    let index = std::fs::read_to_string(expert_dir.join("checkpoints.csv"))
-        .map_err(|source| DataError::Io { path: expert_dir.join("checkpoints.csv"), source })?;
-    let rows: Vec<(u64, String)> = index
-        .lines()
-        .skip(1)
-        .filter_map(|l| {
-            let mut f = l.split(',');
-            Some((f.next()?.parse().ok()?, f.next()?.to_owned()))
-        })
-        .collect();
+    let rows: Vec<(u64, String)> =
+        crate::run::read_index(&expert_dir.join("checkpoints.csv"))?.into_iter().map(|r| (r.iteration, r.path)).collect();
     observer(BuildEvent::Stage { name: "checkpoint returns".into(), steps: rows.len() as u64 });
     let mut measured = Vec::new();
     for (iteration, rel) in &rows {
@@ -451,12 +462,7 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
         });
         observer(BuildEvent::Step);
     }
-    let mut csv = String::from("iteration,path,stochastic_return_mean,stochastic_return_std\n");
-    for m in &measured {
-        csv.push_str(&format!("{},{},{},{}\n", m.iteration, m.path, m.mean, m.std));
-    }
-    let csv_path = out.join("checkpoint-returns.csv");
-    write_atomic(&csv_path, csv.as_bytes()).map_err(|source| DataError::Io { path: csv_path, source })?;
+    write_checkpoint_returns(&out.join("checkpoint-returns.csv"), &measured)?;
     let random = measured.first().cloned().ok_or_else(|| BuildError::Config("the expert has no checkpoint".into()))?;
     let expert = measured.last().cloned().expect("non-empty");
     if random.iteration != 0 {
@@ -560,14 +566,9 @@ fn draw_figure(
     let mut series = Vec::new();
     for &seed in &config.expert_seeds {
         let path = out.join(format!("experts/seed-{seed}/progress.csv"));
-        let text = std::fs::read_to_string(&path).map_err(|source| DataError::Io { path: path.clone(), source })?;
-        let points: Vec<(f64, f64)> = text
-            .lines()
-            .skip(1)
-            .filter_map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                Some((f.first()?.parse().ok()?, f.get(3)?.parse().ok()?))
-            })
+        let points: Vec<(f64, f64)> = crate::run::read_rows::<TrainingReturn>(&path)?
+            .into_iter()
+            .filter_map(|r| Some((r.iteration as f64, r.mean_return?)))
             .collect();
         series.push(Series::line(format!("seed {seed} (training episodes)"), points));
     }
@@ -577,6 +578,38 @@ fn draw_figure(
     ));
     let title = format!("{}: TRPO experts, returns with exploration noise", config.env_id);
     line_chart(&out.join("figure3.svg"), &title, "iteration", "return", &series, markers).map_err(BuildError::Config)
+}
+
+/// An expert's training return, as its `progress.csv` logs it.
+#[derive(Deserialize)]
+struct TrainingReturn {
+    iteration: u64,
+    mean_return: Option<f64>,
+}
+
+/// A row of `checkpoint-returns.csv`.
+#[derive(Serialize)]
+struct CheckpointReturnRow<'a> {
+    iteration: u64,
+    path: &'a str,
+    stochastic_return_mean: crate::run::Decimal,
+    stochastic_return_std: crate::run::Decimal,
+}
+
+fn write_checkpoint_returns(path: &Path, measured: &[CheckpointReturn]) -> Result<(), BuildError> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for m in measured {
+        let row = CheckpointReturnRow {
+            iteration: m.iteration,
+            path: &m.path,
+            stochastic_return_mean: crate::run::Decimal(m.mean),
+            stochastic_return_std: crate::run::Decimal(m.std),
+        };
+        w.serialize(row).map_err(|e| BuildError::Config(format!("{}: {e}", path.display())))?;
+    }
+    let bytes = w.into_inner().map_err(|e| BuildError::Config(format!("{}: {e}", path.display())))?;
+    write_atomic(path, &bytes).map_err(|source| DataError::Io { path: path.to_owned(), source })?;
+    Ok(())
 }
 
 /// `non-expert-50.npz` for 0.5, `non-expert-72.5.npz` for 0.725.

@@ -14,12 +14,20 @@ use crate::rng;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SubsampleConfig {
-    /// Length of a sub-trajectory.
+    /// Length of a sub-trajectory, 1 to 1 000 000.
     pub subtrajectory_length: usize,
     /// N from which whole trajectories are used instead of sub-trajectories.
     pub whole_trajectories_from: usize,
-    /// Attempts at placing a sub-trajectory before giving up.
+    /// Attempts at placing a sub-trajectory before giving up, 1 to 10⁹.
     pub max_attempts: usize,
+}
+
+impl crate::config::Validate for SubsampleConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        c.count("subtrajectory_length", self.subtrajectory_length as u64, 1, 1_000_000);
+        c.count("whole_trajectories_from", self.whole_trajectories_from as u64, 0, u64::MAX);
+        c.count("max_attempts", self.max_attempts as u64, 1, 1_000_000_000);
+    }
 }
 
 impl Default for SubsampleConfig {

@@ -224,6 +224,7 @@ impl Grid {
                 d.demo_sizes.clone_from(&demo_sizes);
             }
             d.non_expert_fractions = if self.non_expert.is_empty() { vec![0.5] } else { self.non_expert.clone() };
+            crate::config::Validate::validate(&d).map_err(|e| format!("data.{env}: {e}"))?;
             data.insert(env.clone(), d);
         }
         let sets: Vec<f64> = if self.non_expert.is_empty() { vec![0.5] } else { self.non_expert.clone() };
@@ -258,7 +259,7 @@ impl Grid {
                             c.iterations = s.iterations;
                             c.eval_every = s.eval_every;
                             c.method = method.clone();
-                            c.method.validate(1).map_err(|e| format!("{env} {}: {e}", method.method))?;
+                            c.validate_for(1).map_err(|e| format!("{env} {}: {e}", method.method))?;
                             let id = cell_id(env, ne, n, &c, &data[env]);
                             cells.push(Cell { id, env_id: env.clone(), non_expert: ne, n, config: c });
                         }
@@ -556,7 +557,7 @@ mod tests {
         assert!(g.plan().unwrap_err().contains("same run"));
         let mut g = grid();
         g.methods[2].omegas = vec![2.0];
-        assert!(g.plan().unwrap_err().contains("ω"));
+        assert!(g.plan().unwrap_err().contains("method.omega"));
         assert!(toml::from_str::<Grid>("name = 1").is_err());
     }
 }

@@ -21,6 +21,7 @@ use serde::Serialize;
 use super::grid::{Cell, Plan};
 use crate::data::build::{self, BuildError};
 use crate::il::run::{self, RunError};
+use crate::run::{Appender, Fixed};
 
 /// Errors of the runner.
 #[derive(Debug, thiserror::Error)]
@@ -41,7 +42,7 @@ impl RunnerError {
     pub fn is_locked(&self) -> bool {
         match self {
             RunnerError::Build(e) => e.is_locked(),
-            RunnerError::Run(RunError::Locked(_)) => true,
+            RunnerError::Run(RunError::Run(crate::run::RunError::Locked(_))) => true,
             _ => false,
         }
     }
@@ -150,26 +151,34 @@ pub fn run_cell(dir: &Path, id: &str) -> Result<(), RunnerError> {
     let cdir = dir.join("cells").join(id);
     let start = std::time::Instant::now();
     let result = run::run(&cell.config, &files, &cdir, &mut |_| {});
-    if let Err(e @ RunError::Locked(_)) = result {
+    if let Err(e @ RunError::Run(crate::run::RunError::Locked(_))) = result {
         // Another process's cell: nothing of this attempt is recorded.
         return Err(e.into());
     }
     let usage = cdir.join("usage.csv");
-    let line = format!(
-        "{}{:.3},{:.3},{}\n",
-        if usage.exists() { "" } else { "cpu_secs,wall_secs,ok\n" },
-        process_cpu_secs(),
-        start.elapsed().as_secs_f64(),
-        result.is_ok()
-    );
-    let written = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&usage)
-        .and_then(|mut f| std::io::Write::write_all(&mut f, line.as_bytes()));
+    let row = UsageRow { cpu_secs: Fixed(process_cpu_secs()), wall_secs: Fixed(start.elapsed().as_secs_f64()), ok: result.is_ok() };
+    let written = Appender::open(&usage, &["cpu_secs", "wall_secs", "ok"]).and_then(|mut a| {
+        a.append(&row)?;
+        a.flush()
+    });
     // The run's own error matters more than the accounting's.
     result?;
-    written.map_err(|source| RunnerError::Io { path: usage, source })
+    Ok(written.map_err(RunError::from)?)
+}
+
+/// One attempt at a cell, as `usage.csv` records it.
+#[derive(Serialize)]
+struct UsageRow {
+    cpu_secs: Fixed<3>,
+    wall_secs: Fixed<3>,
+    ok: bool,
+}
+
+/// One attempt at a cell, read back.
+#[derive(serde::Deserialize)]
+struct UsageEntry {
+    cpu_secs: f64,
+    wall_secs: f64,
 }
 
 /// CPU seconds (user + system, all threads) this process has used.
@@ -188,15 +197,8 @@ fn process_cpu_secs() -> f64 {
 /// that ended in `usage.csv` (an attempt killed from outside is not
 /// counted), or None if there is none.
 pub fn cell_usage(cell_dir: &Path) -> Option<(f64, f64)> {
-    let text = std::fs::read_to_string(cell_dir.join("usage.csv")).ok()?;
-    let mut sum = None;
-    for line in text.lines().skip(1) {
-        let mut f = line.split(',');
-        let (Some(Ok(cpu)), Some(Ok(wall))) = (f.next().map(str::parse::<f64>), f.next().map(str::parse::<f64>)) else { continue };
-        let (c, w) = sum.unwrap_or((0.0, 0.0));
-        sum = Some((c + cpu, w + wall));
-    }
-    sum
+    let rows: Vec<UsageEntry> = crate::run::read_rows(&cell_dir.join("usage.csv")).ok()?;
+    (!rows.is_empty()).then(|| rows.iter().fold((0.0, 0.0), |(c, w), r| (c + r.cpu_secs, w + r.wall_secs)))
 }
 
 /// A cell's state on disk.
@@ -494,8 +496,12 @@ pub fn data_state(dir: &Path, env: &str, config: &build::DataBuildConfig) -> Dat
 
 /// The wall seconds in the last row of a finished cell's progress.csv.
 pub fn cell_wall_secs(dir: &Path, id: &str) -> Option<f64> {
-    let csv = std::fs::read_to_string(dir.join("cells").join(id).join("progress.csv")).ok()?;
-    csv.lines().last()?.rsplit(',').next()?.parse().ok()
+    #[derive(serde::Deserialize)]
+    struct Row {
+        wall_sec: Option<f64>,
+    }
+    let rows: Vec<Row> = crate::run::read_rows(&dir.join("cells").join(id).join("progress.csv")).ok()?;
+    rows.last()?.wall_sec
 }
 
 /// The grid's status (`jobs` for the time estimate).

@@ -17,10 +17,20 @@ pub struct DiscriminatorConfig {
     pub hidden: Vec<usize>,
     /// Adam's settings.
     pub adam: AdamConfig,
-    /// Minibatch size drawn from each data source per step.
+    /// Minibatch size drawn from each data source per step, at least 1.
     pub minibatch: usize,
-    /// Adam steps per iteration (the paper does not say; see docs).
+    /// Adam steps per iteration, 1 to 10 000 (the paper does not say; see
+    /// docs).
     pub steps: usize,
+}
+
+impl crate::config::Validate for DiscriminatorConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        c.hidden("hidden", &self.hidden);
+        c.nest("adam", |c| self.adam.check(c));
+        c.count("minibatch", self.minibatch as u64, 1, crate::config::MAX_SAMPLES_PER_ITERATION);
+        c.count("steps", self.steps as u64, 1, 10_000);
+    }
 }
 
 impl Default for DiscriminatorConfig {

@@ -76,11 +76,14 @@ impl std::fmt::Display for Method {
 pub struct MethodConfig {
     /// The method.
     pub method: Method,
-    /// λ of every non-expert set (unless `lambdas` is given).
+    /// λ of every non-expert set (unless `lambdas` is given). Range
+    /// [0, 1000].
     pub lambda: f64,
-    /// λ per non-expert set, in the order the sets are given.
+    /// λ per non-expert set, in the order the sets are given, each in
+    /// [0, 1000].
     pub lambdas: Option<Vec<f64>>,
-    /// ω of MM-GAIL's reward (ignored by the other methods).
+    /// ω of MM-GAIL's reward (ignored by the other methods). Range [0, 1),
+    /// and (0, 1) for MM-GAIL.
     pub omega: f64,
 }
 
@@ -89,6 +92,20 @@ impl Default for MethodConfig {
         Self::paper(Method::MGail)
     }
 }
+
+impl crate::config::Validate for MethodConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::Bound::{Closed, Open};
+        c.real("lambda", self.lambda, Closed(0.0), Closed(MAX_LAMBDA));
+        for (j, &l) in self.lambdas.iter().flatten().enumerate() {
+            c.real(&format!("lambdas[{j}]"), l, Closed(0.0), Closed(MAX_LAMBDA));
+        }
+        c.real("omega", self.omega, Closed(0.0), Open(1.0));
+    }
+}
+
+/// Largest class weight λ (the paper's are 0.01 to 1).
+pub const MAX_LAMBDA: f64 = 1000.0;
 
 impl MethodConfig {
     /// The paper's chosen settings (section 6): U- and V-GAIL λ = 0.01,
@@ -111,23 +128,24 @@ impl MethodConfig {
     pub fn validate(&self, sets: usize) -> Result<(), String> {
         if let Some(l) = &self.lambdas {
             if l.len() != sets {
-                return Err(format!("lambdas has {} values for {sets} non-expert sets", l.len()));
+                return Err(format!("`method.lambdas` has {} values for {sets} non-expert sets", l.len()));
             }
         }
         for j in 0..sets {
             let l = self.lambda_of(j);
             if !(l >= 0.0 && l.is_finite()) {
-                return Err(format!("λ of non-expert set {j} must be finite and ≥ 0, got {l}"));
+                return Err(format!("`method.lambda` of non-expert set {j} = {l}: must be finite and ≥ 0"));
             }
         }
         if self.method == Method::MmGail {
             if !(self.omega > 0.0 && self.omega < 1.0) {
-                return Err(format!("MM-GAIL needs 0 < ω < 1, got {}", self.omega));
+                return Err(format!("`method.omega` = {}: MM-GAIL needs 0 < ω < 1", self.omega));
             }
             // With λ = 0 the class is absent from training, and its
             // untrained g would still enter the reward through ω.
             if let Some(j) = (0..sets).find(|&j| self.lambda_of(j) <= 0.0) {
-                return Err(format!("MM-GAIL needs λ > 0 for every non-expert set (set {j} has {})", self.lambda_of(j)));
+                let field = if self.lambdas.is_some() { format!("method.lambdas[{j}]") } else { "method.lambda".into() };
+                return Err(format!("`{field}` = {}: MM-GAIL needs λ > 0 for every non-expert set", self.lambda_of(j)));
             }
         }
         Ok(())

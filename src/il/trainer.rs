@@ -108,32 +108,42 @@ impl GailConfig {
         }
     }
 
-    /// Checks values a run cannot work with, for `sets` non-expert sets.
-    pub fn validate(&self, sets: usize) -> Result<(), String> {
-        let g = &self.gae;
-        let checks = [
-            (self.workers == 0, "workers must be at least 1"),
-            (self.update_threads == 0, "update_threads must be at least 1"),
-            (self.samples_per_iteration < self.workers.max(1), "samples_per_iteration must be at least workers"),
-            (self.eval_episodes == 0, "eval_episodes must be at least 1"),
-            (self.discriminator.minibatch == 0, "discriminator.minibatch must be at least 1"),
-            (self.posterior_rows == 0, "posterior_rows must be at least 1"),
-            (self.value.minibatch == 0, "value.minibatch must be at least 1"),
-            (!(self.trpo.max_kl > 0.0), "trpo.max_kl must be positive"),
-            (!(g.gamma > 0.0 && g.gamma <= 1.0), "gae.gamma must be in (0, 1]"),
-            (!(g.lambda >= 0.0 && g.lambda <= 1.0), "gae.lambda must be in [0, 1]"),
-        ];
-        if let Some((_, msg)) = checks.iter().find(|(bad, _)| *bad) {
-            return Err((*msg).to_owned());
-        }
-        crate::nn::check_hidden("policy.hidden", &self.policy.hidden)?;
-        crate::nn::check_hidden("value.hidden", &self.value.hidden)?;
-        crate::nn::check_hidden("discriminator.hidden", &self.discriminator.hidden)?;
+    /// Checks every field's range ([`crate::config::Validate`]) and the
+    /// method's weights against `sets` non-expert sets.
+    pub fn validate_for(&self, sets: usize) -> Result<(), String> {
+        crate::config::Validate::validate(self).map_err(|e| e.to_string())?;
         self.method.validate(sets)
     }
 
     fn learner(&self) -> LearnerConfig {
         LearnerConfig { policy: self.policy.clone(), value: self.value.clone(), gae: self.gae, trpo: self.trpo }
+    }
+}
+
+impl crate::config::Validate for GailConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::{MAX_EPISODES, MAX_ITERATIONS, MAX_SAMPLES_PER_ITERATION, MAX_THREADS};
+        c.count("iterations", self.iterations, 1, MAX_ITERATIONS);
+        c.count("samples_per_iteration", self.samples_per_iteration as u64, 1, MAX_SAMPLES_PER_ITERATION);
+        c.count("workers", self.workers as u64, 1, MAX_THREADS);
+        c.count("update_threads", self.update_threads as u64, 1, MAX_THREADS);
+        c.require(
+            "samples_per_iteration",
+            self.samples_per_iteration,
+            self.samples_per_iteration >= self.workers,
+            &format!("at least workers ({})", self.workers),
+        );
+        c.count("eval_every", self.eval_every, 0, MAX_ITERATIONS);
+        c.count("checkpoint_every", self.checkpoint_every, 0, MAX_ITERATIONS);
+        c.count("eval_episodes", self.eval_episodes as u64, 1, MAX_EPISODES);
+        c.nest("method", |c| self.method.check(c));
+        c.nest("discriminator", |c| self.discriminator.check(c));
+        c.count("posterior_rows", self.posterior_rows as u64, 1, MAX_SAMPLES_PER_ITERATION);
+        c.nest("policy", |c| self.policy.check(c));
+        c.nest("value", |c| self.value.check(c));
+        c.nest("gae", |c| self.gae.check(c));
+        c.nest("trpo", |c| self.trpo.check(c));
+        c.count("final_eval_episodes", self.final_eval_episodes as u64, 0, MAX_EPISODES);
     }
 }
 
@@ -225,7 +235,7 @@ fn source(d: &Dataset, seed: u64, stream: u64, rows: usize) -> Source {
 impl GailTrainer {
     /// A fresh run imitating `expert`, with the non-expert sets in order.
     pub fn new(config: GailConfig, expert: &Dataset, non_experts: &[Dataset]) -> Result<Self, GailError> {
-        config.validate(non_experts.len()).map_err(GailError::Config)?;
+        config.validate_for(non_experts.len()).map_err(GailError::Config)?;
         crate::rl::parallel::reserve(config.workers.max(config.update_threads));
         if config.method.method != Method::Gail && non_experts.is_empty() {
             return Err(GailError::Config(format!("{} needs at least one non-expert set", config.method.method)));
@@ -351,6 +361,11 @@ impl GailTrainer {
         self.iteration = saved.iteration;
         self.total_samples = saved.total_samples;
         Ok(())
+    }
+
+    /// Number of non-expert sets D_N.
+    pub fn non_expert_sets(&self) -> usize {
+        self.non_experts.len()
     }
 
     /// The current policy.

@@ -8,17 +8,28 @@ use super::Scalar;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct AdamConfig {
-    /// Step size α.
+    /// Step size α. Range (0, 1].
     pub lr: f64,
-    /// Decay of the first-moment estimate β₁.
+    /// Decay of the first-moment estimate β₁. Range [0, 1).
     pub beta1: f64,
-    /// Decay of the second-moment estimate β₂.
+    /// Decay of the second-moment estimate β₂. Range [0, 1).
     pub beta2: f64,
-    /// ε in the denominator.
+    /// ε in the denominator. Range (0, 1].
     pub eps: f64,
     /// L2 coefficient c: the gradient gains `c·θ`, i.e. the loss gains
-    /// `(c/2)·‖θ‖²` (PyTorch's `weight_decay`).
+    /// `(c/2)·‖θ‖²` (PyTorch's `weight_decay`). Range [0, 1].
     pub l2: f64,
+}
+
+impl crate::config::Validate for AdamConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::Bound::{Closed, Open};
+        c.real("lr", self.lr, Open(0.0), Closed(1.0));
+        c.real("beta1", self.beta1, Closed(0.0), Open(1.0));
+        c.real("beta2", self.beta2, Closed(0.0), Open(1.0));
+        c.real("eps", self.eps, Open(0.0), Closed(1.0));
+        c.real("l2", self.l2, Closed(0.0), Closed(1.0));
+    }
 }
 
 impl Default for AdamConfig {

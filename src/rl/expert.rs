@@ -1,19 +1,15 @@
-//! The expert trainer: TRPO + GAE on the environment's own reward, with a
-//! run directory that holds everything needed to understand and resume it.
+//! The expert trainer: TRPO + GAE on the environment's own reward.
 //!
-//! Run directory:
-//! - `config.toml`: the resolved [`ExpertConfig`];
-//! - `meta.json`: mgail's version and code revision, MuJoCo's version;
-//! - `progress.csv`: one row per iteration (see [`PROGRESS_HEADER`]);
-//! - `checkpoints/policy-NNNNNN.safetensors`: policies at every
-//!   `checkpoint_every` iterations, with their evaluation return, listed
-//!   in `checkpoints.csv`;
-//! - `state.safetensors`: the full trainer state of the last checkpoint
-//!   (networks, optimiser, every generator, every environment), from which
-//!   a rerun of the same command resumes to the same numbers.
+//! [`run`] drives it through [`crate::run`]'s run directory (`run.json`,
+//! `config.toml`, `progress.csv` with the columns of [`ProgressRecord`],
+//! `checkpoints/` listed in `checkpoints.csv`, `state.safetensors`,
+//! `summary.json`), with a policy checkpoint, evaluated, at every
+//! `checkpoint_every` iterations: the data build measures those to choose
+//! its non-expert policies. The saved state holds the networks, the
+//! optimiser, every generator and every environment, so a rerun of the same
+//! command resumes to the same numbers.
 
 use std::collections::{BTreeMap, VecDeque};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -23,8 +19,9 @@ use super::checkpoint::{CheckpointError, PolicyFile, TensorFile, save_tensors};
 use super::learner::{GaeConfig, Learner, LearnerConfig, LearnerState, PolicyConfig, UpdateStats, ValueConfig};
 use super::rollout::{Worker, WorkerState};
 use super::{EvalStats, TrpoConfig};
+use crate::config::Validate;
 use crate::env::{self, EnvError};
-use crate::io::write_atomic;
+use crate::run::{Decimal, Identity, PolicyCheckpoints, RunDir, Schedule};
 
 /// Everything that defines an expert-training run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -50,8 +47,8 @@ pub struct ExpertConfig {
     pub eval_every: u64,
     /// Episodes per evaluation.
     pub eval_episodes: usize,
-    /// Save a policy checkpoint and the trainer state every this many
-    /// iterations (and at the end).
+    /// Save a policy checkpoint (evaluated) and the trainer state every this
+    /// many iterations, and at the end (0: only at the end).
     pub checkpoint_every: u64,
     /// Policy network.
     pub policy: PolicyConfig,
@@ -105,26 +102,28 @@ impl ExpertConfig {
     pub fn learner(&self) -> LearnerConfig {
         LearnerConfig { policy: self.policy.clone(), value: self.value.clone(), gae: self.gae, trpo: self.trpo }
     }
+}
 
-    /// Checks values a run cannot work with.
-    pub fn validate(&self) -> Result<(), String> {
-        let checks = [
-            (self.samples_per_iteration == 0, "samples_per_iteration must be at least 1"),
-            (self.workers == 0, "workers must be at least 1"),
-            (self.update_threads == 0, "update_threads must be at least 1"),
-            (self.samples_per_iteration < self.workers, "samples_per_iteration must be at least workers"),
-            (self.checkpoint_every == 0, "checkpoint_every must be at least 1"),
-            (self.eval_episodes == 0, "eval_episodes must be at least 1"),
-            (!(self.trpo.max_kl > 0.0), "trpo.max_kl must be positive"),
-            (!(self.gae.gamma > 0.0 && self.gae.gamma <= 1.0), "gae.gamma must be in (0, 1]"),
-            (!(self.gae.lambda >= 0.0 && self.gae.lambda <= 1.0), "gae.lambda must be in [0, 1]"),
-            (self.value.minibatch == 0, "value.minibatch must be at least 1"),
-        ];
-        if let Some((_, msg)) = checks.iter().find(|(bad, _)| *bad) {
-            return Err((*msg).to_owned());
-        }
-        crate::nn::check_hidden("policy.hidden", &self.policy.hidden)?;
-        crate::nn::check_hidden("value.hidden", &self.value.hidden)
+impl crate::config::Validate for ExpertConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::{MAX_EPISODES, MAX_ITERATIONS, MAX_SAMPLES_PER_ITERATION, MAX_THREADS};
+        c.count("iterations", self.iterations, 1, MAX_ITERATIONS);
+        c.count("samples_per_iteration", self.samples_per_iteration as u64, 1, MAX_SAMPLES_PER_ITERATION);
+        c.count("workers", self.workers as u64, 1, MAX_THREADS);
+        c.count("update_threads", self.update_threads as u64, 1, MAX_THREADS);
+        c.require(
+            "samples_per_iteration",
+            self.samples_per_iteration,
+            self.samples_per_iteration >= self.workers,
+            &format!("at least workers ({})", self.workers),
+        );
+        c.count("eval_every", self.eval_every, 0, MAX_ITERATIONS);
+        c.count("eval_episodes", self.eval_episodes as u64, 1, MAX_EPISODES);
+        c.count("checkpoint_every", self.checkpoint_every, 0, MAX_ITERATIONS);
+        c.nest("policy", |c| self.policy.check(c));
+        c.nest("value", |c| self.value.check(c));
+        c.nest("gae", |c| self.gae.check(c));
+        c.nest("trpo", |c| self.trpo.check(c));
     }
 }
 
@@ -141,11 +140,7 @@ pub enum TrainError {
     #[error("{path}: {message}")]
     Config { path: PathBuf, message: String },
     #[error(transparent)]
-    Locked(#[from] crate::io::LockError),
-}
-
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> TrainError + '_ {
-    move |source| TrainError::Io { path: path.to_owned(), source }
+    Run(#[from] crate::run::RunError),
 }
 
 /// Statistics of one iteration.
@@ -284,44 +279,124 @@ impl ExpertTrainer {
     /// A trainer for `config` continued from the state at `path`.
     pub fn load(config: ExpertConfig, path: &Path) -> Result<Self, TrainError> {
         let mut trainer = Self::new(config)?;
+        trainer.restore(path)?;
+        Ok(trainer)
+    }
+
+    /// Continues from the state at `path` (saved by a trainer of the same
+    /// config).
+    pub fn restore(&mut self, path: &Path) -> Result<(), TrainError> {
         let file = TensorFile::read(path)?;
         let saved: SavedState = file.meta("state")?;
-        trainer.learner.restore(&file, saved.learner)?;
-        if saved.workers.len() != trainer.workers.len() {
+        if saved.workers.len() != self.workers.len() {
             return Err(TrainError::Config {
                 path: path.into(),
-                message: format!("state has {} workers, config {}", saved.workers.len(), trainer.workers.len()),
+                message: format!("state has {} workers, config {}", saved.workers.len(), self.workers.len()),
             });
         }
-        for (w, s) in trainer.workers.iter_mut().zip(&saved.workers) {
+        self.learner.restore(&file, saved.learner)?;
+        for (w, s) in self.workers.iter_mut().zip(&saved.workers) {
             w.restore(s)?;
         }
-        trainer.iteration = saved.iteration;
-        trainer.total_samples = saved.total_samples;
-        trainer.recent_returns = saved.recent_returns.into();
-        Ok(trainer)
+        self.iteration = saved.iteration;
+        self.total_samples = saved.total_samples;
+        self.recent_returns = saved.recent_returns.into();
+        Ok(())
     }
 }
 
-/// Columns of `progress.csv`. `samples_per_sec` and `wall_sec` are
-/// timings; every other column is a function of the config alone.
-pub const PROGRESS_HEADER: &str =
-    "iteration,total_samples,episodes,mean_return,eval_return,kl,entropy,value_loss,line_search_trial,samples_per_sec,wall_sec";
-
-/// One iteration as the observer of [`run`] sees it.
-#[derive(Debug, Clone)]
-pub struct Progress {
-    /// The iteration's statistics.
-    pub stats: IterationStats,
+/// One row of the expert's `progress.csv` (the driver appends the
+/// timings `samples_per_sec,wall_sec`).
+#[derive(Debug, Clone, Serialize)]
+pub struct ProgressRecord {
+    /// Iterations completed.
+    pub iteration: u64,
+    /// Transitions collected so far.
+    pub total_samples: u64,
+    /// Episodes that ended in this iteration's batch.
+    pub episodes: usize,
+    /// Mean return of the last ten episodes that ended.
+    pub mean_return: Option<Decimal>,
     /// Mean deterministic evaluation return, when evaluated.
-    pub eval_return: Option<f64>,
-    /// Transitions per second of collection + update.
-    pub samples_per_sec: f64,
-    /// Iterations of the run in all.
-    pub iterations: u64,
+    pub eval_return: Option<Decimal>,
+    /// KL of the accepted TRPO step.
+    pub kl: Decimal,
+    /// Entropy of the new policy.
+    pub entropy: Decimal,
+    /// Value-function loss.
+    pub value_loss: Decimal,
+    /// Line-search trial accepted, if any.
+    pub line_search_trial: Option<usize>,
 }
 
-/// What a finished run reports.
+/// The columns of [`ProgressRecord`].
+const PROGRESS_COLUMNS: [&str; 9] =
+    ["iteration", "total_samples", "episodes", "mean_return", "eval_return", "kl", "entropy", "value_loss", "line_search_trial"];
+
+impl crate::run::Trainer for ExpertTrainer {
+    type Error = TrainError;
+    type Step = IterationStats;
+    type Record = ProgressRecord;
+
+    fn iteration(&self) -> u64 {
+        self.iteration
+    }
+
+    fn samples_per_iteration(&self) -> usize {
+        self.config.samples_per_iteration
+    }
+
+    fn progress_header(&self) -> Vec<String> {
+        PROGRESS_COLUMNS.iter().map(|c| c.to_string()).collect()
+    }
+
+    fn iterate(&mut self) -> Result<IterationStats, TrainError> {
+        Ok(ExpertTrainer::iterate(self)?)
+    }
+
+    fn evaluate(&mut self) -> Result<f64, TrainError> {
+        Ok(ExpertTrainer::evaluate(self)?.mean())
+    }
+
+    fn record(&self, stats: &IterationStats, eval_return: Option<f64>) -> ProgressRecord {
+        let u = &stats.update;
+        ProgressRecord {
+            iteration: stats.iteration,
+            total_samples: stats.total_samples,
+            episodes: stats.episodes,
+            mean_return: stats.mean_return.map(Decimal),
+            eval_return: eval_return.map(Decimal),
+            kl: Decimal(u.trpo.kl),
+            entropy: Decimal(u.trpo.entropy),
+            value_loss: Decimal(u.value_loss),
+            line_search_trial: u.trpo.accepted_trial,
+        }
+    }
+
+    fn save_policy(&self, path: &Path, eval_return: Option<f64>) -> Result<(), TrainError> {
+        let c = &self.config;
+        let mut info = BTreeMap::new();
+        info.insert("eval_return".to_string(), serde_json::json!(eval_return));
+        info.insert("eval_episodes".to_string(), serde_json::json!(c.eval_episodes));
+        info.insert("seed".to_string(), serde_json::json!(c.seed));
+        info.insert("total_samples".to_string(), serde_json::json!(self.total_samples));
+        let file = PolicyFile { env_id: c.env_id.clone(), policy: self.policy().clone(), iteration: self.iteration, info };
+        Ok(file.save(path)?)
+    }
+
+    fn save_state(&mut self, path: &Path) -> Result<(), TrainError> {
+        Ok(self.save(path)?)
+    }
+
+    fn restore_state(&mut self, path: &Path) -> Result<(), TrainError> {
+        self.restore(path)
+    }
+}
+
+/// One iteration as the observer of [`run`] sees it.
+pub type Progress<'a> = crate::run::Progress<'a, IterationStats>;
+
+/// What a finished run reports (also written as `summary.json`).
 #[derive(Debug, Clone, Serialize)]
 pub struct RunSummary {
     /// Iterations completed.
@@ -332,158 +407,37 @@ pub struct RunSummary {
     pub resumed_from: Option<u64>,
 }
 
-fn opt(x: Option<f64>) -> String {
-    x.map(|v| format!("{v}")).unwrap_or_default()
-}
-
 /// Trains (or resumes training) an expert in `out`, calling `observer`
-/// after every iteration.
+/// after every iteration. The run directory is [`crate::run`]'s, with a
+/// policy checkpoint (evaluated) at every state save: the data build
+/// measures those checkpoints to choose its non-expert policies.
 ///
 /// If `out` holds a run with the same config (the iteration count may
 /// grow), it resumes from its last saved state; a different config is an
 /// error rather than a silent overwrite.
-pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress)) -> Result<RunSummary, TrainError> {
-    config.validate().map_err(|message| TrainError::Config { path: out.join("config.toml"), message })?;
+pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress<'_>)) -> Result<RunSummary, TrainError> {
+    config.validate().map_err(|e| TrainError::Config { path: out.join("config.toml"), message: e.to_string() })?;
     env::make(&config.env_id)?;
-    let ckpt_dir = out.join("checkpoints");
-    std::fs::create_dir_all(&ckpt_dir).map_err(io_err(&ckpt_dir))?;
-    // Held until the run returns: no second process writes this run.
-    let _lock = crate::io::DirLock::try_acquire(out)?;
-    let config_path = out.join("config.toml");
-    let state_path = out.join("state.safetensors");
-    let progress_path = out.join("progress.csv");
-    let index_path = out.join("checkpoints.csv");
-
-    // A config.toml already there must be this run's (only `iterations`
-    // may change), whether or not a state was saved yet.
-    if let Ok(text) = std::fs::read_to_string(&config_path) {
-        let existing: ExpertConfig =
-            toml::from_str(&text).map_err(|e| TrainError::Config { path: config_path.clone(), message: e.to_string() })?;
-        if (ExpertConfig { iterations: config.iterations, ..existing }) != *config {
-            return Err(TrainError::Config {
-                path: config_path,
-                message:
-                    "this directory holds a run with a different config; choose another --out (only `iterations` may change on resume)"
-                        .into(),
-            });
-        }
-    }
-    let mut trainer = if state_path.exists() {
-        let t = ExpertTrainer::load(config.clone(), &state_path)?;
-        if t.iteration() > config.iterations {
-            return Err(TrainError::Config {
-                path: state_path,
-                message: format!("the saved run is at iteration {}, beyond the {} asked for", t.iteration(), config.iterations),
-            });
-        }
-        // Drop progress and checkpoint-index rows past the saved state.
-        for path in [&progress_path, &index_path] {
-            truncate_rows(path, t.iteration())?;
-        }
-        t
-    } else {
-        // Nothing saved yet: rows from an earlier start are stale.
-        for path in [&progress_path, &index_path] {
-            let _ = std::fs::remove_file(path);
-        }
-        ExpertTrainer::new(config.clone())?
+    let dir = RunDir::create(out)?;
+    let mut trainer = ExpertTrainer::new(config.clone())?;
+    let identity = Identity {
+        config: serde_json::to_value(ExpertConfig { iterations: 0, ..config.clone() }).expect("config serialises"),
+        files: Default::default(),
     };
-    let resumed_from = (trainer.iteration() > 0).then_some(trainer.iteration());
-    let text = toml::to_string(config).expect("config serialises");
-    write_atomic(&config_path, text.as_bytes()).map_err(io_err(&config_path))?;
-    let meta = serde_json::json!({
-        "mgail_version": crate::VERSION,
-        "code_revision": option_env!("MGAIL_GIT_REVISION").unwrap_or("unknown"),
-        "mujoco_version": env::MUJOCO_VERSION,
-        "gymnasium_models": "1.4.0",
-    });
-    let meta_path = out.join("meta.json");
-    write_atomic(&meta_path, serde_json::to_string_pretty(&meta).unwrap().as_bytes()).map_err(io_err(&meta_path))?;
-    if !progress_path.exists() {
-        write_atomic(&progress_path, format!("{PROGRESS_HEADER}\n").as_bytes()).map_err(io_err(&progress_path))?;
-    }
-    if !index_path.exists() {
-        write_atomic(&index_path, b"iteration,path,eval_return\n").map_err(io_err(&index_path))?;
-    }
-
-    if trainer.iteration() == 0 {
-        // The initial policy is checkpointed too: it is the paper's
-        // "random" policy, the zero of the non-expert percentages.
-        let e = trainer.evaluate()?.mean();
-        save_policy(&trainer, config, out, 0, Some(e), 0)?;
-        append(&index_path, &format!("0,checkpoints/policy-000000.safetensors,{e}\n"))?;
-    }
-    let started = Instant::now();
-    let mut last_eval = f64::NAN;
-    while trainer.iteration() < config.iterations {
-        let t0 = Instant::now();
-        let stats = trainer.iterate()?;
-        let samples_per_sec = config.samples_per_iteration as f64 / t0.elapsed().as_secs_f64();
-        let it = stats.iteration;
-        let last = it == config.iterations;
-        let checkpoint = it % config.checkpoint_every == 0 || last;
-        let eval_return = if last || checkpoint || (config.eval_every > 0 && it % config.eval_every == 0) {
-            let e = trainer.evaluate()?.mean();
-            last_eval = e;
-            Some(e)
-        } else {
-            None
-        };
-        let u = &stats.update;
-        let row = format!(
-            "{it},{},{},{},{},{},{},{},{},{samples_per_sec:.1},{:.3}\n",
-            stats.total_samples,
-            stats.episodes,
-            opt(stats.mean_return),
-            opt(eval_return),
-            u.trpo.kl,
-            u.trpo.entropy,
-            u.value_loss,
-            u.trpo.accepted_trial.map(|t| t.to_string()).unwrap_or_default(),
-            started.elapsed().as_secs_f64(),
-        );
-        append(&progress_path, &row)?;
-        if checkpoint {
-            let rel = save_policy(&trainer, config, out, it, eval_return, stats.total_samples)?;
-            // The index row first: a crash before the state is saved leaves
-            // a row past the saved state, which the resume drops and redoes.
-            append(&index_path, &format!("{it},{rel},{}\n", opt(eval_return)))?;
-            trainer.save(&state_path)?;
-        }
-        observer(&Progress { stats, eval_return, samples_per_sec, iterations: config.iterations });
-    }
-    if last_eval.is_nan() {
-        last_eval = trainer.evaluate()?.mean();
-    }
-    Ok(RunSummary { iterations: trainer.iteration(), final_eval_return: last_eval, resumed_from })
-}
-
-/// Writes the current policy as `checkpoints/policy-NNNNNN.safetensors`;
-/// returns that relative path.
-fn save_policy(
-    trainer: &ExpertTrainer,
-    config: &ExpertConfig,
-    out: &Path,
-    it: u64,
-    eval_return: Option<f64>,
-    total_samples: u64,
-) -> Result<String, TrainError> {
-    let rel = format!("checkpoints/policy-{it:06}.safetensors");
-    let mut info = BTreeMap::new();
-    info.insert("eval_return".to_string(), serde_json::json!(eval_return));
-    info.insert("eval_episodes".to_string(), serde_json::json!(config.eval_episodes));
-    info.insert("seed".to_string(), serde_json::json!(config.seed));
-    info.insert("total_samples".to_string(), serde_json::json!(total_samples));
-    let file = PolicyFile { env_id: config.env_id.clone(), policy: trainer.policy().clone(), iteration: it, info };
-    file.save(&out.join(&rel))?;
-    Ok(rel)
-}
-
-fn append(path: &Path, line: &str) -> Result<(), TrainError> {
-    let mut f = std::fs::OpenOptions::new().append(true).open(path).map_err(io_err(path))?;
-    f.write_all(line.as_bytes()).map_err(io_err(path))
-}
-
-fn truncate_rows(path: &Path, iteration: u64) -> Result<(), TrainError> {
-    crate::io::truncate_csv_rows(path, iteration).map_err(io_err(path))
+    let schedule = Schedule {
+        iterations: config.iterations,
+        eval_every: config.eval_every,
+        save_every: config.checkpoint_every,
+        policies: PolicyCheckpoints::AtStateSaves,
+        row_zero: false,
+    };
+    let toml = toml::to_string(config).expect("config serialises");
+    let driven = crate::run::drive(&mut trainer, &dir, &identity, &toml, &schedule, observer)?;
+    let final_eval_return = match driven.curve.last() {
+        Some(&(_, e)) => e,
+        None => ExpertTrainer::evaluate(&trainer)?.mean(),
+    };
+    let summary = RunSummary { iterations: trainer.iteration(), final_eval_return, resumed_from: driven.resumed_from };
+    dir.write_json("summary.json", &summary)?;
+    Ok(summary)
 }

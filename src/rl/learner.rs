@@ -21,10 +21,37 @@ use crate::rng::{self, SeededRng};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PolicyConfig {
-    /// Hidden layer widths of the mean network (tanh units).
+    /// Hidden layer widths of the mean network (tanh units); see
+    /// [`crate::nn::check_hidden`] for the limits.
     pub hidden: Vec<usize>,
-    /// Initial log standard deviation of every action component.
+    /// Initial log standard deviation of every action component. Range
+    /// [-10, 10].
     pub init_log_std: f32,
+}
+
+impl crate::config::Validate for PolicyConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::Bound::Closed;
+        c.hidden("hidden", &self.hidden);
+        c.real("init_log_std", f64::from(self.init_log_std), Closed(-10.0), Closed(10.0));
+    }
+}
+
+impl crate::config::Validate for ValueConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        c.hidden("hidden", &self.hidden);
+        c.nest("adam", |c| self.adam.check(c));
+        c.count("epochs", self.epochs as u64, 1, 1000);
+        c.count("minibatch", self.minibatch as u64, 1, crate::config::MAX_SAMPLES_PER_ITERATION);
+    }
+}
+
+impl crate::config::Validate for GaeConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::Bound::{Closed, Open};
+        c.real("gamma", self.gamma, Open(0.0), Closed(1.0));
+        c.real("lambda", self.lambda, Closed(0.0), Closed(1.0));
+    }
 }
 
 impl Default for PolicyConfig {
@@ -42,9 +69,9 @@ pub struct ValueConfig {
     pub hidden: Vec<usize>,
     /// Adam's settings, L2 term included.
     pub adam: AdamConfig,
-    /// Passes over the batch per iteration.
+    /// Passes over the batch per iteration, 1 to 1000.
     pub epochs: usize,
-    /// Minibatch size.
+    /// Minibatch size, at least 1.
     pub minibatch: usize,
 }
 
@@ -60,9 +87,9 @@ impl Default for ValueConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct GaeConfig {
-    /// Discount γ.
+    /// Discount γ. Range (0, 1].
     pub gamma: f64,
-    /// GAE's λ.
+    /// GAE's λ. Range [0, 1].
     pub lambda: f64,
     /// Standardise the advantages to zero mean and unit variance before
     /// the TRPO step.

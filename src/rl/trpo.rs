@@ -25,21 +25,36 @@ use crate::nn::{self, Scratch, Tape};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrpoConfig {
-    /// KL bound δ on the mean KL(π_old ‖ π_new) of a step.
+    /// KL bound δ on the mean KL(π_old ‖ π_new) of a step. Range (0, 1].
     pub max_kl: f64,
-    /// Damping c added to the Fisher matrix.
+    /// Damping c added to the Fisher matrix. Range [0, 1e6].
     pub cg_damping: f64,
-    /// Conjugate-gradient iterations.
+    /// Conjugate-gradient iterations, 1 to 1000.
     pub cg_iters: usize,
-    /// Line-search trials; trial k scales the step by `line_search_shrink`^k.
+    /// Line-search trials, 1 to 100; trial k scales the step by
+    /// `line_search_shrink`^k.
     pub line_search_steps: usize,
-    /// Step shrink factor of the line search.
+    /// Step shrink factor of the line search. Range (0, 1).
     pub line_search_shrink: f64,
     /// Entropy bonus β (the paper uses 1e-4 for the Walker2d expert only).
+    /// Range [0, 1].
     pub entropy_coef: f64,
     /// Fraction of the batch used in Fisher-vector products (every k-th
-    /// sample, k = round(1/fraction)); 1 uses all.
+    /// sample, k = round(1/fraction)); 1 uses all. Range (0, 1].
     pub fisher_fraction: f64,
+}
+
+impl crate::config::Validate for TrpoConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::Bound::{Closed, Open};
+        c.real("max_kl", self.max_kl, Open(0.0), Closed(1.0));
+        c.real("cg_damping", self.cg_damping, Closed(0.0), Closed(1e6));
+        c.count("cg_iters", self.cg_iters as u64, 1, 1000);
+        c.count("line_search_steps", self.line_search_steps as u64, 1, 100);
+        c.real("line_search_shrink", self.line_search_shrink, Open(0.0), Open(1.0));
+        c.real("entropy_coef", self.entropy_coef, Closed(0.0), Closed(1.0));
+        c.real("fisher_fraction", self.fisher_fraction, Open(0.0), Closed(1.0));
+    }
 }
 
 impl Default for TrpoConfig {

@@ -30,7 +30,7 @@ mod trainer;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-pub use records::{Decimal, IndexEntry, IndexRow, Timing, read_curve, read_index, read_rows};
+pub use records::{Appender, Decimal, Fixed, IndexEntry, IndexRow, Timing, read_curve, read_index, read_rows};
 pub use trainer::Trainer;
 
 use crate::io::{DirLock, LockError, write_atomic};
@@ -204,7 +204,9 @@ impl RunDir {
                 if file.identity != *identity {
                     return Err(RunError::Resume {
                         path,
-                        message: "holds a run with another config or other data; choose another --out (only `iterations` may change on resume)".into(),
+                        message:
+                            "holds a run with another config or other data; choose another --out (only `iterations` may change on resume)"
+                                .into(),
                     });
                 }
                 Ok(())
@@ -224,6 +226,7 @@ impl RunDir {
 }
 
 /// One iteration as the driver's observer sees it.
+#[derive(Debug, Clone)]
 pub struct Progress<'a, S> {
     /// The iteration's result.
     pub step: &'a S,
@@ -307,8 +310,8 @@ pub fn drive<T: Trainer>(
 
     let mut header = trainer.progress_header();
     header.extend(["samples_per_sec".to_string(), "wall_sec".to_string()]);
-    let mut progress = records::Appender::open(&progress_path, &header)?;
-    let mut index = records::Appender::open(&index_path, &["iteration", "path", "eval_return"])?;
+    let mut progress = Appender::open(&progress_path, &header)?;
+    let mut index = Appender::open(&index_path, &["iteration", "path", "eval_return"])?;
     if trainer.iteration() == 0 {
         // The policy before training, evaluated: the curve's first point,
         // and the "random" policy of the data build's percentages.
@@ -347,13 +350,7 @@ pub fn drive<T: Trainer>(
     Ok(Driven { resumed_from, curve })
 }
 
-fn save_policy<T: Trainer>(
-    trainer: &T,
-    dir: &RunDir,
-    index: &mut records::Appender,
-    it: u64,
-    eval_return: Option<f64>,
-) -> Result<(), T::Error> {
+fn save_policy<T: Trainer>(trainer: &T, dir: &RunDir, index: &mut Appender, it: u64, eval_return: Option<f64>) -> Result<(), T::Error> {
     let rel = RunDir::policy_rel(it);
     trainer.save_policy(&dir.root().join(&rel), eval_return)?;
     index.append(&IndexRow { iteration: it, path: rel, eval_return: eval_return.map(Decimal) })?;

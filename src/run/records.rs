@@ -11,6 +11,17 @@ use serde::{Deserialize, Serialize, Serializer};
 
 use super::RunError;
 
+/// An `f64` written with a fixed number of decimals (`{:.N}`), for
+/// timings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fixed<const N: usize>(pub f64);
+
+impl<const N: usize> Serialize for Fixed<N> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(&format_args!("{:.*}", N, self.0))
+    }
+}
+
 /// An `f64` written in Rust's `Display` form (`1`, `0.25`, `-3e-7` is
 /// `-0.0000003`), not the `csv` crate's `ryu` form (`1.0`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,14 +37,14 @@ impl Serialize for Decimal {
 /// of the iteration, and wall seconds since this process started the run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Timing {
-    samples_per_sec: Option<String>,
-    wall_sec: Option<String>,
+    samples_per_sec: Option<Fixed<1>>,
+    wall_sec: Option<Fixed<3>>,
 }
 
 impl Timing {
     /// The timings of one iteration (`{:.1}` and `{:.3}`).
     pub fn new(samples_per_sec: f64, wall_sec: f64) -> Self {
-        Self { samples_per_sec: Some(format!("{samples_per_sec:.1}")), wall_sec: Some(format!("{wall_sec:.3}")) }
+        Self { samples_per_sec: Some(Fixed(samples_per_sec)), wall_sec: Some(Fixed(wall_sec)) }
     }
 
     /// No timings (row 0, the evaluation before training).
@@ -67,14 +78,14 @@ pub struct IndexEntry {
 /// Appends serialised records to a CSV file, writing the header first if
 /// the file is new. Rows reach the file at [`Appender::flush_rows`] or when
 /// the appender is dropped.
-pub(super) struct Appender {
+pub struct Appender {
     path: PathBuf,
     writer: csv::Writer<std::fs::File>,
 }
 
 impl Appender {
     /// Opens `path` for appending; a missing file is created with `header`.
-    pub(super) fn open<S: AsRef<str>>(path: &Path, header: &[S]) -> Result<Self, RunError> {
+    pub fn open<S: AsRef<str>>(path: &Path, header: &[S]) -> Result<Self, RunError> {
         let io = |source| RunError::Io { path: path.to_owned(), source };
         if !path.exists() {
             let mut text = header.iter().map(|h| h.as_ref()).collect::<Vec<_>>().join(",");
@@ -88,12 +99,12 @@ impl Appender {
 
     /// Appends one record (a struct, or a tuple of structs written side by
     /// side).
-    pub(super) fn append(&mut self, record: &impl Serialize) -> Result<(), RunError> {
+    pub fn append(&mut self, record: &impl Serialize) -> Result<(), RunError> {
         self.writer.serialize(record).map_err(|e| csv_error(&self.path, e))
     }
 
     /// Writes the buffered rows to the file.
-    pub(super) fn flush(&mut self) -> Result<(), RunError> {
+    pub fn flush(&mut self) -> Result<(), RunError> {
         // Flushes the csv buffer, then the file.
         self.writer.flush().map_err(|source| RunError::Io { path: self.path.clone(), source })
     }

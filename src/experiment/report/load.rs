@@ -103,7 +103,7 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
             continue;
         }
         let path = cdir.join("progress.csv");
-        let curve = read_curve(&path).map_err(|source| ReportError::Io { path: path.clone(), source })?;
+        let curve = read_curve(&path)?;
         let empty = || ReportError::EmptyCurve { path: path.clone() };
         let entry = &mut row.iter_mut().find(|(c, _)| *c == ck).expect("inserted").1;
         entry.total.push(total_return(&curve).ok_or_else(empty)?);

@@ -49,6 +49,9 @@ pub enum ReportError {
         /// Its progress.csv.
         path: PathBuf,
     },
+    /// A run's table could not be read.
+    #[error(transparent)]
+    Run(#[from] crate::run::RunError),
     /// A figure could not be drawn or written.
     #[error("{message}")]
     Figure {
