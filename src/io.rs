@@ -133,6 +133,13 @@ pub fn check_component(what: &str, name: &str) -> Result<(), String> {
     }
 }
 
+/// Checks a relative path read from a file (e.g. a checkpoint named in a
+/// summary) stays below the folder it is joined to: `/`-separated
+/// components, each a [`check_component`].
+pub fn check_relative(rel: &str) -> Result<(), String> {
+    rel.split('/').try_for_each(|c| check_component("path component", c)).map_err(|e| format!("`{}`: {e}", rel.escape_debug()))
+}
+
 /// The name of the lock file in a locked directory.
 pub const LOCK_FILE: &str = ".mgail-lock";
 

@@ -125,3 +125,48 @@ fn mismatched_files_are_rejected_with_the_file_named() {
     assert!(!out.status.success() && err.contains("junk.npz"), "{err}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// A finished build's chosen policies (what `grid export` commits) are
+/// enough to rebuild its datasets bit for bit, through the CLI, without
+/// training; a summary whose recorded expert return the policy does not
+/// give is refused.
+#[test]
+fn recollect_rebuilds_the_datasets_bit_for_bit_from_the_chosen_policies() {
+    let root = std::env::temp_dir().join(format!("mgail-recollect-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let mut c = config();
+    c.expert.iterations = 6;
+    c.demo_sizes = vec![100, 600];
+    let built = root.join("built");
+    let summary = build(&c, &built, &mut |_| {}).unwrap();
+    // What an export keeps: no expert run directories, only these files.
+    let kept = root.join("kept");
+    for rel in mgail::data::build::recollect_files(&summary) {
+        std::fs::create_dir_all(kept.join(&rel).parent().unwrap()).unwrap();
+        std::fs::copy(built.join(&rel), kept.join(&rel)).unwrap();
+    }
+    let again = root.join("again");
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["data", "recollect"]).arg(&kept).arg("--out").arg(&again).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!again.join("experts/seed-0/state.safetensors").exists(), "nothing was trained");
+    for file in summary.files() {
+        assert!(std::fs::read(built.join(&file)).unwrap() == std::fs::read(again.join(&file)).unwrap(), "{file} differs");
+    }
+    assert_eq!(std::fs::read_to_string(built.join("summary.json")).unwrap(), std::fs::read_to_string(again.join("summary.json")).unwrap());
+    assert!(mgail::data::build::completed(&c, &again).is_some(), "a grid would take the folder as built");
+    // A summary that records another expert return is refused.
+    let text = std::fs::read_to_string(kept.join("summary.json")).unwrap();
+    let recorded = format!("\"expert_deterministic_return\": {}", summary.expert_deterministic_return);
+    assert!(text.contains(&recorded), "{text}");
+    std::fs::write(kept.join("summary.json"), text.replace(&recorded, "\"expert_deterministic_return\": 1.5")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail"))
+        .args(["data", "recollect"])
+        .arg(&kept)
+        .arg("--out")
+        .arg(root.join("refused"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("not the build's policies"), "{err}");
+    std::fs::remove_dir_all(&root).unwrap();
+}

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -16,6 +16,18 @@ pub enum DataCommand {
     /// The paper's data build: experts, the best one, 50 % / 70 %
     /// non-experts, expert trajectories and demonstrations of each N.
     Build(BuildArgs),
+    /// Rebuilds the datasets of a finished build (e.g. a committed export
+    /// under docs/results/…/data/ENV) from the policies it chose, without
+    /// training or measuring: bit for bit the build's own files, checked
+    /// against its recorded returns.
+    Recollect {
+        /// The finished build's folder (config.toml, summary.json,
+        /// checkpoint-returns.csv and the chosen policies).
+        from: PathBuf,
+        /// Output folder (may be a grid's data/ENV folder).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Rolls out a policy checkpoint (with exploration noise) into a dataset.
     Collect {
         /// Policy file written by `mgail expert train`.
@@ -112,6 +124,14 @@ pub struct BuildArgs {
 pub fn run(cmd: DataCommand) -> Result<()> {
     match cmd {
         DataCommand::Build(args) => build_cmd(args),
+        DataCommand::Recollect { from, out } => {
+            let path = from.join("config.toml");
+            let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+            let config: DataBuildConfig = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            let summary = build::recollect(&config, &from, &out, &mut |_| {})?;
+            println!("{}: {} files rebuilt in {}", summary.env_id, summary.files().len(), out.display());
+            Ok(())
+        }
         DataCommand::Collect { checkpoint, transitions, episodes, role, seed, env, out } => {
             let budget = match (transitions, episodes) {
                 (Some(n), None) => Budget::Transitions(n),

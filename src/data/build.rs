@@ -305,6 +305,18 @@ fn meta(
     DatasetMeta { source, policy_returns: returns, ..DatasetMeta::new(env_id, role, seed, sampling) }
 }
 
+/// How a dataset's metadata names a file it came from: relative to the
+/// dataset's own folder when the file lies below it (a data build's
+/// checkpoints and trajectories), so that a build's files are the same
+/// bytes wherever it runs; otherwise as given.
+fn recorded_path(file: &Path, dataset: &Path) -> String {
+    let folder = dataset.parent().unwrap_or(Path::new(""));
+    match file.strip_prefix(folder) {
+        Ok(rel) if !folder.as_os_str().is_empty() => rel.display().to_string(),
+        _ => file.display().to_string(),
+    }
+}
+
 /// Collects a dataset from the policy in `checkpoint` and writes it.
 pub fn collect_file(
     checkpoint: &Path,
@@ -354,7 +366,7 @@ pub fn collect_file_in(
         file.env_id = env.to_owned();
     }
     let arrays = collect(&file.policy, &file.env_id, budget, true, seed)?;
-    let source = PolicySource { checkpoint: checkpoint.display().to_string(), sha256: sha256_hex(checkpoint)?, iteration: file.iteration };
+    let source = PolicySource { checkpoint: recorded_path(checkpoint, out), sha256: sha256_hex(checkpoint)?, iteration: file.iteration };
     let mut sampling = serde_json::json!({ "kind": "rollout", "budget": budget, "stochastic": true });
     if trained_in != file.env_id {
         sampling["policy_env_id"] = trained_in.into();
@@ -379,7 +391,7 @@ pub fn subsample_file(
         "kind": if n < config.whole_trajectories_from { "subtrajectories" } else { "trajectories" },
         "n": n,
         "config": config,
-        "parent": source_path.display().to_string(),
+        "parent": recorded_path(source_path, out),
         "parent_sha256": sha256_hex(source_path)?,
         "pieces": pieces,
     });
@@ -468,6 +480,46 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     if random.iteration != 0 {
         return Err(BuildError::Config(format!("{}: no iteration-0 checkpoint for the random policy", expert_dir.display())));
     }
+    let chosen = Chosen { candidates, expert_seed, expert_deterministic_return, measured, random, expert };
+    let summary = collect_sets(config, out, chosen, observer)?;
+    draw_figure(
+        config,
+        out,
+        &summary.measured_for_figure,
+        &summary_markers(&summary.summary.random, &summary.summary.non_experts, &summary.summary.expert),
+    )?;
+    write_summary(out, &summary.summary)?;
+    Ok(summary.summary)
+}
+
+/// What steps 1 and 2 of a build decide: the candidates' returns, the
+/// chosen expert and every measured checkpoint of it.
+struct Chosen {
+    candidates: BTreeMap<u64, f64>,
+    expert_seed: u64,
+    expert_deterministic_return: f64,
+    measured: Vec<CheckpointReturn>,
+    random: CheckpointReturn,
+    expert: CheckpointReturn,
+}
+
+/// A summary with the measurements its figure draws.
+struct Collected {
+    summary: BuildSummary,
+    measured_for_figure: Vec<CheckpointReturn>,
+}
+
+/// Steps 3 to 5 of a build: the expert trajectories, the non-expert sets
+/// and the demonstrations, collected from the chosen policies (which must
+/// be at their paths under `out`).
+fn collect_sets(
+    config: &DataBuildConfig,
+    out: &Path,
+    chosen: Chosen,
+    observer: &mut dyn FnMut(BuildEvent<'_>),
+) -> Result<Collected, BuildError> {
+    let Chosen { candidates, expert_seed, expert_deterministic_return, measured, random, expert } = chosen;
+    let env_id = &config.env_id;
 
     // 3. Expert trajectories.
     let traj_path = out.join("expert-trajectories.npz");
@@ -521,8 +573,6 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
         observer(BuildEvent::Step);
     }
 
-    draw_figure(config, out, &measured, &summary_markers(&random, &non_experts, &expert))?;
-
     let summary = BuildSummary {
         env_id: env_id.clone(),
         candidates,
@@ -536,8 +586,104 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
         expert_trajectories: "expert-trajectories.npz".into(),
         demos,
     };
-    write_summary(out, &summary)?;
-    Ok(summary)
+    Ok(Collected { summary, measured_for_figure: measured })
+}
+
+/// The files of a finished build from which [`recollect`] rebuilds its
+/// datasets: its config, summary and checkpoint returns, and the policies
+/// it chose (the expert, the non-expert checkpoints, the random policy),
+/// relative to the build folder.
+pub fn recollect_files(summary: &BuildSummary) -> Vec<String> {
+    let mut files: Vec<String> = ["config.toml", "summary.json", "checkpoint-returns.csv"].map(String::from).into();
+    files.push(summary.expert.path.clone());
+    files.push(summary.random.path.clone());
+    files.extend(summary.non_experts.iter().map(|n| n.checkpoint.path.clone()));
+    files
+}
+
+/// Rebuilds into `out` the datasets of the finished build in `from` (its
+/// [`recollect_files`], e.g. an exported result), without training or
+/// measuring anything: the expert's trajectories, the non-expert sets and
+/// the demonstrations are collected again from the chosen policies, with
+/// the build's seeds, so that they are bit for bit the build's own. The
+/// expert policy is checked first: its selection evaluation must give the
+/// return the summary recorded, or the policies are not the build's (or
+/// this machine does not reproduce its numbers).
+pub fn recollect(
+    config: &DataBuildConfig,
+    from: &Path,
+    out: &Path,
+    observer: &mut dyn FnMut(BuildEvent<'_>),
+) -> Result<BuildSummary, BuildError> {
+    crate::config::Validate::validate(config).map_err(|e| BuildError::Config(e.to_string()))?;
+    let read = |name: &str| {
+        let path = from.join(name);
+        std::fs::read_to_string(&path).map_err(|source| DataError::Io { path, source })
+    };
+    let config_text = toml::to_string(config).expect("config serialises");
+    if read("config.toml")? != config_text {
+        return Err(BuildError::Config(format!("{}: the build there has another config", from.join("config.toml").display())));
+    }
+    let summary: BuildSummary = serde_json::from_str(&read("summary.json")?)
+        .map_err(|e| BuildError::Config(format!("{}: {e}", from.join("summary.json").display())))?;
+    #[derive(Deserialize)]
+    struct Row {
+        iteration: u64,
+        path: String,
+        stochastic_return_mean: f64,
+        stochastic_return_std: f64,
+    }
+    let measured: Vec<CheckpointReturn> = crate::run::read_rows::<Row>(&from.join("checkpoint-returns.csv"))?
+        .into_iter()
+        .map(|r| CheckpointReturn { iteration: r.iteration, path: r.path, mean: r.stochastic_return_mean, std: r.stochastic_return_std })
+        .collect();
+    std::fs::create_dir_all(out).map_err(|source| DataError::Io { path: out.to_owned(), source })?;
+    let _lock = crate::io::DirLock::try_acquire(out)?;
+    if let Some(s) = completed(config, out) {
+        return Ok(s);
+    }
+    for rel in recollect_files(&summary) {
+        crate::io::check_relative(&rel).map_err(BuildError::Config)?;
+        let (src, dst) = (from.join(&rel), out.join(&rel));
+        if src != dst {
+            if let Some(parent) = dst.parent() {
+                std::fs::create_dir_all(parent).map_err(|source| DataError::Io { path: parent.to_owned(), source })?;
+            }
+            let bytes = std::fs::read(&src).map_err(|source| DataError::Io { path: src.clone(), source })?;
+            write_atomic(&dst, &bytes).map_err(|source| DataError::Io { path: dst.clone(), source })?;
+        }
+    }
+    for extra in ["figure3.svg", "figure3.png"] {
+        if let Ok(bytes) = std::fs::read(from.join(extra)) {
+            write_atomic(&out.join(extra), &bytes).map_err(|source| DataError::Io { path: out.join(extra), source })?;
+        }
+    }
+    // The expert's selection evaluation, as the build ran it.
+    let seed = summary.expert_seed;
+    let last = PolicyFile::load(&out.join(&summary.expert.path))?;
+    let r = evaluate(&last.policy, &config.env_id, config.selection_episodes, false, 1_000_000 + seed, config.expert.workers.max(1))?;
+    if r.mean() != summary.expert_deterministic_return {
+        return Err(BuildError::Config(format!(
+            "{}: its selection return is {} here, the build recorded {}; these are not the build's policies, or this machine does not reproduce its numbers",
+            out.join(&summary.expert.path).display(),
+            r.mean(),
+            summary.expert_deterministic_return
+        )));
+    }
+    let chosen = Chosen {
+        candidates: summary.candidates.clone(),
+        expert_seed: seed,
+        expert_deterministic_return: summary.expert_deterministic_return,
+        measured,
+        random: summary.random.clone(),
+        expert: summary.expert.clone(),
+    };
+    let collected = collect_sets(config, out, chosen, observer)?;
+    if collected.summary != summary {
+        return Err(BuildError::Config(format!("{}: the recollected build's summary differs from the one recorded", from.display())));
+    }
+    write_summary(out, &collected.summary)?;
+    Ok(collected.summary)
 }
 
 fn summary_markers(random: &CheckpointReturn, non_experts: &[NonExpertChoice], expert: &CheckpointReturn) -> Vec<crate::plot::Marker> {

@@ -1,6 +1,7 @@
 //! Exports a grid's results (what reports read, without checkpoints or
 //! datasets) into another folder, to commit or share.
 
+use crate::data::build::BuildSummary;
 use std::path::Path;
 
 use super::runner::{CellStatus, RunnerError, cell_status, load_plan};
@@ -63,6 +64,14 @@ pub fn export(dir: &Path, dest: &Path, all_rows: bool) -> Result<Exported, Runne
         for name in ["summary.md", "summary.json", "checkpoint-returns.csv", "figure3.svg", "config.toml"] {
             if from.join(name).exists() {
                 copy(&from.join(name), &to.join(name))?;
+            }
+        }
+        // The policies the build chose (a few hundred kB), from which
+        // `mgail data recollect` rebuilds its datasets bit for bit.
+        let summary = std::fs::read_to_string(from.join("summary.json")).ok().and_then(|t| serde_json::from_str::<BuildSummary>(&t).ok());
+        for rel in summary.iter().flat_map(crate::data::build::recollect_files) {
+            if crate::io::check_relative(&rel).is_ok() && from.join(&rel).is_file() {
+                copy(&from.join(&rel), &to.join(&rel))?;
             }
         }
         // Figure 3's PNG, drawn again from its SVG by this version.
