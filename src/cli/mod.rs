@@ -8,6 +8,7 @@ mod train;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
+use mgail::experiment::layout::GridDir;
 
 /// Imitation learning from a few expert and many non-expert demonstrations.
 #[derive(Debug, Parser)]
@@ -319,7 +320,7 @@ fn grid_plan(grid: &std::path::Path, out: &std::path::Path) -> Result<()> {
 
 fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Result<()> {
     use mgail::experiment::runner::{RunnerEvent, Selection, load_plan, run_grid};
-    let selection = Selection::new(&load_plan(dir)?, &dir.join("plan.json"), only)?;
+    let selection = Selection::new(&load_plan(dir)?, &GridDir::new(dir).plan(), only)?;
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let exe = std::env::current_exe()?;
     let bar = indicatif::ProgressBar::new(0);
@@ -367,7 +368,7 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Resu
         RunnerEvent::CellDone { id, ok } => {
             bar.inc(1);
             if !ok {
-                say(&bar, format!("cell {id} failed: see {}", dir.join("cells").join(id).join("log.txt").display()));
+                say(&bar, format!("cell {id} failed: see {}", GridDir::new(dir).cell_log(id).display()));
             }
         }
     })?;
@@ -395,7 +396,7 @@ fn grid_status(dir: &std::path::Path, jobs: usize) -> Result<()> {
         println!("  {env}: {done} done, {running} running, {failed} failed, {pending} pending; {data}");
     }
     for id in &s.failed {
-        println!("failed: {id} (log: {})", dir.join("cells").join(id).join("log.txt").display());
+        println!("failed: {id} (log: {})", GridDir::new(dir).cell_log(id).display());
     }
     Ok(())
 }

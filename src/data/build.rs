@@ -522,7 +522,7 @@ fn collect_sets(
     let env_id = &config.env_id;
 
     // 3. Expert trajectories.
-    let traj_path = out.join("expert-trajectories.npz");
+    let traj_path = out.join(EXPERT_TRAJECTORIES);
     observer(BuildEvent::Stage { name: "expert trajectories".into(), steps: 1 });
     let expert_stats = ReturnStats { mean: expert.mean, std: expert.std, episodes: config.checkpoint_episodes, stochastic: true };
     let largest = config.demo_sizes.iter().copied().max().unwrap_or(0);
@@ -567,7 +567,7 @@ fn collect_sets(
     let mut demos = BTreeMap::new();
     observer(BuildEvent::Stage { name: "expert demonstrations".into(), steps: config.demo_sizes.len() as u64 });
     for &n in &config.demo_sizes {
-        let file = format!("expert-N{n}.npz");
+        let file = demo_file(n);
         subsample_file(&trajectories, &traj_path, n, &config.subsample, config.seed, &out.join(&file))?;
         demos.insert(n, file);
         observer(BuildEvent::Step);
@@ -583,7 +583,7 @@ fn collect_sets(
         non_experts,
         non_expert_definition: definition,
         checkpoint_episodes: config.checkpoint_episodes,
-        expert_trajectories: "expert-trajectories.npz".into(),
+        expert_trajectories: EXPERT_TRAJECTORIES.into(),
         demos,
     };
     Ok(Collected { summary, measured_for_figure: measured })
@@ -758,8 +758,16 @@ fn write_checkpoint_returns(path: &Path, measured: &[CheckpointReturn]) -> Resul
     Ok(())
 }
 
+/// The full expert trajectories of a build.
+pub const EXPERT_TRAJECTORIES: &str = "expert-trajectories.npz";
+
+/// The expert demonstrations of size `n`: `expert-N100.npz`.
+pub fn demo_file(n: usize) -> String {
+    format!("expert-N{n}.npz")
+}
+
 /// `non-expert-50.npz` for 0.5, `non-expert-72.5.npz` for 0.725.
-fn non_expert_file(target: f64) -> String {
+pub fn non_expert_file(target: f64) -> String {
     let pct = format!("{:.1}", target * 100.0);
     format!("non-expert-{}.npz", pct.trim_end_matches(".0"))
 }

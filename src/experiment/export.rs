@@ -4,6 +4,7 @@
 use crate::data::build::BuildSummary;
 use std::path::Path;
 
+use super::layout::GridDir;
 use super::runner::{CellStatus, RunnerError, cell_status, load_plan};
 
 /// What [`export`] copied.
@@ -40,14 +41,15 @@ pub fn export(dir: &Path, dest: &Path, all_rows: bool) -> Result<Exported, Runne
         }
         crate::io::write_atomic(to, &bytes).map_err(io(to))
     };
-    copy(&dir.join("plan.json"), &dest.join("plan.json"))?;
+    let (grid, exported) = (GridDir::new(dir), GridDir::new(dest));
+    copy(&grid.plan(), &exported.plan())?;
     let mut out = Exported { cells: 0, missing: 0 };
     for cell in &plan.cells {
         if cell_status(dir, &cell.id) != CellStatus::Done {
             out.missing += 1;
             continue;
         }
-        let (from, to) = (dir.join("cells").join(&cell.id), dest.join("cells").join(&cell.id));
+        let (from, to) = (grid.cell(&cell.id), exported.cell(&cell.id));
         for name in ["config.toml", "summary.json", "usage.csv", "data.json"] {
             if from.join(name).exists() {
                 copy(&from.join(name), &to.join(name))?;
@@ -60,7 +62,7 @@ pub fn export(dir: &Path, dest: &Path, all_rows: bool) -> Result<Exported, Runne
         out.cells += 1;
     }
     for env in plan.data.keys() {
-        let (from, to) = (dir.join("data").join(env), dest.join("data").join(env));
+        let (from, to) = (grid.data(env), exported.data(env));
         for name in ["summary.md", "summary.json", "checkpoint-returns.csv", "figure3.svg", "config.toml"] {
             if from.join(name).exists() {
                 copy(&from.join(name), &to.join(name))?;

@@ -5,6 +5,7 @@
 pub mod demo;
 pub mod export;
 pub mod grid;
+pub mod layout;
 pub mod report;
 pub mod runner;
 pub mod slurm;

@@ -19,6 +19,7 @@ use std::time::Duration;
 use serde::Serialize;
 
 use super::grid::{Cell, Plan};
+use super::layout::GridDir;
 use crate::data::build::{self, BuildError};
 use crate::il::run::{self, RunError};
 use crate::run::{Appender, Fixed};
@@ -114,7 +115,7 @@ pub fn schedule<'a>(cells: impl IntoIterator<Item = &'a Cell>) -> Vec<&'a Cell> 
 
 /// Reads `DIR/plan.json`.
 pub fn load_plan(dir: &Path) -> Result<Plan, RunnerError> {
-    let path = dir.join("plan.json");
+    let path = GridDir::new(dir).plan();
     let text = std::fs::read_to_string(&path).map_err(|source| RunnerError::Io { path: path.clone(), source })?;
     let plan: Plan = serde_json::from_str(&text).map_err(|e| RunnerError::Plan { path: path.clone(), message: e.to_string() })?;
     // Ids and env names become folder names under the grid: an edited plan
@@ -127,28 +128,22 @@ pub fn load_plan(dir: &Path) -> Result<Plan, RunnerError> {
     Ok(plan)
 }
 
-/// Where a cell's data comes from: (expert demonstrations, non-expert set).
-fn cell_data(dir: &Path, cell: &Cell) -> (PathBuf, PathBuf) {
-    let data = dir.join("data").join(&cell.env_id);
-    let pct = format!("{:.1}", cell.non_expert * 100.0);
-    (data.join(format!("expert-N{}.npz", cell.n)), data.join(format!("non-expert-{}.npz", pct.trim_end_matches(".0"))))
-}
-
 /// Runs one cell in this process (what `mgail grid cell` does), and
 /// appends the attempt's CPU and wall time to the cell's `usage.csv`
 /// (see [`cell_usage`]).
 pub fn run_cell(dir: &Path, id: &str) -> Result<(), RunnerError> {
+    let grid = GridDir::new(dir);
     let plan = load_plan(dir)?;
     let cell = plan
         .cells
         .iter()
         .find(|c| c.id == id)
-        .ok_or_else(|| RunnerError::Plan { path: dir.join("plan.json"), message: format!("no cell `{id}`") })?;
-    let (expert, non_expert) = cell_data(dir, cell);
-    let trajectories = dir.join("data").join(&cell.env_id).join("expert-trajectories.npz");
-    let non_experts = [non_expert];
+        .ok_or_else(|| RunnerError::Plan { path: grid.plan(), message: format!("no cell `{id}`") })?;
+    let expert = grid.demonstrations(&cell.env_id, cell.n);
+    let trajectories = grid.expert_trajectories(&cell.env_id);
+    let non_experts = [grid.non_expert(&cell.env_id, cell.non_expert)];
     let files = run::RunFiles { heldout_expert: Some(&trajectories), ..run::RunFiles::new(&expert, &non_experts) };
-    let cdir = dir.join("cells").join(id);
+    let cdir = grid.cell(id);
     let start = std::time::Instant::now();
     let result = run::run(&cell.config, &files, &cdir, &mut |_| {});
     if let Err(e @ RunError::Run(crate::run::RunError::Locked(_))) = result {
@@ -230,7 +225,7 @@ fn lock_holder_alive(lock: &Path) -> bool {
 
 /// The state of cell `id` in `dir`.
 pub fn cell_status(dir: &Path, id: &str) -> CellStatus {
-    let cell = dir.join("cells").join(id);
+    let cell = GridDir::new(dir).cell(id);
     if cell.join("summary.json").exists() {
         CellStatus::Done
     } else if crate::io::DirLock::is_held(&cell) || lock_holder_alive(&cell.join("lock")) {
@@ -266,13 +261,13 @@ pub enum RunnerEvent<'a> {
 /// selected cell.
 pub fn build_data(dir: &Path, only: &[String], observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Result<(), RunnerError> {
     let plan = load_plan(dir)?;
-    let selection = Selection::new(&plan, &dir.join("plan.json"), only)?;
+    let selection = Selection::new(&plan, &GridDir::new(dir).plan(), only)?;
     for (env, config) in &plan.data {
         if !plan.cells.iter().any(|c| &c.env_id == env && selection.contains(c)) {
             continue;
         }
         observer(RunnerEvent::Data(env));
-        build::build(config, &dir.join("data").join(env), &mut |e| observer(RunnerEvent::Build(e)))?;
+        build::build(config, &GridDir::new(dir).data(env), &mut |e| observer(RunnerEvent::Build(e)))?;
     }
     Ok(())
 }
@@ -308,9 +303,9 @@ pub fn run_grid(
             let config = plan
                 .data
                 .get(env)
-                .ok_or_else(|| RunnerError::Plan { path: dir.join("plan.json"), message: format!("no data build for `{env}`") })?;
+                .ok_or_else(|| RunnerError::Plan { path: GridDir::new(dir).plan(), message: format!("no data build for `{env}`") })?;
             observer(RunnerEvent::Data(env));
-            if let Err(e) = build::build(config, &dir.join("data").join(env), &mut |e| observer(RunnerEvent::Build(e))) {
+            if let Err(e) = build::build(config, &GridDir::new(dir).data(env), &mut |e| observer(RunnerEvent::Build(e))) {
                 // The other environments go on; this one's cells wait.
                 let error = e.to_string();
                 if e.is_locked() {
@@ -354,10 +349,10 @@ fn run_cells(
                 }
                 CellStatus::Failed | CellStatus::Pending => {}
             }
-            let cdir = dir.join("cells").join(&cell.id);
+            let cdir = GridDir::new(dir).cell(&cell.id);
             std::fs::create_dir_all(&cdir).map_err(|source| RunnerError::Io { path: cdir.clone(), source })?;
             let _ = std::fs::remove_file(cdir.join("FAILED"));
-            let log_path = cdir.join("log.txt");
+            let log_path = GridDir::new(dir).cell_log(&cell.id);
             let log = std::fs::OpenOptions::new()
                 .create(true)
                 .append(true)
@@ -398,7 +393,7 @@ fn run_cells(
         while i < running.len() {
             if let Ok(Some(status)) = running[i].1.try_wait() {
                 let (id, _) = running.swap_remove(i);
-                let cdir = dir.join("cells").join(&id);
+                let cdir = GridDir::new(dir).cell(&id);
                 if status.code() == Some(EXIT_CELL_HELD) {
                     // Another runner's process started it first.
                     observer(RunnerEvent::CellSkipped { id: &id });
@@ -476,7 +471,7 @@ impl std::fmt::Display for DataState {
 
 /// The state of `env`'s data build in the grid at `dir`.
 pub fn data_state(dir: &Path, env: &str, config: &build::DataBuildConfig) -> DataState {
-    let data = dir.join("data").join(env);
+    let data = GridDir::new(dir).data(env);
     if build::completed(config, &data).is_some() {
         return DataState::Ready;
     }
@@ -500,7 +495,7 @@ pub fn cell_wall_secs(dir: &Path, id: &str) -> Option<f64> {
     struct Row {
         wall_sec: Option<f64>,
     }
-    let rows: Vec<Row> = crate::run::read_rows(&dir.join("cells").join(id).join("progress.csv")).ok()?;
+    let rows: Vec<Row> = crate::run::read_rows(&GridDir::new(dir).cell(id).join("progress.csv")).ok()?;
     rows.last()?.wall_sec
 }
 
@@ -522,7 +517,7 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
             CellStatus::Done => {
                 s.done += 1;
                 row.1 += 1;
-                let cpu = cell_usage(&dir.join("cells").join(&c.id)).map(|(cpu, _)| cpu);
+                let cpu = cell_usage(&GridDir::new(dir).cell(&c.id)).map(|(cpu, _)| cpu);
                 if let Some(t) = cpu.or_else(|| cell_wall_secs(dir, &c.id)) {
                     walls.push((e, t));
                 }

@@ -204,7 +204,7 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<Slu
             std::fs::remove_file(entry.path()).map_err(io(&entry.path()))?;
         }
     }
-    let selection = Selection::new(&plan, &dir.join("plan.json"), &options.only)?;
+    let selection = Selection::new(&plan, &super::layout::GridDir::new(&dir).plan(), &options.only)?;
     // Task by task, each in the local runner's order, so that the arrays'
     // first tasks (which a busy cluster starts first) cover every
     // configuration at the first seeds.

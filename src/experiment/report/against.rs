@@ -80,7 +80,9 @@ struct RandomReturn {
 pub(super) fn references(dir: &Path, initial: &BTreeMap<String, Vec<f64>>, envs: &[String]) -> BTreeMap<String, Reference> {
     let mut out = BTreeMap::new();
     for env in envs {
-        let Ok(text) = std::fs::read_to_string(dir.join("data").join(env).join("summary.json")) else { continue };
+        let Ok(text) = std::fs::read_to_string(crate::experiment::layout::GridDir::new(dir).data(env).join("summary.json")) else {
+            continue;
+        };
         let Ok(b) = serde_json::from_str::<BuildReturns>(&text) else { continue };
         let (random, random_source) = match initial.get(env).filter(|v| !v.is_empty()) {
             Some(v) => (crate::eval::stats::mean(v), RandomSource::InitialEvaluations(v.len())),

@@ -112,7 +112,7 @@ pub fn render(md: &mut String, model: &ReportModel) {
 pub fn definitions(dir: &Path, envs: &[String]) -> Vec<(String, String)> {
     envs.iter()
         .filter_map(|env| {
-            let text = std::fs::read_to_string(dir.join("data").join(env).join("summary.json")).ok()?;
+            let text = std::fs::read_to_string(super::super::layout::GridDir::new(dir).data(env).join("summary.json")).ok()?;
             let v: serde_json::Value = serde_json::from_str(&text).ok()?;
             let d = v.get("non_expert_definition").and_then(|d| d.as_str()).unwrap_or("from_random");
             Some((env.clone(), d.to_owned()))

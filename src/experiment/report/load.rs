@@ -95,7 +95,7 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
         if !row.iter().any(|(c, _)| *c == ck) {
             row.push((ck.clone(), Entry::default()));
         }
-        let cdir = dir.join("cells").join(&cell.id);
+        let cdir = crate::experiment::layout::GridDir::new(dir).cell(&cell.id);
         if !cdir.join("summary.json").exists() {
             if own_row {
                 model.missing.push(cell.id.clone());
