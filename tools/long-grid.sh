@@ -9,7 +9,10 @@
 # First call: makes the worktree at COMMIT (default HEAD) in RUN_DIR/src,
 # builds it, plans the grid into RUN_DIR/grid. Every call (rerun it after a
 # stop, a reboot or a new session): `grid run --jobs 2` at nice 19, which
-# resumes every cell from its checkpoints. The commit used is in
+# resumes every cell from its checkpoints. On a new machine, a task whose
+# committed results (docs/results/NAME/data/ENV) hold the data build's
+# chosen policies gets its datasets recollected from them (`mgail data
+# recollect`, minutes) instead of rebuilt (experts retrained, hours). The commit used is in
 # RUN_DIR/src (git -C RUN_DIR/src log -1); export with
 #   RUN_DIR/src/target/release/mgail grid export RUN_DIR/grid --out docs/results/NAME
 set -euo pipefail
@@ -29,4 +32,12 @@ BIN=$RUN/src/target/release/mgail
 if [ ! -f "$RUN/grid/plan.json" ]; then
   "$BIN" grid plan "$RUN/src/$GRID_FILE" --out "$RUN/grid"
 fi
+RESULTS=${RESULTS:-$ROOT/docs/results/$(basename "$GRID_FILE" .toml)}
+for d in "$RESULTS"/data/*/; do
+  [ -f "$d/summary.json" ] || continue
+  env=$(basename "$d")
+  if [ ! -f "$RUN/grid/data/$env/summary.json" ]; then
+    "$BIN" data recollect "$d" --out "$RUN/grid/data/$env" || echo "long-grid: cannot recollect $env; the grid builds it"
+  fi
+done
 exec nice -n 19 "$BIN" grid run "$RUN/grid" --jobs 2
