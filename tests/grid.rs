@@ -92,6 +92,20 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     for id in plan_ids(&dir) {
         assert_eq!(dir.join("cells").join(&id).join("summary.json").exists(), id.contains("_s1_"), "{id}");
     }
+    // Issue #16 item 9: data that differ from what a finished cell ran on
+    // (as a rebuild on another machine could) stop the task, naming the
+    // cell and the file, and run none of its cells.
+    let done = plan_ids(&dir).into_iter().find(|id| id.contains("_s1_")).unwrap();
+    let data_json = dir.join("cells").join(&done).join("data.json");
+    let recorded = std::fs::read_to_string(&data_json).unwrap();
+    let expert_sha = recorded.split("\"sha256\": \"").nth(1).unwrap().split('"').next().unwrap().to_owned();
+    std::fs::write(&data_json, recorded.replace(&expert_sha, &"0".repeat(64))).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&dir).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains(&done) && err.contains("rebuilt data differ"), "{err}");
+    let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();
+    assert!(status.starts_with("2 done, 0 running, 0 failed, 2 pending"), "{status}");
+    std::fs::write(&data_json, recorded).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "run", "--jobs", "2"]).arg(&dir).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let status = String::from_utf8_lossy(&mgail(&["grid", "status"], &dir).stdout).into_owned();

@@ -316,11 +316,63 @@ pub fn run_grid(
                 failed.push(format!("data build of {env}: {error}"));
                 continue;
             }
+            if let Err(error) = check_finished_cells_data(dir, &cells) {
+                observer(RunnerEvent::DataFailed { env, error: &error });
+                failed.push(format!("data of {env}: {error}"));
+                continue;
+            }
         }
         observer(RunnerEvent::Cells { env, to_run: todo.len(), total: cells.len() });
         run_cells(dir, &todo, jobs, exe, observer, &mut failed)?;
     }
     Ok(failed)
+}
+
+/// Checks that the data now in the grid are the files its finished cells
+/// ran on, by the SHA-256 each cell's `data.json` records: a grid continued
+/// on another machine rebuilds its data, which must come out the same (it
+/// does, on the same MuJoCo binary and CPU target; see docs/reliability.md),
+/// or the new cells would be compared with old ones run on other data.
+/// Returns the first difference, naming the cell and the file.
+fn check_finished_cells_data(dir: &Path, cells: &[&Cell]) -> Result<(), String> {
+    let grid = GridDir::new(dir);
+    let mut hashes: std::collections::BTreeMap<PathBuf, String> = Default::default();
+    for cell in cells.iter().filter(|c| cell_status(dir, &c.id) == CellStatus::Done) {
+        let path = grid.cell(&cell.id).join("data.json");
+        let Ok(text) = std::fs::read_to_string(&path) else { continue };
+        let json: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        // Only cells since the run machinery (`files` at the top) are
+        // checked: before it, datasets recorded their source checkpoints by
+        // absolute path, so their bytes depended on where they were built.
+        let Some(files) = json.get("files") else { continue };
+        let roles = [
+            ("expert", grid.demonstrations(&cell.env_id, cell.n)),
+            ("non_expert_1", grid.non_expert(&cell.env_id, cell.non_expert)),
+            ("heldout_expert", grid.expert_trajectories(&cell.env_id)),
+        ];
+        for (role, file) in roles {
+            let Some(recorded) = files.pointer(&format!("/{role}/sha256")).and_then(|v| v.as_str()) else { continue };
+            if !hashes.contains_key(&file) {
+                let bytes = std::fs::read(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+                let hex: String = sha2::Digest::finalize(<sha2::Sha256 as sha2::Digest>::new_with_prefix(&bytes))
+                    .iter()
+                    .map(|b| format!("{b:02x}"))
+                    .collect();
+                hashes.insert(file.clone(), hex);
+            }
+            let now = &hashes[&file];
+            if now != recorded {
+                return Err(format!(
+                    "{} has SHA-256 {now}, but finished cell {} ran on a file with {recorded} ({}): the rebuilt data differ from the data \
+                     the committed cells used (another MuJoCo build or CPU target?); rebuild those cells or run on the machine that made them",
+                    file.display(),
+                    cell.id,
+                    path.display()
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Runs `todo`, `jobs` at a time, each in a child process whose output
