@@ -110,9 +110,20 @@ pub struct Cell {
     pub config: GailConfig,
 }
 
+/// Version of `plan.json`'s layout. Plans written before it was recorded
+/// read as this version (nothing in them changed).
+pub const PLAN_FORMAT: &str = "mgail-plan/1";
+
+fn plan_format() -> String {
+    PLAN_FORMAT.into()
+}
+
 /// The expansion of a grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
+    /// [`PLAN_FORMAT`].
+    #[serde(default = "plan_format")]
+    pub format: String,
     /// The grid it came from.
     pub grid: Grid,
     /// Data builds, one per environment.
@@ -271,7 +282,7 @@ impl Grid {
         if let Some(dup) = cells.iter().find(|c| !seen.insert(c.id.clone())) {
             return Err(format!("two cells resolve to the same run ({}); an axis repeats a value", dup.id));
         }
-        Ok(Plan { grid: self.clone(), data, cells })
+        Ok(Plan { format: PLAN_FORMAT.into(), grid: self.clone(), data, cells })
     }
 }
 

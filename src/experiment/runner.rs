@@ -118,6 +118,12 @@ pub fn load_plan(dir: &Path) -> Result<Plan, RunnerError> {
     let path = GridDir::new(dir).plan();
     let text = std::fs::read_to_string(&path).map_err(|source| RunnerError::Io { path: path.clone(), source })?;
     let plan: Plan = serde_json::from_str(&text).map_err(|e| RunnerError::Plan { path: path.clone(), message: e.to_string() })?;
+    if plan.format != super::grid::PLAN_FORMAT {
+        return Err(RunnerError::Plan {
+            path,
+            message: format!("format `{}`; this mgail reads `{}`", plan.format.escape_debug(), super::grid::PLAN_FORMAT),
+        });
+    }
     // Ids and env names become folder names under the grid: an edited plan
     // must not write outside it.
     let names = plan.cells.iter().map(|c| ("cell id", c.id.as_str())).chain(plan.data.keys().map(|e| ("environment", e.as_str())));

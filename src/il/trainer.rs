@@ -221,6 +221,8 @@ pub struct GailTrainer {
 /// 7 to the discriminator's initialisation, 9 to the final evaluation,
 /// 1000 + i to worker i.
 const AGENT_STREAM: u64 = 10;
+/// Version of an imitation run's `state.safetensors`.
+pub const STATE_FORMAT: &str = "mgail-gail-state/1";
 /// The dedicated final evaluation's reset draws.
 const FINAL_EVAL_STREAM: u64 = 9;
 const EXPERT_STREAM: u64 = 12;
@@ -317,7 +319,7 @@ impl GailTrainer {
             agent_rng: self.agent_rng.clone(),
         };
         let mut meta = std::collections::BTreeMap::new();
-        meta.insert("format".to_string(), serde_json::to_string("mgail-gail-state/1").expect("serialises"));
+        meta.insert("format".to_string(), serde_json::to_string(STATE_FORMAT).expect("serialises"));
         meta.insert("state".to_string(), serde_json::to_string(&saved).expect("serialises"));
         let mut tensors: Vec<(&str, &[f32])> = self.learner.tensors().to_vec();
         tensors.extend([("disc", &self.disc.params[..]), ("disc_adam_m", &self.disc.adam.m[..]), ("disc_adam_v", &self.disc.adam.v[..])]);
@@ -328,6 +330,14 @@ impl GailTrainer {
     /// with the same config and data).
     pub fn restore(&mut self, path: &std::path::Path) -> Result<(), CheckpointError> {
         let file = TensorFile::read(path)?;
+        let format: String = file.meta("format")?;
+        if format != STATE_FORMAT {
+            return Err(CheckpointError::Field {
+                path: path.to_owned(),
+                field: "format".into(),
+                message: format!("`{format}`, expected `{STATE_FORMAT}`"),
+            });
+        }
         let saved: SavedState = file.meta("state")?;
         let mismatch = |what: &str| CheckpointError::Field {
             path: path.to_owned(),

@@ -186,6 +186,9 @@ struct SavedState {
 
 const RECENT: usize = 10;
 
+/// Version of the expert's `state.safetensors`.
+pub const STATE_FORMAT: &str = "mgail-expert-state/1";
+
 impl ExpertTrainer {
     /// A fresh run.
     pub fn new(config: ExpertConfig) -> Result<Self, EnvError> {
@@ -271,7 +274,7 @@ impl ExpertTrainer {
             recent_returns: self.recent_returns.iter().copied().collect(),
         };
         let mut meta = BTreeMap::new();
-        meta.insert("format".to_string(), serde_json::to_string("mgail-expert-state/1").unwrap());
+        meta.insert("format".to_string(), serde_json::to_string(STATE_FORMAT).unwrap());
         meta.insert("state".to_string(), serde_json::to_string(&saved).unwrap());
         save_tensors(path, &self.learner.tensors(), meta)
     }
@@ -287,6 +290,10 @@ impl ExpertTrainer {
     /// config).
     pub fn restore(&mut self, path: &Path) -> Result<(), TrainError> {
         let file = TensorFile::read(path)?;
+        let format: String = file.meta("format")?;
+        if format != STATE_FORMAT {
+            return Err(TrainError::Config { path: path.into(), message: format!("state format `{format}`, expected `{STATE_FORMAT}`") });
+        }
         let saved: SavedState = file.meta("state")?;
         if saved.workers.len() != self.workers.len() {
             return Err(TrainError::Config {
