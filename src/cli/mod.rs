@@ -269,12 +269,16 @@ pub fn run() -> Result<()> {
             let plan = mgail::experiment::runner::load_plan(&dir)?;
             let r = mgail::experiment::report::report(&dir, &plan, &out).map_err(anyhow::Error::msg)?;
             println!(
-                "{} of {} cells reported ({} missing); {}",
+                "{} of {} cells reported ({} missing, {} damaged); {}",
                 r.done,
                 plan.cells.len(),
                 r.missing.len(),
+                r.damaged.len(),
                 out.join("report.md").display()
             );
+            for (id, why) in &r.damaged {
+                eprintln!("mgail: damaged cell {id} left out: {why}");
+            }
             Ok(())
         }
         Command::Train(args) => imitate::train(args),

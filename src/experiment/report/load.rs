@@ -61,6 +61,31 @@ pub(super) fn placements(plan: &Plan) -> Vec<(&grid::Cell, RowKey, bool)> {
     out
 }
 
+/// A finished cell's learning curve from its `progress.csv`, checked
+/// against the curve its `summary.json` records (written at the end from
+/// the same rows): a log cut short, torn or edited since is an error that
+/// says so, not a different number in a table.
+fn checked_curve(cell: &Path) -> Result<Vec<(u64, f64)>, String> {
+    let curve = read_curve(&cell.join("progress.csv")).map_err(|e| e.to_string())?;
+    let path = cell.join("summary.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    #[derive(serde::Deserialize)]
+    struct Summary {
+        curve: Option<Vec<(u64, f64)>>,
+    }
+    let summary: Summary = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    match summary.curve {
+        Some(recorded) if recorded != curve => Err(format!(
+            "progress.csv holds {} evaluations (last at iteration {}), summary.json {} (last at {})",
+            curve.len(),
+            curve.last().map_or(0, |c| c.0),
+            recorded.len(),
+            recorded.last().map_or(0, |c| c.0)
+        )),
+        _ => Ok(curve),
+    }
+}
+
 /// The model of the grid in `dir` with plan `plan`: runs read, statistics
 /// over seeds computed, rows and columns in table order, the comparisons
 /// with GAIL and the aggregates over tasks (see [`against`]).
@@ -78,6 +103,7 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
         rows: Vec::new(),
         per_cell: Vec::new(),
         missing: Vec::new(),
+        damaged: Vec::new(),
         non_expert_definitions: super::extras::definitions(dir, &plan.grid.envs),
         references: BTreeMap::new(),
         aggregates: [Vec::new(), Vec::new()],
@@ -103,7 +129,15 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
             continue;
         }
         let path = cdir.join("progress.csv");
-        let curve = read_curve(&path)?;
+        let curve = match checked_curve(&cdir) {
+            Ok(curve) => curve,
+            Err(problem) => {
+                if own_row {
+                    model.damaged.push((cell.id.clone(), problem));
+                }
+                continue;
+            }
+        };
         let empty = || ReportError::EmptyCurve { path: path.clone() };
         let entry = &mut row.iter_mut().find(|(c, _)| *c == ck).expect("inserted").1;
         entry.total.push(total_return(&curve).ok_or_else(empty)?);

@@ -51,6 +51,14 @@ pub fn render(model: &ReportModel, figures: bool) -> String {
             model.missing.iter().map(|m| format!("- {m}")).collect::<Vec<_>>().join("\n")
         );
     }
+    if !model.damaged.is_empty() {
+        let _ = writeln!(
+            md,
+            "## Damaged cells ({}, left out of the tables)\n\n{}\n",
+            model.damaged.len(),
+            model.damaged.iter().map(|(id, why)| format!("- {id}: {why}")).collect::<Vec<_>>().join("\n")
+        );
+    }
     md
 }
 

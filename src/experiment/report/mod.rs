@@ -65,6 +65,8 @@ pub enum ReportError {
 pub struct Report {
     /// Cells of the plan not finished yet.
     pub missing: Vec<String>,
+    /// Finished cells left out because their files disagree: `(id, why)`.
+    pub damaged: Vec<(String, String)>,
     /// Finished cells.
     pub done: usize,
     /// Files written.
@@ -82,7 +84,7 @@ pub fn report(dir: &Path, plan: &Plan, out: &Path) -> Result<Report, ReportError
         write_atomic(&path, text.as_bytes()).map_err(|source| ReportError::Io { path: path.clone(), source })?;
         files.push(path);
     }
-    Ok(Report { missing: model.missing, done: model.done, files })
+    Ok(Report { missing: model.missing, damaged: model.damaged, done: model.done, files })
 }
 
 #[cfg(test)]

@@ -258,6 +258,9 @@ pub struct ReportModel {
     pub per_cell: Vec<CellCompute>,
     /// Cells of the plan not finished, in plan order.
     pub missing: Vec<String>,
+    /// Finished cells whose files disagree (e.g. a `progress.csv` cut short
+    /// or edited), left out of every table: `(id, what is wrong)`.
+    pub damaged: Vec<(String, String)>,
     /// Each task's non-expert definition (`from_random` or `plain`), for
     /// the tasks whose data build summary is there.
     pub non_expert_definitions: Vec<(String, String)>,

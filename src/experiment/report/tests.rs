@@ -180,3 +180,33 @@ fn comparisons_with_gail_in_the_model() {
     assert!(tex.contains("Final return against GAIL"), "{tex}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Issue #16 item 8: a finished cell whose progress.csv no longer holds
+/// the curve its summary records (cut mid-row, rows lost) is listed as
+/// damaged and left out of the tables, not reported with other numbers.
+#[test]
+fn cells_whose_log_disagrees_with_their_summary_are_damaged() {
+    let dir = std::env::temp_dir().join(format!("mgail-report-damaged-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let plan = grid("[0.5]").plan().unwrap();
+    let summary = r#"{"curve": [[5, 100.0], [10, 100.0]]}"#;
+    for c in &plan.cells {
+        finished(&dir, &c.id, 100.0);
+        std::fs::write(dir.join("cells").join(&c.id).join("summary.json"), summary).unwrap();
+    }
+    let m = load(&dir, &plan).unwrap();
+    assert_eq!((m.done, m.damaged.len()), (2, 0));
+    // The last row cut mid-way, then a row lost.
+    let progress = dir.join("cells").join(&plan.cells[1].id).join("progress.csv");
+    std::fs::write(&progress, "iteration,eval_return,wall_sec\n5,100,1\n10,10").unwrap();
+    let m = load(&dir, &plan).unwrap();
+    assert_eq!((m.done, m.damaged.len()), (1, 1));
+    assert_eq!(m.damaged[0].0, plan.cells[1].id);
+    assert!(m.damaged[0].1.contains("progress.csv"), "{:?}", m.damaged);
+    std::fs::write(&progress, "iteration,eval_return,wall_sec\n5,100,1\n").unwrap();
+    let m = load(&dir, &plan).unwrap();
+    assert!(m.damaged[0].1.contains("1 evaluations (last at iteration 5), summary.json 2 (last at 10)"), "{:?}", m.damaged);
+    let md = super::markdown::render(&m, false);
+    assert!(md.contains("## Damaged cells (1, left out of the tables)") && md.contains(&plan.cells[1].id), "{md}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
