@@ -11,6 +11,8 @@
 //! `MGAIL_GOLDEN_BIN=/path/to/mgail` runs the same checks on another binary
 //! (how the pins were made).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -31,15 +33,7 @@ fn digest(bytes: &[u8]) -> String {
 
 /// A CSV without its timing columns (`samples_per_sec`, `wall_sec`).
 fn without_timings(path: &Path) -> String {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let keep: Vec<usize> = (0..header.len()).filter(|&i| !matches!(header[i], "samples_per_sec" | "wall_sec")).collect();
-    let pick = |l: &str| {
-        let f: Vec<&str> = l.split(',').collect();
-        keep.iter().map(|&i| f.get(i).copied().unwrap_or("?")).collect::<Vec<_>>().join(",")
-    };
-    std::iter::once(pick(&header.join(","))).chain(lines.map(pick)).collect::<Vec<_>>().join("\n")
+    common::without_timings(path).join("\n")
 }
 
 /// The arrays of a dataset (not its metadata, which holds paths).

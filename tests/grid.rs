@@ -3,6 +3,8 @@
 //! restarted, nothing redone on a rerun, a failed cell reported without
 //! stopping the others.
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -52,13 +54,7 @@ fn mgail(args: &[&str], dir: &Path) -> std::process::Output {
 }
 
 fn deterministic(path: &Path) -> Vec<String> {
-    let t = std::fs::read_to_string(path).unwrap();
-    t.lines()
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            f[..f.len() - 2].join(",")
-        })
-        .collect()
+    common::without_timings(path)
 }
 
 fn plan_ids(dir: &Path) -> Vec<String> {

@@ -1,6 +1,8 @@
 //! The GAIL family end to end on Pendulum-v1: λ = 0 reduces U-, V- and
 //! M-GAIL to GAIL bit for bit, and imitation really happens.
 
+mod common;
+
 use std::sync::OnceLock;
 
 use mgail::data::collect::{Budget, collect};
@@ -264,15 +266,7 @@ fn interrupted_imitation_resumes_to_the_same_numbers() {
     std::io::Write::write_all(&mut f, b"5,1500,0.5").unwrap();
     drop(f);
     let resumed = mgail::il::run::run(&c, &RunFiles::new(&e, &ne), &broken, &mut |_| {}).unwrap();
-    let deterministic = |p: &std::path::Path| -> Vec<String> {
-        let t = std::fs::read_to_string(p.join("progress.csv")).unwrap();
-        t.lines()
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                f[..f.len() - 2].join(",")
-            })
-            .collect()
-    };
+    let deterministic = |p: &std::path::Path| common::without_timings(&p.join("progress.csv"));
     assert_eq!(deterministic(&broken), deterministic(&straight));
     assert_eq!(resumed.curve.len(), 1 + 3 + 1, "evaluations at 0, 2, 4, 6, 7");
     // A state older than the log (saved at 3, rows up to 4 written): the

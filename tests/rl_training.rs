@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+
 use mgail::rl::expert::{self, ExpertConfig};
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -12,24 +14,11 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// Pendulum needs a shorter horizon than the paper's γ = 0.995 to learn
-/// quickly; everything else is the paper's TRPO.
-fn pendulum(iterations: u64, k: usize) -> ExpertConfig {
-    let mut c = ExpertConfig::paper("Pendulum-v1");
-    c.iterations = iterations;
-    c.samples_per_iteration = k;
-    c.gae.gamma = 0.95;
-    c.gae.lambda = 0.95;
-    c.value.epochs = 10;
-    c.value.adam.lr = 1e-3;
-    c.eval_every = 0;
-    c
-}
+use common::pendulum_expert as pendulum;
 
 /// progress.csv without the timing columns (samples_per_sec, wall_sec).
 fn deterministic_progress(dir: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(dir.join("progress.csv")).unwrap();
-    text.lines().map(|l| l.split(',').take(9).collect::<Vec<_>>().join(",")).collect()
+    common::without_timings(&dir.join("progress.csv"))
 }
 
 #[test]
@@ -38,8 +27,7 @@ fn trpo_learns_pendulum() {
     let summary = expert::run(&pendulum(40, 2000), &dir, &mut |_| {}).unwrap();
     assert!(summary.final_eval_return > -400.0, "final return {}", summary.final_eval_return);
     // The learner improved on the initial policy by a wide margin.
-    let rows = deterministic_progress(&dir);
-    let first: f64 = rows[1].split(',').nth(3).unwrap().parse().unwrap();
+    let first = common::column(&dir.join("progress.csv"), "mean_return")[0].unwrap();
     assert!(first < -700.0, "the initial policy was already good? {first}");
     std::fs::remove_dir_all(dir).unwrap();
 }
