@@ -4,9 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
 
-use mgail::data::build::{self, BuildEvent, DataBuildConfig};
+use mgail::data::build::{self, DataBuildConfig};
 use mgail::data::collect::Budget;
 use mgail::data::subsample::SubsampleConfig;
 use mgail::data::{minari, npz};
@@ -128,7 +127,9 @@ pub fn run(cmd: DataCommand) -> Result<()> {
             let path = from.join("config.toml");
             let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
             let config: DataBuildConfig = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-            let summary = build::recollect(&config, &from, &out, &mut |_| {})?;
+            let bar = super::progress::Bar::stages(22);
+            let summary = build::recollect(&config, &from, &out, &mut |event| bar.build_event(&event))?;
+            bar.finish();
             println!("{}: {} files rebuilt in {}", summary.env_id, summary.files().len(), out.display());
             Ok(())
         }
@@ -210,27 +211,9 @@ fn build_cmd(args: BuildArgs) -> Result<()> {
     config.env_id.clone_from(&args.env);
     let config =
         super::train::checked(config, args.config.as_deref(), |c| mgail::config::Validate::validate(c).map_err(|e| e.to_string()))?;
-    let bar = ProgressBar::new(0);
-    bar.set_style(
-        ProgressStyle::with_template("{prefix:>22} {bar:30} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}")
-            .expect("valid template"),
-    );
-    let summary = build::build(&config, &args.out, &mut |event| match event {
-        BuildEvent::Stage { name, steps } => {
-            bar.reset();
-            bar.set_length(steps);
-            bar.set_prefix(name);
-            bar.set_message("");
-        }
-        BuildEvent::Step => bar.inc(1),
-        BuildEvent::Expert { progress, .. } => {
-            bar.set_position(progress.iteration);
-            if let Some(e) = progress.eval_return {
-                bar.set_message(format!("eval {e:.1}"));
-            }
-        }
-    })?;
-    bar.finish_and_clear();
+    let bar = super::progress::Bar::stages(22);
+    let summary = build::build(&config, &args.out, &mut |event| bar.build_event(&event))?;
+    bar.finish();
     println!("{}", std::fs::read_to_string(args.out.join("summary.md"))?);
     println!("expert seed {} chosen; files in {}", summary.expert_seed, args.out.display());
     Ok(())

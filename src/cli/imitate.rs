@@ -4,7 +4,6 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 
 use mgail::eval::stats::compare::{CompareConfig, compare};
 use mgail::eval::stats::permutation_p;
@@ -103,10 +102,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
         config.clip_actions = true;
     }
     let config = super::train::checked(config, args.config.as_deref(), |c| c.validate_for(args.non_expert.len()))?;
-    let bar = ProgressBar::new(config.iterations);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} it [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"),
-    );
+    let bar = super::progress::Bar::iterations(config.iterations);
     let mut last_eval = f64::NAN;
     let files = run::RunFiles { heldout_expert: args.heldout_expert.as_deref(), ..run::RunFiles::new(&args.expert, &args.non_expert) };
     let summary = run::run(&config, &files, &args.out, &mut |p| {
@@ -114,9 +110,9 @@ pub fn train(args: TrainArgs) -> Result<()> {
         if let Some(e) = p.eval_return {
             last_eval = e;
         }
-        bar.set_message(format!("eval {last_eval:.1} | reward {:.3} | disc loss {:.3}", p.step.mean_reward, p.step.disc_loss));
+        bar.message(format!("eval {last_eval:.1} | reward {:.3} | disc loss {:.3}", p.step.mean_reward, p.step.disc_loss));
     })?;
-    bar.finish_and_clear();
+    bar.finish();
     print_summary(&args.out, &summary);
     Ok(())
 }

@@ -4,6 +4,7 @@ mod data;
 mod demo;
 mod env;
 mod imitate;
+mod progress;
 mod train;
 
 use anyhow::Result;
@@ -327,37 +328,14 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Resu
     let selection = Selection::new(&load_plan(dir)?, &GridDir::new(dir).plan(), only)?;
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let exe = std::env::current_exe()?;
-    let bar = indicatif::ProgressBar::new(0);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{prefix:>20} {bar:30} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}")
-            .expect("valid template"),
-    );
+    let bar = progress::Bar::stages(20);
     let start = std::time::Instant::now();
-    // Messages reach a log too, where the bar is hidden.
-    let say = |bar: &indicatif::ProgressBar, msg: String| if bar.is_hidden() { eprintln!("{msg}") } else { bar.println(msg) };
+    let say = |bar: &progress::Bar, msg: String| bar.say(msg);
     let failed = run_grid(dir, jobs, &exe, &selection, &mut |e| match e {
-        RunnerEvent::Data(env) => {
-            bar.reset();
-            bar.set_prefix(format!("data {env}"));
-            if bar.is_hidden() {
-                eprintln!("building data for {env}");
-            }
-        }
-        RunnerEvent::Build(mgail::data::build::BuildEvent::Stage { name, steps }) => {
-            bar.reset();
-            bar.set_length(steps);
-            bar.set_message(name);
-        }
-        RunnerEvent::Build(mgail::data::build::BuildEvent::Step) => bar.inc(1),
-        RunnerEvent::Build(mgail::data::build::BuildEvent::Expert { progress, .. }) => bar.set_position(progress.iteration),
+        RunnerEvent::Data(env) => bar.stage(format!("building data for {env}"), 0),
+        RunnerEvent::Build(e) => bar.build_event(&e),
         RunnerEvent::Cells { env, to_run, total } => {
-            bar.reset();
-            bar.set_prefix(format!("cells {env}"));
-            bar.set_length(to_run as u64);
-            bar.set_message(format!("{} of {total} already done, {jobs} at a time", total - to_run));
-            if bar.is_hidden() {
-                eprintln!("{env}: running {to_run} of {total} cells, {jobs} at a time");
-            }
+            bar.stage(format!("{env}: running {to_run} of {total} cells, {jobs} at a time"), to_run as u64);
         }
         RunnerEvent::DataFailed { env, error } => {
             say(&bar, format!("data build of {env} failed: {error}; its cells are not run"));
@@ -366,17 +344,17 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Resu
             say(&bar, format!("data build of {env} is held by another process, its cells are left to it: {error}"));
         }
         RunnerEvent::CellSkipped { id } => {
-            bar.inc(1);
+            bar.step();
             say(&bar, format!("cell {id} is running in another process: left to it"));
         }
         RunnerEvent::CellDone { id, ok } => {
-            bar.inc(1);
+            bar.step();
             if !ok {
                 say(&bar, format!("cell {id} failed: see {}", GridDir::new(dir).cell_log(id).display()));
             }
         }
     })?;
-    bar.finish_and_clear();
+    bar.finish();
     let s = mgail::experiment::runner::status(dir, jobs)?;
     println!(
         "{} (whole grid): {} done, {} failed, {} pending ({:.0} s)",

@@ -5,7 +5,6 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
 
 use mgail::env::bench;
 use mgail::eval::median;
@@ -129,10 +128,7 @@ fn resolve(args: &TrainArgs) -> Result<ExpertConfig> {
 pub fn expert(cmd: ExpertCommand) -> Result<()> {
     let ExpertCommand::Train(args) = cmd;
     let config = resolve(&args)?;
-    let bar = ProgressBar::new(config.iterations);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} it [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"),
-    );
+    let bar = super::progress::Bar::iterations(config.iterations);
     let mut best_eval = f64::NEG_INFINITY;
     let summary = expert::run(&config, &args.out, &mut |p| {
         bar.set_position(p.iteration);
@@ -140,9 +136,9 @@ pub fn expert(cmd: ExpertCommand) -> Result<()> {
             best_eval = best_eval.max(e);
         }
         let ret = p.step.mean_return.map(|r| format!("{r:.1}")).unwrap_or_else(|| "-".into());
-        bar.set_message(format!("return {ret} | eval best {best_eval:.1} | {:.0} samples/s", p.samples_per_sec));
+        bar.message(format!("return {ret} | eval best {best_eval:.1} | {:.0} samples/s", p.samples_per_sec));
     })?;
-    bar.finish_and_clear();
+    bar.finish();
     if let Some(it) = summary.resumed_from {
         println!("resumed from iteration {it}");
     }
