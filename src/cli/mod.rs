@@ -254,14 +254,10 @@ pub fn run() -> Result<()> {
             }
             println!("wrote {} and {} job array(s) of {} tasks in all", s.data.display(), s.arrays.len(), s.cells);
             if submit {
-                let out = std::process::Command::new("sbatch").arg("--parsable").arg(&s.data).output()?;
-                anyhow::ensure!(out.status.success(), "sbatch {}: {}", s.data.display(), String::from_utf8_lossy(&out.stderr));
-                let job = String::from_utf8_lossy(&out.stdout).trim().split(';').next().unwrap_or_default().to_owned();
-                println!("submitted data job {job}");
-                for array in &s.arrays {
-                    let out = std::process::Command::new("sbatch").arg(format!("--dependency=afterok:{job}")).arg(array).output()?;
-                    anyhow::ensure!(out.status.success(), "sbatch {}: {}", array.display(), String::from_utf8_lossy(&out.stderr));
-                    println!("submitted {}: {}", array.display(), String::from_utf8_lossy(&out.stdout).trim());
+                let jobs = mgail::experiment::slurm::submit(&s)?;
+                println!("submitted data job {}", jobs.data_job);
+                for (array, job) in s.arrays.iter().zip(&jobs.array_jobs) {
+                    println!("submitted {}: {job}", array.display());
                 }
             }
             Ok(())

@@ -78,6 +78,14 @@ pub enum SlurmError {
     /// Reading the plan or writing the scripts.
     #[error(transparent)]
     Runner(#[from] RunnerError),
+    /// sbatch refused a script.
+    #[error("sbatch {}: {message}", script.display())]
+    Submit {
+        /// The script.
+        script: PathBuf,
+        /// What sbatch said.
+        message: String,
+    },
 }
 
 fn invalid(option: &'static str, value: &str, reason: impl Into<String>) -> SlurmError {
@@ -179,6 +187,39 @@ pub struct SlurmScripts {
     pub arrays: Vec<PathBuf>,
     /// Cells in the arrays.
     pub cells: usize,
+}
+
+/// What [`submit`] submitted: Slurm's job ids.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Submitted {
+    /// The data builds' job.
+    pub data_job: String,
+    /// Each cell array's job, in the order of [`SlurmScripts::arrays`].
+    pub array_jobs: Vec<String>,
+}
+
+/// Submits the scripts with `sbatch`: the data job, then every cell array
+/// depending on it (`--dependency=afterok`), so that no cell starts before
+/// its data exist. An sbatch that fails is an error with its message.
+pub fn submit(scripts: &SlurmScripts) -> Result<Submitted, SlurmError> {
+    let sbatch = |args: &[std::ffi::OsString], script: &Path| -> Result<String, SlurmError> {
+        let out = std::process::Command::new("sbatch")
+            .args(args)
+            .arg(script)
+            .output()
+            .map_err(|source| RunnerError::Io { path: "sbatch".into(), source })?;
+        if !out.status.success() {
+            return Err(SlurmError::Submit { script: script.to_owned(), message: String::from_utf8_lossy(&out.stderr).trim().to_owned() });
+        }
+        // `--parsable` prints `id` or `id;cluster`.
+        Ok(String::from_utf8_lossy(&out.stdout).trim().split(';').next().unwrap_or_default().to_owned())
+    };
+    let data_job = sbatch(&["--parsable".into()], &scripts.data)?;
+    let mut array_jobs = Vec::new();
+    for array in &scripts.arrays {
+        array_jobs.push(sbatch(&["--parsable".into(), format!("--dependency=afterok:{data_job}").into()], array)?);
+    }
+    Ok(Submitted { data_job, array_jobs })
 }
 
 /// Writes `DIR/slurm/data.sbatch` (the data builds) and
