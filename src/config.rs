@@ -143,6 +143,44 @@ impl Checks {
     }
 }
 
+/// The loop settings every trainer's config has, checked alike.
+#[derive(Debug, Clone, Copy)]
+pub struct LoopFields {
+    /// Iterations (1 to [`MAX_ITERATIONS`]).
+    pub iterations: u64,
+    /// Transitions per iteration (1 to [`MAX_SAMPLES_PER_ITERATION`], at
+    /// least `workers`).
+    pub samples_per_iteration: usize,
+    /// Rollout workers (1 to [`MAX_THREADS`]).
+    pub workers: usize,
+    /// Update threads (1 to [`MAX_THREADS`]).
+    pub update_threads: usize,
+    /// Evaluation period (0: only at the end).
+    pub eval_every: u64,
+    /// Episodes per evaluation (1 to [`MAX_EPISODES`]).
+    pub eval_episodes: usize,
+    /// State-save period (0: only at the end).
+    pub checkpoint_every: u64,
+}
+
+impl Validate for LoopFields {
+    fn check(&self, c: &mut Checks) {
+        c.count("iterations", self.iterations, 1, MAX_ITERATIONS);
+        c.count("samples_per_iteration", self.samples_per_iteration as u64, 1, MAX_SAMPLES_PER_ITERATION);
+        c.count("workers", self.workers as u64, 1, MAX_THREADS);
+        c.count("update_threads", self.update_threads as u64, 1, MAX_THREADS);
+        c.require(
+            "samples_per_iteration",
+            self.samples_per_iteration,
+            self.samples_per_iteration >= self.workers,
+            &format!("at least workers ({})", self.workers),
+        );
+        c.count("eval_every", self.eval_every, 0, MAX_ITERATIONS);
+        c.count("eval_episodes", self.eval_episodes as u64, 1, MAX_EPISODES);
+        c.count("checkpoint_every", self.checkpoint_every, 0, MAX_ITERATIONS);
+    }
+}
+
 /// Most iterations a run may ask for.
 pub const MAX_ITERATIONS: u64 = 1_000_000_000;
 /// Most transitions per iteration (a batch is held in memory).

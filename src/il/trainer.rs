@@ -122,27 +122,21 @@ impl GailConfig {
 
 impl crate::config::Validate for GailConfig {
     fn check(&self, c: &mut crate::config::Checks) {
-        use crate::config::{MAX_EPISODES, MAX_ITERATIONS, MAX_SAMPLES_PER_ITERATION, MAX_THREADS};
-        c.count("iterations", self.iterations, 1, MAX_ITERATIONS);
-        c.count("samples_per_iteration", self.samples_per_iteration as u64, 1, MAX_SAMPLES_PER_ITERATION);
-        c.count("workers", self.workers as u64, 1, MAX_THREADS);
-        c.count("update_threads", self.update_threads as u64, 1, MAX_THREADS);
-        c.require(
-            "samples_per_iteration",
-            self.samples_per_iteration,
-            self.samples_per_iteration >= self.workers,
-            &format!("at least workers ({})", self.workers),
-        );
-        c.count("eval_every", self.eval_every, 0, MAX_ITERATIONS);
-        c.count("checkpoint_every", self.checkpoint_every, 0, MAX_ITERATIONS);
-        c.count("eval_episodes", self.eval_episodes as u64, 1, MAX_EPISODES);
+        use crate::config::{MAX_EPISODES, MAX_SAMPLES_PER_ITERATION};
+        crate::config::LoopFields {
+            iterations: self.iterations,
+            samples_per_iteration: self.samples_per_iteration,
+            workers: self.workers,
+            update_threads: self.update_threads,
+            eval_every: self.eval_every,
+            eval_episodes: self.eval_episodes,
+            checkpoint_every: self.checkpoint_every,
+        }
+        .check(c);
         c.nest("method", |c| self.method.check(c));
         c.nest("discriminator", |c| self.discriminator.check(c));
         c.count("posterior_rows", self.posterior_rows as u64, 1, MAX_SAMPLES_PER_ITERATION);
-        c.nest("policy", |c| self.policy.check(c));
-        c.nest("value", |c| self.value.check(c));
-        c.nest("gae", |c| self.gae.check(c));
-        c.nest("trpo", |c| self.trpo.check(c));
+        self.learner().check(c);
         c.count("final_eval_episodes", self.final_eval_episodes as u64, 0, MAX_EPISODES);
     }
 }

@@ -117,6 +117,15 @@ pub struct LearnerConfig {
     pub trpo: TrpoConfig,
 }
 
+impl crate::config::Validate for LearnerConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        c.nest("policy", |c| self.policy.check(c));
+        c.nest("value", |c| self.value.check(c));
+        c.nest("gae", |c| self.gae.check(c));
+        c.nest("trpo", |c| self.trpo.check(c));
+    }
+}
+
 /// What one update did.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct UpdateStats {
