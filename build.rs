@@ -35,7 +35,18 @@ fn main() {
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
         .unwrap_or_else(|| "unknown".to_owned());
     println!("cargo::rustc-env=MGAIL_GIT_REVISION={revision}");
-    println!("cargo::rerun-if-changed=.git/HEAD");
-    println!("cargo::rerun-if-changed=.git/index");
+    // The git directory is `.git/` in a clone, elsewhere in a worktree
+    // (where `.git` is a file and `.git/HEAD`, missing, would make cargo
+    // rebuild the crate every time).
+    let git_dir = std::process::Command::new("git")
+        .args(["rev-parse", "--absolute-git-dir"])
+        .current_dir(root)
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| std::path::PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()))
+        .unwrap_or_else(|| root.join(".git"));
+    println!("cargo::rerun-if-changed={}", git_dir.join("HEAD").display());
+    println!("cargo::rerun-if-changed={}", git_dir.join("index").display());
     println!("cargo::rustc-env=MGAIL_GYMNASIUM_ASSETS={}", assets.display());
 }

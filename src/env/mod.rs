@@ -26,6 +26,7 @@ pub mod id;
 pub mod model;
 mod mujoco;
 mod mujoco_env;
+mod noise;
 mod numpy;
 pub mod pendulum;
 mod registry;
@@ -39,6 +40,7 @@ use crate::rng::SeededRng;
 pub use id::file_name;
 pub use mujoco::{Derived, MUJOCO_VERSION, Sim, check_mujoco_version};
 pub use mujoco_env::{MujocoEnv, Task};
+pub use noise::ResetNoise;
 pub use registry::{
     ANT_NO_CONTACT_OBS, Registration, TASKS, TaskDef, VARIANTS, WALKER_BACKWARD, WALKER_SLOW_BACKWARD, canonical_id, env_ids,
     from_gymnasium_call, gymnasium_call, make, model_hash, observation_prefix, task,
@@ -164,14 +166,21 @@ pub struct EnvState {
 
 /// A reinforcement-learning environment.
 ///
-/// Randomness comes only from the generator passed to [`Env::reset`].
+/// Randomness comes only from the generator passed to [`Env::reset`] (or
+/// the noise source passed to [`Env::reset_with`]).
 pub trait Env: Send {
     /// Dimensions, bounds, `dt` and time limit.
     fn spec(&self) -> &EnvSpec;
 
     /// Starts a new episode from the task's reset distribution, drawing from
     /// `rng`, and returns the first observation.
-    fn reset(&mut self, rng: &mut SeededRng) -> Vec<f64>;
+    fn reset(&mut self, rng: &mut SeededRng) -> Vec<f64> {
+        self.reset_with(rng)
+    }
+
+    /// [`Env::reset`] drawing from any [`ResetNoise`] (in numpy's order,
+    /// so that numpy's own generator gives Gymnasium's initial state).
+    fn reset_with(&mut self, noise: &mut dyn ResetNoise) -> Vec<f64>;
 
     /// Applies `action` for one step (`frame_skip` physics steps).
     ///
@@ -182,6 +191,12 @@ pub trait Env: Send {
 
     /// The observation of the current state.
     fn observation(&self) -> Vec<f64>;
+
+    /// What Gymnasium's `reset` returns as `info` for the current state
+    /// (positions, for the locomotion tasks; empty for the others).
+    fn reset_info(&self) -> StepInfo {
+        StepInfo::default()
+    }
 
     /// The physics state as positions and velocities (`qpos`, `qvel`).
     fn qpos_qvel(&self) -> (Vec<f64>, Vec<f64>);

@@ -6,13 +6,9 @@
 //! Every arithmetic step of a task follows Gymnasium's expression order
 //! (and numpy's summation order), so that rewards agree bit for bit.
 
-use rand::RngExt;
-use rand_distr::StandardNormal;
-
 use super::model::ModelSource;
 use super::mujoco::{Derived, Sim};
-use super::{Env, EnvError, EnvSpec, EnvState, Step, StepInfo, check_action, check_qpos_qvel};
-use crate::rng::SeededRng;
+use super::{Env, EnvError, EnvSpec, EnvState, ResetNoise, Step, StepInfo, check_action, check_qpos_qvel};
 
 /// The rules that make a MuJoCo model a task.
 pub trait Task: Send + 'static {
@@ -33,7 +29,13 @@ pub trait Task: Send + 'static {
 
     /// Draws the initial `(qpos, qvel)` (the simulator has just been
     /// reset), in numpy's draw order.
-    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>);
+    fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>);
+
+    /// Gymnasium's `_get_reset_info()` of the current state (empty for
+    /// the tasks whose reset info is).
+    fn reset_info(&self, _sim: &Sim) -> StepInfo {
+        StepInfo::default()
+    }
 
     /// The observation of the current state.
     fn observe(&self, sim: &Sim) -> Vec<f64>;
@@ -98,7 +100,7 @@ impl<T: Task> Env for MujocoEnv<T> {
         &self.spec
     }
 
-    fn reset(&mut self, rng: &mut SeededRng) -> Vec<f64> {
+    fn reset_with(&mut self, rng: &mut dyn ResetNoise) -> Vec<f64> {
         self.sim.reset_data();
         let (qpos, qvel) = self.task.reset_state(&self.sim, rng);
         self.sim.set_qpos_qvel(&qpos, &qvel);
@@ -123,6 +125,10 @@ impl<T: Task> Env for MujocoEnv<T> {
 
     fn observation(&self) -> Vec<f64> {
         self.task.observe(&self.sim)
+    }
+
+    fn reset_info(&self) -> StepInfo {
+        self.task.reset_info(&self.sim)
     }
 
     fn qpos_qvel(&self) -> (Vec<f64>, Vec<f64>) {
@@ -158,18 +164,23 @@ impl<T: Task> Env for MujocoEnv<T> {
 }
 
 /// numpy's `uniform(low, high)`: `low + (high - low) · U[0, 1)`.
-pub(crate) fn uniform(rng: &mut SeededRng, low: f64, high: f64) -> f64 {
-    low + (high - low) * rng.random::<f64>()
+pub(crate) fn uniform(rng: &mut dyn ResetNoise, low: f64, high: f64) -> f64 {
+    low + (high - low) * rng.uniform01()
 }
 
-/// `init + U(-scale, scale)` for each component.
-pub(crate) fn add_uniform(init: &[f64], scale: f64, rng: &mut SeededRng) -> Vec<f64> {
-    init.iter().map(|&x| x + uniform(rng, -scale, scale)).collect()
+/// `init + U(-scale, scale)` for each component (numpy's `init +
+/// uniform(-scale, scale, size=n)`: n draws, then the sums).
+pub(crate) fn add_uniform(init: &[f64], scale: f64, rng: &mut dyn ResetNoise) -> Vec<f64> {
+    let mut u = vec![0.0; init.len()];
+    rng.fill_uniform01(&mut u);
+    init.iter().zip(u).map(|(&x, u)| x + (-scale + (scale - -scale) * u)).collect()
 }
 
 /// `init + scale · N(0, 1)` for each component.
-pub(crate) fn add_normal(init: &[f64], scale: f64, rng: &mut SeededRng) -> Vec<f64> {
-    init.iter().map(|&x| x + scale * rng.sample::<f64, _>(StandardNormal)).collect()
+pub(crate) fn add_normal(init: &[f64], scale: f64, rng: &mut dyn ResetNoise) -> Vec<f64> {
+    let mut z = vec![0.0; init.len()];
+    rng.fill_standard_normal(&mut z);
+    init.iter().zip(z).map(|(&x, z)| x + scale * z).collect()
 }
 
 /// `bool * x` in Python: `x` if true, `0 * x` (which keeps the sign of x)

@@ -8,12 +8,9 @@
 
 use std::f64::consts::PI;
 
-use rand::RngExt;
-
 use super::args::task_args;
 use super::registry::TaskDef;
-use super::{Env, EnvError, EnvSpec, EnvState, Step, StepInfo, check_action, check_qpos_qvel};
-use crate::rng::SeededRng;
+use super::{Env, EnvError, EnvSpec, EnvState, ResetNoise, Step, StepInfo, check_action, check_qpos_qvel};
 
 const MAX_SPEED: f64 = 8.0;
 const MAX_TORQUE: f64 = 2.0;
@@ -95,10 +92,12 @@ impl Env for Pendulum {
         &self.spec
     }
 
-    fn reset(&mut self, rng: &mut SeededRng) -> Vec<f64> {
+    fn reset_with(&mut self, rng: &mut dyn ResetNoise) -> Vec<f64> {
         // numpy's uniform(low, high): low + (high − low)·U[0, 1), θ first.
-        self.theta = -PI + (PI - -PI) * rng.random::<f64>();
-        self.theta_dot = -1.0 + (1.0 - -1.0) * rng.random::<f64>();
+        let mut u = [0.0; 2];
+        rng.fill_uniform01(&mut u);
+        self.theta = -PI + (PI - -PI) * u[0];
+        self.theta_dot = -1.0 + (1.0 - -1.0) * u[1];
         self.elapsed_steps = 0;
         self.observation()
     }

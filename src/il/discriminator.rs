@@ -224,6 +224,13 @@ impl Discriminator {
         Some(TwoClassScore { accuracy: 0.5 * (e.0 + a.0), log_loss: 0.5 * (e.1 + a.1) })
     }
 
+    /// The posteriors `[P_E, P_{N_1}, …, P_{N_m}, P_A]` of every row,
+    /// `rows × (m + 2)` (`class_weights` as in [`Discriminator::step`]).
+    pub fn posteriors(&self, inputs: &Inputs, class_weights: &[f64]) -> Vec<f64> {
+        let k = self.shape.n_out();
+        self.outputs(&inputs.rows).chunks_exact(k).flat_map(|o| classes::posteriors(o, class_weights)).collect()
+    }
+
     /// Mean posteriors `[P_E, P_{N_1}, …, P_{N_m}, P_A]` over the rows.
     pub fn mean_posteriors(&self, rows: &[f32], class_weights: &[f64]) -> Vec<f64> {
         let k = self.shape.n_out();
@@ -253,6 +260,26 @@ mod tests {
 
     fn density(x: f64, mean: f64) -> f64 {
         (-(x - mean) * (x - mean) / 2.0).exp()
+    }
+
+    /// Row by row, the posteriors sum to 1 and average to
+    /// [`Discriminator::mean_posteriors`].
+    #[test]
+    fn row_posteriors_sum_to_one_and_average_to_the_mean() {
+        let mut r = rng::from_seed(3);
+        let disc = Discriminator::new(2, 2, &DiscriminatorConfig { hidden: vec![8], ..DiscriminatorConfig::default() }, &mut r);
+        let inputs = gaussian(0.5, 7, &mut r);
+        let weights = [0.5, 0.25];
+        let rows = disc.posteriors(&inputs, &weights);
+        assert_eq!(rows.len(), 7 * 4);
+        for row in rows.chunks_exact(4) {
+            assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-12, "{row:?}");
+        }
+        let mean = disc.mean_posteriors(&inputs.rows, &weights);
+        for (c, m) in mean.iter().enumerate() {
+            let avg = rows.chunks_exact(4).map(|row| row[c] / 7.0).sum::<f64>();
+            assert!((avg - m).abs() < 1e-12, "class {c}: {avg} vs {m}");
+        }
     }
 
     /// Trained on overlapping Gaussians for expert (−1), non-expert (0) and

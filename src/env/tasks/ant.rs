@@ -3,13 +3,13 @@
 
 use std::num::NonZeroUsize;
 
+use crate::env::ResetNoise;
 use crate::env::args::{BodyRef, Range, range, skip, task_args};
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{MujocoEnv, Task, add_normal, add_uniform, gate, require_body, require_len};
 use crate::env::numpy::{clip, norm, sum_of_squares};
 use crate::env::registry::TaskDef;
 use crate::env::{Env, EnvError, StepInfo};
-use crate::rng::SeededRng;
 
 task_args! {
     /// `Ant-v5`'s keyword arguments.
@@ -95,10 +95,20 @@ impl Task for Ant {
         true
     }
 
-    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
+    fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
         let s = self.args.reset_noise_scale;
         let qpos = add_uniform(&sim.init_qpos, s, rng);
         (qpos, add_normal(&sim.init_qvel, s, rng))
+    }
+
+    fn reset_info(&self, sim: &Sim) -> StepInfo {
+        let qpos = sim.qpos();
+        StepInfo {
+            x_position: Some(qpos[0]),
+            y_position: Some(qpos[1]),
+            distance_from_origin: Some(norm(&qpos[..2])),
+            ..StepInfo::default()
+        }
     }
 
     fn observe(&self, sim: &Sim) -> Vec<f64> {

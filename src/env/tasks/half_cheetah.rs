@@ -3,13 +3,13 @@
 
 use std::num::NonZeroUsize;
 
+use crate::env::ResetNoise;
 use crate::env::args::{skip, task_args};
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{MujocoEnv, Task, add_normal, add_uniform, require_len};
 use crate::env::numpy::sum_of_squares;
 use crate::env::registry::TaskDef;
 use crate::env::{Env, EnvError, StepInfo};
-use crate::rng::SeededRng;
 
 task_args! {
     /// `HalfCheetah-v5`'s keyword arguments.
@@ -54,10 +54,14 @@ impl TaskDef for HalfCheetah {
 }
 
 impl Task for HalfCheetah {
-    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
+    fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
         let s = self.args.reset_noise_scale;
         let qpos = add_uniform(&sim.init_qpos, s, rng);
         (qpos, add_normal(&sim.init_qvel, s, rng))
+    }
+
+    fn reset_info(&self, sim: &Sim) -> StepInfo {
+        StepInfo { x_position: Some(sim.qpos()[0]), ..StepInfo::default() }
     }
 
     fn observe(&self, sim: &Sim) -> Vec<f64> {

@@ -3,13 +3,13 @@
 
 use std::num::NonZeroUsize;
 
+use crate::env::ResetNoise;
 use crate::env::args::{Range, range, skip, task_args};
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{MujocoEnv, Task, add_uniform, gate, require_len};
 use crate::env::numpy::sum_of_squares;
 use crate::env::registry::TaskDef;
 use crate::env::{Env, EnvError, StepInfo};
-use crate::rng::SeededRng;
 
 task_args! {
     /// `Hopper-v5`'s keyword arguments.
@@ -74,10 +74,14 @@ impl Hopper {
 }
 
 impl Task for Hopper {
-    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
+    fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
         let s = self.args.reset_noise_scale;
         let qpos = add_uniform(&sim.init_qpos, s, rng);
         (qpos, add_uniform(&sim.init_qvel, s, rng))
+    }
+
+    fn reset_info(&self, sim: &Sim) -> StepInfo {
+        runner_reset_info(sim)
     }
 
     fn observe(&self, sim: &Sim) -> Vec<f64> {
@@ -131,4 +135,10 @@ pub(crate) fn runner_outcome(
         ..StepInfo::default()
     };
     (reward, info, !healthy && terminate)
+}
+
+/// Gymnasium's reset info of Hopper and Walker2d: `x_position` and
+/// `z_distance_from_origin`.
+pub(crate) fn runner_reset_info(sim: &Sim) -> StepInfo {
+    StepInfo { x_position: Some(sim.qpos()[0]), z_distance_from_origin: Some(sim.qpos()[1] - sim.init_qpos[1]), ..StepInfo::default() }
 }

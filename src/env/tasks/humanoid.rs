@@ -4,13 +4,13 @@
 
 use std::num::NonZeroUsize;
 
+use crate::env::ResetNoise;
 use crate::env::args::{Range, range, skip, task_args};
 use crate::env::mujoco::{Derived, Sim};
 use crate::env::mujoco_env::{MujocoEnv, Task, add_uniform, gate, require_len};
 use crate::env::numpy::{clip, norm, pairwise_sum, sum_of_squares};
 use crate::env::registry::TaskDef;
 use crate::env::{Env, EnvError, StepInfo};
-use crate::rng::SeededRng;
 
 task_args! {
     /// `Humanoid-v5`'s keyword arguments.
@@ -141,10 +141,22 @@ impl Task for Humanoid {
         HUMANOID_DERIVED
     }
 
-    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
+    fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
         let s = self.args.reset_noise_scale;
         let qpos = add_uniform(&sim.init_qpos, s, rng);
         (qpos, add_uniform(&sim.init_qvel, s, rng))
+    }
+
+    fn reset_info(&self, sim: &Sim) -> StepInfo {
+        let qpos = sim.qpos();
+        StepInfo {
+            x_position: Some(qpos[0]),
+            y_position: Some(qpos[1]),
+            tendon_length: Some(sim.ten_length().to_vec()),
+            tendon_velocity: Some(sim.ten_velocity().to_vec()),
+            distance_from_origin: Some(norm(&qpos[..2])),
+            ..StepInfo::default()
+        }
     }
 
     fn observe(&self, sim: &Sim) -> Vec<f64> {

@@ -3,13 +3,13 @@
 
 use std::num::NonZeroUsize;
 
+use crate::env::ResetNoise;
 use crate::env::args::{skip, task_args};
 use crate::env::mujoco::{Derived, Sim};
 use crate::env::mujoco_env::{MujocoEnv, Task, add_normal, add_uniform, gate, require_len};
 use crate::env::numpy::{clip, py_square};
 use crate::env::registry::TaskDef;
 use crate::env::{Env, EnvError, StepInfo};
-use crate::rng::SeededRng;
 
 task_args! {
     /// `InvertedDoublePendulum-v5`'s keyword arguments.
@@ -58,7 +58,7 @@ impl Task for InvertedDoublePendulum {
         &[Derived::QfrcConstraint]
     }
 
-    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
+    fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
         let s = self.args.reset_noise_scale;
         let qpos = add_uniform(&sim.init_qpos, s, rng);
         (qpos, add_normal(&sim.init_qvel, s, rng))

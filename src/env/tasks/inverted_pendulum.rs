@@ -3,12 +3,12 @@
 
 use std::num::NonZeroUsize;
 
+use crate::env::ResetNoise;
 use crate::env::args::{skip, task_args};
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{MujocoEnv, Task, add_uniform, require_len};
 use crate::env::registry::TaskDef;
 use crate::env::{Env, EnvError, StepInfo};
-use crate::rng::SeededRng;
 
 task_args! {
     /// `InvertedPendulum-v5`'s keyword arguments.
@@ -49,7 +49,7 @@ impl TaskDef for InvertedPendulum {
 }
 
 impl Task for InvertedPendulum {
-    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
+    fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
         let s = self.args.reset_noise_scale;
         let qpos = add_uniform(&sim.init_qpos, s, rng);
         (qpos, add_uniform(&sim.init_qvel, s, rng))

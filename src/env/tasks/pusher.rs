@@ -2,13 +2,13 @@
 
 use std::num::NonZeroUsize;
 
+use crate::env::ResetNoise;
 use crate::env::args::{skip, task_args};
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{MujocoEnv, Task, require_body, require_len, uniform};
 use crate::env::numpy::{norm, sum_of_squares};
 use crate::env::registry::TaskDef;
 use crate::env::{Env, EnvError, StepInfo};
-use crate::rng::SeededRng;
 
 task_args! {
     /// `Pusher-v5`'s keyword arguments.
@@ -65,7 +65,7 @@ fn minus(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 
 impl Task for Pusher {
-    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
+    fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
         let mut qpos = sim.init_qpos.clone();
         let cylinder = loop {
             let c = [uniform(rng, -0.3, 0.0), uniform(rng, -0.2, 0.2)];

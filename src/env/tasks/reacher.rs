@@ -2,13 +2,13 @@
 
 use std::num::NonZeroUsize;
 
+use crate::env::ResetNoise;
 use crate::env::args::{skip, task_args};
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{MujocoEnv, Task, require_body, require_len, uniform};
 use crate::env::numpy::{norm, sum_of_squares};
 use crate::env::registry::TaskDef;
 use crate::env::{Env, EnvError, StepInfo};
-use crate::rng::SeededRng;
 
 task_args! {
     /// `Reacher-v5`'s keyword arguments.
@@ -63,7 +63,7 @@ impl Reacher {
 }
 
 impl Task for Reacher {
-    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
+    fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
         let mut qpos: Vec<f64> = sim.init_qpos.iter().map(|&q| uniform(rng, -0.1, 0.1) + q).collect();
         let goal = loop {
             let goal = [uniform(rng, -0.2, 0.2), uniform(rng, -0.2, 0.2)];

@@ -5,12 +5,12 @@
 use std::num::NonZeroUsize;
 
 use super::hopper::runner_outcome;
+use crate::env::ResetNoise;
 use crate::env::args::{Range, range, skip, task_args};
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{MujocoEnv, Task, add_uniform, require_len};
 use crate::env::registry::TaskDef;
 use crate::env::{Env, EnvError, StepInfo};
-use crate::rng::SeededRng;
 
 task_args! {
     /// `Walker2d-v5`'s keyword arguments.
@@ -63,10 +63,14 @@ impl TaskDef for Walker2d {
 }
 
 impl Task for Walker2d {
-    fn reset_state(&self, sim: &Sim, rng: &mut SeededRng) -> (Vec<f64>, Vec<f64>) {
+    fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
         let s = self.args.reset_noise_scale;
         let qpos = add_uniform(&sim.init_qpos, s, rng);
         (qpos, add_uniform(&sim.init_qvel, s, rng))
+    }
+
+    fn reset_info(&self, sim: &Sim) -> StepInfo {
+        super::hopper::runner_reset_info(sim)
     }
 
     fn observe(&self, sim: &Sim) -> Vec<f64> {
