@@ -1,0 +1,404 @@
+//! The trainers from Python: `expert_train` (TRPO on the environment's
+//! reward) and `train` (the GAIL family), the same runs as `mgail expert
+//! train` and `mgail train` (same config resolution, files and numbers).
+//!
+//! This is the one module that calls the library's run functions
+//! ([`run_expert`], [`run_imitation`]); the rest of the bindings only read
+//! the run directory they leave.
+//!
+//! Stopping: the run's observer is called after every iteration, and
+//! there it runs the user's callback and checks for Ctrl-C. A Python
+//! exception unwinds out of the run (without the panic hook) to here and
+//! is raised again; the run directory is then as after a kill, which the
+//! library resumes from its last saved state when the same call is made
+//! again.
+
+use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
+use std::path::{Path, PathBuf};
+
+use indicatif::{ProgressBar, ProgressStyle};
+use mgail::il::run::{self as il_run, RunFiles};
+use mgail::il::{Discriminator as Net, GailConfig, Method};
+use mgail::nn::{Adam, MlpShape};
+use mgail::rl::checkpoint::{PolicyFile, TensorFile};
+use mgail::rl::expert::{self, ExpertConfig};
+use numpy::PyArray1;
+use pyo3::exceptions::PyKeyboardInterrupt;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::policy::{Discriminator, Policy};
+use crate::value_error;
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<TrainResult>()?;
+    m.add_function(wrap_pyfunction!(expert_train, m)?)?;
+    m.add_function(wrap_pyfunction!(train, m)?)?;
+    m.add_function(wrap_pyfunction!(read_progress, m)?)?;
+    Ok(())
+}
+
+/// Calls `mgail::rl::expert::run`.
+fn run_expert(config: &ExpertConfig, out: &Path, observer: &mut Observer<'_>) -> Result<(), String> {
+    let mut best = f64::NEG_INFINITY;
+    expert::run(config, out, &mut |p| {
+        if let Some(e) = p.eval_return {
+            best = best.max(e);
+        }
+        let ret = p.stats.mean_return.map(|r| format!("{r:.1}")).unwrap_or_else(|| "-".into());
+        observer.after(p.stats.iteration, &format!("return {ret} | eval best {best:.1} | {:.0} samples/s", p.samples_per_sec));
+    })
+    .map(|_| ())
+    .map_err(|e| e.to_string())
+}
+
+/// Calls `mgail::il::run::run`.
+fn run_imitation(config: &GailConfig, files: &RunFiles<'_>, out: &Path, observer: &mut Observer<'_>) -> Result<(), String> {
+    let mut last_eval = f64::NAN;
+    il_run::run(config, files, out, &mut |p| {
+        if let Some(e) = p.eval_return {
+            last_eval = e;
+        }
+        let message = format!("eval {last_eval:.1} | reward {:.3} | disc loss {:.3}", p.stats.mean_reward, p.stats.disc_loss);
+        observer.after(p.stats.iteration, &message);
+    })
+    .map(|_| ())
+    .map_err(|e| e.to_string())
+}
+
+/// What unwinds out of a run when Python asks it to stop.
+struct Stop;
+
+/// The run's observer: the progress bar, the callback, Ctrl-C.
+struct Observer<'a> {
+    out: &'a Path,
+    callback: Option<&'a Py<PyAny>>,
+    bar: Option<ProgressBar>,
+    error: Option<PyErr>,
+    /// The last iteration seen.
+    iteration: u64,
+}
+
+impl<'a> Observer<'a> {
+    fn new(out: &'a Path, iterations: u64, callback: Option<&'a Py<PyAny>>, progress: Option<bool>) -> Self {
+        use std::io::IsTerminal;
+        let show = progress.unwrap_or_else(|| std::io::stderr().is_terminal());
+        let bar = show.then(|| {
+            let bar = ProgressBar::new(iterations);
+            bar.set_style(
+                ProgressStyle::with_template("{bar:30} {pos}/{len} it [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"),
+            );
+            bar
+        });
+        Self { out, callback, bar, error: None, iteration: 0 }
+    }
+
+    fn after(&mut self, iteration: u64, message: &str) {
+        self.iteration = iteration;
+        if let Some(bar) = &self.bar {
+            bar.set_position(iteration);
+            bar.set_message(message.to_owned());
+        }
+        let result = Python::attach(|py| -> PyResult<()> {
+            py.check_signals()?;
+            if let Some(cb) = self.callback {
+                let row = last_row(py, &self.out.join("progress.csv"))?;
+                cb.bind(py).call1((row,))?;
+            }
+            Ok(())
+        });
+        if let Err(e) = result {
+            self.error = Some(e);
+            resume_unwind(Box::new(Stop));
+        }
+    }
+
+    /// Runs `run` with the GIL released; a stop requested from Python
+    /// comes back as that Python error.
+    fn drive(&mut self, py: Python<'_>, iterations: u64, run: impl FnOnce(&mut Self) -> Result<(), String> + Send) -> PyResult<()> {
+        let outcome = py.detach(|| catch_unwind(AssertUnwindSafe(|| run(self))));
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+        match outcome {
+            Ok(result) => result.map_err(value_error),
+            Err(payload) if payload.is::<Stop>() => {
+                let e = self.error.take().expect("a stop carries its error");
+                if e.is_instance_of::<PyKeyboardInterrupt>(py) {
+                    return Err(PyKeyboardInterrupt::new_err(format!(
+                        "mgail: the run in {} stopped after iteration {} of {iterations}; the same call resumes it from its last saved state",
+                        self.out.display(),
+                        self.iteration
+                    )));
+                }
+                Err(e)
+            }
+            Err(payload) => resume_unwind(payload),
+        }
+    }
+}
+
+/// `defaults` overlaid with `config`: a dict shaped like the TOML config,
+/// or the path of a TOML file (the CLI's `--config`).
+fn overlay<T: serde::Serialize + serde::de::DeserializeOwned>(
+    py: Python<'_>,
+    defaults: T,
+    config: Option<&Bound<'_, PyAny>>,
+) -> PyResult<T> {
+    let Some(config) = config else { return Ok(defaults) };
+    let (table, source): (toml::Table, String) = if config.is_instance_of::<PyDict>() {
+        let text: String = py.import("json")?.call_method1("dumps", (config,))?.extract()?;
+        let json: serde_json::Value = serde_json::from_str(&text).map_err(value_error)?;
+        (toml::Table::try_from(json).map_err(|e| value_error(format!("config: {e}")))?, "config".into())
+    } else {
+        let path: PathBuf = config.extract().map_err(|_| value_error("config: expected a dict or the path of a TOML file"))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| value_error(format!("{}: {e}", path.display())))?;
+        (text.parse().map_err(|e| value_error(format!("{}: {e}", path.display())))?, path.display().to_string())
+    };
+    mgail::config::overlay(&defaults, table).map_err(|e| value_error(format!("{source}: {e}")))
+}
+
+/// A progress.csv row as a dict: numbers, `None` where blank.
+fn last_row<'py>(py: Python<'py>, path: &Path) -> PyResult<Bound<'py, PyDict>> {
+    let text = std::fs::read_to_string(path).map_err(|e| value_error(format!("{}: {e}", path.display())))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let row = lines.filter(|l| !l.is_empty()).last().unwrap_or_default();
+    let dict = PyDict::new(py);
+    for (name, field) in header.iter().zip(row.split(',')) {
+        if field.is_empty() {
+            dict.set_item(name, py.None())?;
+        } else if let Ok(i) = field.parse::<i64>() {
+            dict.set_item(name, i)?;
+        } else {
+            dict.set_item(name, field.parse::<f64>().unwrap_or(f64::NAN))?;
+        }
+    }
+    Ok(dict)
+}
+
+/// The columns of a run's progress.csv: a dict of numpy arrays named as
+/// the header, int64 for columns of integers without blanks, else float64
+/// with NaN where blank.
+#[pyfunction]
+fn read_progress<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let path = if path.is_dir() { path.join("progress.csv") } else { path };
+    let text = std::fs::read_to_string(&path).map_err(|e| value_error(format!("{}: {e}", path.display())))?;
+    let mut lines = text.lines().filter(|l| !l.is_empty());
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let dict = PyDict::new(py);
+    for (c, name) in header.iter().enumerate() {
+        let fields: Vec<&str> = rows.iter().map(|r| r.get(c).copied().unwrap_or("")).collect();
+        let ints: Option<Vec<i64>> = fields.iter().map(|f| f.parse().ok()).collect();
+        match ints {
+            Some(ints) => dict.set_item(name, PyArray1::from_vec(py, ints))?,
+            None => {
+                let floats: Vec<f64> = fields.iter().map(|f| f.parse().unwrap_or(f64::NAN)).collect();
+                dict.set_item(name, PyArray1::from_vec(py, floats))?
+            }
+        }
+    }
+    Ok(dict)
+}
+
+/// `(iteration, eval_return)` of the evaluated rows.
+fn curve(py: Python<'_>, progress: &Bound<'_, PyDict>) -> PyResult<Vec<(u64, f64)>> {
+    let column = |name: &str| -> PyResult<Vec<f64>> {
+        let c = progress.get_item(name)?.ok_or_else(|| value_error(format!("progress.csv has no `{name}` column")))?;
+        py.import("numpy")?.call_method1("asarray", (c, "float64"))?.call_method0("tolist")?.extract()
+    };
+    let (its, evals) = (column("iteration")?, column("eval_return")?);
+    Ok(its.into_iter().zip(evals).filter(|(_, e)| !e.is_nan()).map(|(i, e)| (i as u64, e)).collect())
+}
+
+/// The policy file of the highest iteration in `out/checkpoints/`.
+fn last_policy(out: &Path) -> PyResult<PolicyFile> {
+    let dir = out.join("checkpoints");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map_err(|e| value_error(format!("{}: {e}", dir.display())))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("policy-") && n.ends_with(".safetensors")))
+        .collect();
+    files.sort();
+    let last = files.last().ok_or_else(|| value_error(format!("{}: no policy checkpoint", dir.display())))?;
+    PolicyFile::load(last).map_err(value_error)
+}
+
+/// The discriminator saved in an imitation run's state (`state.safetensors`,
+/// tensor `disc`, the network `[obs_dim + act_dim, hidden…, g + 1]` with
+/// g = max(1, non-expert sets)).
+fn saved_discriminator(out: &Path, config: &GailConfig, sets: usize) -> PyResult<Discriminator> {
+    let env = mgail::env::make(&config.env_id).map_err(value_error)?;
+    let (obs_dim, act_dim) = (env.spec().obs_dim, env.spec().action_dim());
+    let mut sizes = vec![obs_dim + act_dim];
+    sizes.extend_from_slice(&config.discriminator.hidden);
+    sizes.push(sets.max(1) + 1);
+    let shape = MlpShape::new(&sizes);
+    let state = TensorFile::read(&out.join("state.safetensors")).map_err(value_error)?;
+    let params = state.tensor("disc", shape.n_params()).map_err(value_error)?;
+    let adam = Adam::new(config.discriminator.adam, params.len());
+    Ok(Discriminator::new(Net { shape, params, adam }, config.method.clone(), obs_dim, act_dim))
+}
+
+/// What a run left: its progress, returns, policy and (imitation) discriminator.
+#[pyclass(module = "mgail._mgail", frozen)]
+pub struct TrainResult {
+    /// The run directory.
+    #[pyo3(get)]
+    out: PathBuf,
+    /// progress.csv as a dict of numpy columns.
+    #[pyo3(get)]
+    progress: Py<PyDict>,
+    /// Area under the evaluation curve per iteration (`mgail summarize`'s).
+    #[pyo3(get)]
+    total_return: f64,
+    /// Mean of the last evaluations (the paper's final window).
+    #[pyo3(get)]
+    final_return: f64,
+    /// How the final window was chosen.
+    #[pyo3(get)]
+    final_return_rule: &'static str,
+    /// The policy of the last checkpoint.
+    #[pyo3(get)]
+    policy: Py<Policy>,
+    /// The discriminator at the end (imitation runs; None for experts).
+    #[pyo3(get)]
+    discriminator: Option<Py<Discriminator>>,
+}
+
+#[pymethods]
+impl TrainResult {
+    fn __repr__(&self) -> String {
+        format!(
+            "<mgail.TrainResult {}: total return {:.1}, final return {:.1} ({})>",
+            self.out.display(),
+            self.total_return,
+            self.final_return,
+            self.final_return_rule
+        )
+    }
+}
+
+fn result(py: Python<'_>, out: &Path, iterations: u64, discriminator: Option<Discriminator>) -> PyResult<TrainResult> {
+    let progress = read_progress(py, out.to_owned())?;
+    let curve = curve(py, &progress)?;
+    let total = mgail::eval::total_return(&curve).ok_or_else(|| value_error("progress.csv has no evaluation"))?;
+    let fin = mgail::eval::final_return(&curve, iterations).ok_or_else(|| value_error("progress.csv has no evaluation"))?;
+    Ok(TrainResult {
+        out: out.to_owned(),
+        progress: progress.unbind(),
+        total_return: total,
+        final_return: fin.value,
+        final_return_rule: fin.rule,
+        policy: Py::new(py, Policy::new(last_policy(out)?, 0))?,
+        discriminator: discriminator.map(|d| Py::new(py, d)).transpose()?,
+    })
+}
+
+/// Trains a TRPO expert on `env_id` into `out`, as `mgail expert train`
+/// (the paper's config for the environment, overlaid with `config`, then
+/// the keyword arguments); calling it again on the same `out` resumes.
+#[pyfunction]
+#[pyo3(signature = (env_id, out, *, seed=0, iterations=None, samples_per_iteration=None, workers=None, config=None, callback=None, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn expert_train(
+    py: Python<'_>,
+    env_id: &str,
+    out: PathBuf,
+    seed: u64,
+    iterations: Option<u64>,
+    samples_per_iteration: Option<usize>,
+    workers: Option<usize>,
+    config: Option<&Bound<'_, PyAny>>,
+    callback: Option<Py<PyAny>>,
+    progress: Option<bool>,
+) -> PyResult<TrainResult> {
+    let mut c = overlay(py, ExpertConfig::paper(env_id), config)?;
+    c.env_id = env_id.to_owned();
+    c.seed = seed;
+    if let Some(n) = iterations {
+        c.iterations = n;
+    }
+    if let Some(k) = samples_per_iteration {
+        c.samples_per_iteration = k;
+    }
+    if let Some(w) = workers {
+        c.workers = w;
+    }
+    let mut observer = Observer::new(&out, c.iterations, callback.as_ref(), progress);
+    observer.drive(py, c.iterations, |o| run_expert(&c, &out, o))?;
+    result(py, &out, c.iterations, None)
+}
+
+/// Runs `method` (`gail`, `u-gail`, `v-gail`, `m-gail`, `mm-gail`) on
+/// `env_id` with the expert dataset and the non-expert datasets into
+/// `out`, as `mgail train` (the paper's config, overlaid with `config`,
+/// then the keyword arguments; `lambda_` is `--lambda`); calling it again
+/// on the same `out` resumes.
+#[pyfunction]
+#[pyo3(signature = (method, env_id, expert, non_expert=Vec::new(), *, out, seed=0, lambda_=None, omega=None, iterations=None, samples_per_iteration=None, eval_every=None, final_eval_episodes=None, heldout_expert=None, clip_actions=false, workers=None, config=None, callback=None, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn train(
+    py: Python<'_>,
+    method: &str,
+    env_id: &str,
+    expert: PathBuf,
+    non_expert: Vec<PathBuf>,
+    out: PathBuf,
+    seed: u64,
+    lambda_: Option<f64>,
+    omega: Option<f64>,
+    iterations: Option<u64>,
+    samples_per_iteration: Option<usize>,
+    eval_every: Option<u64>,
+    final_eval_episodes: Option<usize>,
+    heldout_expert: Option<PathBuf>,
+    clip_actions: bool,
+    workers: Option<usize>,
+    config: Option<&Bound<'_, PyAny>>,
+    callback: Option<Py<PyAny>>,
+    progress: Option<bool>,
+) -> PyResult<TrainResult> {
+    let m = Method::ALL
+        .into_iter()
+        .find(|m| m.name() == method)
+        .ok_or_else(|| value_error(format!("unknown method `{method}`; the methods: {}", Method::ALL.map(|m| m.name()).join(", "))))?;
+    let mut c = overlay(py, GailConfig::paper(env_id, m), config)?;
+    c.env_id = env_id.to_owned();
+    c.seed = seed;
+    c.method.method = m;
+    if let Some(l) = lambda_ {
+        c.method.lambda = l;
+        c.method.lambdas = None;
+    }
+    if let Some(o) = omega {
+        c.method.omega = o;
+    }
+    if let Some(n) = iterations {
+        c.iterations = n;
+    }
+    if let Some(k) = samples_per_iteration {
+        c.samples_per_iteration = k;
+    }
+    if let Some(e) = eval_every {
+        c.eval_every = e;
+    }
+    if let Some(e) = final_eval_episodes {
+        c.final_eval_episodes = e;
+    }
+    if heldout_expert.is_some() {
+        c.log_heldout = true;
+    }
+    if clip_actions {
+        c.clip_actions = true;
+    }
+    if let Some(w) = workers {
+        c.workers = w;
+    }
+    let files = RunFiles { heldout_expert: heldout_expert.as_deref(), ..RunFiles::new(&expert, &non_expert) };
+    let mut observer = Observer::new(&out, c.iterations, callback.as_ref(), progress);
+    observer.drive(py, c.iterations, |o| run_imitation(&c, &files, &out, o))?;
+    let disc = saved_discriminator(&out, &c, non_expert.len())?;
+    result(py, &out, c.iterations, Some(disc))
+}

@@ -1,0 +1,333 @@
+//! Many environments stepped together: [`RawVecEnv`] holds `num_envs`
+//! mgail environments and steps them in Rust threads with the GIL
+//! released, with Gymnasium 1.x's next-step autoreset. `mgail.VectorEnv`
+//! (python/mgail/vector.py) is the `gymnasium.vector.VectorEnv` around it.
+
+use std::collections::BTreeMap;
+use std::sync::Mutex;
+
+use mgail::env::{self, Env, StepInfo};
+use numpy::{AllowTypeChange, PyArray1, PyArrayLike2, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::env::{InfoValue, info_fields, observation_bounds, observation_is_f32};
+use crate::noise::NumpyNoise;
+use crate::value_error;
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<RawVecEnv>()
+}
+
+/// One sub-environment: the environment, its numpy generator (set by
+/// the first reset) and whether its next step is an autoreset.
+struct Slot {
+    env: Box<dyn Env>,
+    generator: Option<Py<PyAny>>,
+    autoreset: bool,
+    /// Steps since the last reset.
+    elapsed: usize,
+    /// The time limit (Gymnasium's `max_episode_steps`).
+    limit: usize,
+}
+
+/// What one sub-environment's step or reset gave.
+struct Outcome {
+    obs: Vec<f64>,
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+    /// The step's or the reset's info.
+    info: Option<StepInfo>,
+}
+
+impl Slot {
+    fn reset(&mut self, index: usize) -> PyResult<Outcome> {
+        let generator = self.generator.as_ref().ok_or_else(|| value_error(format!("environment {index} has no generator")))?;
+        let mut noise = NumpyNoise::new(generator);
+        let obs = self.env.reset_with(&mut noise);
+        noise.finish()?;
+        self.autoreset = false;
+        self.elapsed = 0;
+        Ok(Outcome { obs, reward: 0.0, terminated: false, truncated: false, info: Some(self.env.reset_info()) })
+    }
+
+    /// Gymnasium's next-step autoreset: the step after an episode ended
+    /// resets instead (reward 0, flags false) and ignores the action.
+    fn step(&mut self, index: usize, action: &[f64]) -> PyResult<Outcome> {
+        if self.autoreset {
+            return self.reset(index);
+        }
+        let step = self.env.step(action).map_err(|e| value_error(format!("environment {index}: {e}")))?;
+        // The time limit is the vector's own (TimeLimit's rule), so that
+        // it may differ from the task's.
+        self.elapsed += 1;
+        let truncated = self.elapsed >= self.limit;
+        self.autoreset = step.terminated || truncated;
+        Ok(Outcome { obs: step.obs, reward: step.reward, terminated: step.terminated, truncated, info: Some(step.info) })
+    }
+}
+
+struct Inner {
+    slots: Vec<Slot>,
+    /// The latest observation of every sub-environment, `n × obs_dim`.
+    obs: Vec<f64>,
+}
+
+/// `num_envs` mgail environments of one id, stepped in `threads` Rust
+/// threads (`mgail.VectorEnv` wraps it).
+#[pyclass(module = "mgail._mgail")]
+pub struct RawVecEnv {
+    inner: Mutex<Inner>,
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    f32_obs: bool,
+    spec: mgail::env::EnvSpec,
+}
+
+impl RawVecEnv {
+    /// Runs `f` on every slot, the slots split into `threads` contiguous
+    /// parts, the first on the calling thread and the others on the pool;
+    /// the results in slot order.
+    fn each<R: Send>(&self, slots: &mut [Slot], f: impl Fn(usize, &mut Slot) -> R + Sync) -> Vec<R> {
+        let parts = mgail::rl::parallel::split(slots.len(), self.threads);
+        let Some(pool) = &self.pool else {
+            return slots.iter_mut().enumerate().map(|(i, s)| f(i, s)).collect();
+        };
+        let mut outs: Vec<Vec<R>> = parts.iter().map(|_| Vec::new()).collect();
+        let mut rest = slots;
+        let mut chunks = Vec::new();
+        for r in &parts {
+            let (head, tail) = rest.split_at_mut(r.len());
+            chunks.push((r.start, head));
+            rest = tail;
+        }
+        let f = &f;
+        pool.in_place_scope(|scope| {
+            let mut pairs = chunks.into_iter().zip(outs.iter_mut());
+            let first = pairs.next();
+            for ((start, chunk), out) in pairs {
+                scope.spawn(move |_| *out = chunk.iter_mut().enumerate().map(|(i, s)| f(start + i, s)).collect());
+            }
+            if let Some(((start, chunk), out)) = first {
+                *out = chunk.iter_mut().enumerate().map(|(i, s)| f(start + i, s)).collect();
+            }
+        });
+        outs.into_iter().flatten().collect()
+    }
+
+    fn obs_array<'py>(&self, py: Python<'py>, obs: Vec<f64>, n: usize) -> PyResult<Bound<'py, PyAny>> {
+        Ok(if self.f32_obs {
+            PyArray1::from_vec(py, obs.into_iter().map(|x| x as f32).collect::<Vec<f32>>()).reshape([n, self.obs_dim])?.into_any()
+        } else {
+            PyArray1::from_vec(py, obs).reshape([n, self.obs_dim])?.into_any()
+        })
+    }
+}
+
+/// Gymnasium's vector `info`: for every key some sub-environment reported,
+/// an array over the sub-environments (float64; `n × k` for arrays) and
+/// the mask `_key` of those that reported it.
+fn vector_info<'py>(py: Python<'py>, infos: &[Option<StepInfo>]) -> PyResult<Bound<'py, PyDict>> {
+    let n = infos.len();
+    let mut columns: BTreeMap<String, (Vec<Option<InfoValue>>, usize)> = BTreeMap::new();
+    for (i, info) in infos.iter().enumerate() {
+        let Some(info) = info else { continue };
+        for (key, value) in info_fields(info) {
+            let width = match &value {
+                InfoValue::Scalar(_) => 0,
+                InfoValue::Array(v) => v.len(),
+            };
+            let col = columns.entry(key).or_insert_with(|| ((0..n).map(|_| None).collect(), width));
+            col.0[i] = Some(value);
+        }
+    }
+    let dict = PyDict::new(py);
+    for (key, (values, width)) in columns {
+        let mask: Vec<bool> = values.iter().map(Option::is_some).collect();
+        if width == 0 {
+            let col: Vec<f64> = values.iter().map(|v| if let Some(InfoValue::Scalar(x)) = v { *x } else { 0.0 }).collect();
+            dict.set_item(&key, PyArray1::from_vec(py, col))?;
+        } else {
+            let mut col = vec![0.0; n * width];
+            for (i, v) in values.iter().enumerate() {
+                if let Some(InfoValue::Array(a)) = v {
+                    col[i * width..(i + 1) * width].copy_from_slice(a);
+                }
+            }
+            dict.set_item(&key, PyArray1::from_vec(py, col).reshape([n, width])?)?;
+        }
+        dict.set_item(format!("_{key}"), PyArray1::from_vec(py, mask))?;
+    }
+    Ok(dict)
+}
+
+type StepResult<'py> =
+    (Bound<'py, PyAny>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<bool>>, Bound<'py, PyDict>);
+
+#[pymethods]
+impl RawVecEnv {
+    /// `num_envs` environments of the mgail id `id`, stepped in `threads`
+    /// threads (at most one per environment), truncated after
+    /// `max_episode_steps` steps (default: the task's time limit).
+    #[new]
+    #[pyo3(signature = (id, num_envs, threads=1, max_episode_steps=None))]
+    fn new(id: &str, num_envs: usize, threads: usize, max_episode_steps: Option<usize>) -> PyResult<Self> {
+        if max_episode_steps == Some(0) {
+            return Err(value_error("max_episode_steps must be at least 1, got 0"));
+        }
+        if num_envs == 0 {
+            return Err(value_error("num_envs must be at least 1, got 0"));
+        }
+        if threads == 0 {
+            return Err(value_error("threads must be at least 1, got 0"));
+        }
+        let slots = (0..num_envs)
+            .map(|_| {
+                let env = env::make(id).map_err(value_error)?;
+                let limit = max_episode_steps.unwrap_or(env.spec().max_episode_steps);
+                Ok(Slot { env, generator: None, autoreset: false, elapsed: 0, limit })
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        let (obs_dim, act_dim) = (slots[0].env.spec().obs_dim, slots[0].env.spec().action_dim());
+        let threads = threads.min(num_envs);
+        // The calling thread runs the first part: threads − 1 in the pool.
+        let pool =
+            if threads > 1 { Some(rayon::ThreadPoolBuilder::new().num_threads(threads - 1).build().map_err(value_error)?) } else { None };
+        let obs = vec![0.0; num_envs * obs_dim];
+        let spec = slots[0].env.spec().clone();
+        Ok(Self { inner: Mutex::new(Inner { slots, obs }), pool, threads, obs_dim, act_dim, f32_obs: observation_is_f32(id), spec })
+    }
+
+    /// The canonical id.
+    #[getter]
+    fn id(&self) -> String {
+        self.spec.id.clone()
+    }
+
+    /// Whether observations are float32 (Pendulum) rather than float64.
+    #[getter]
+    fn obs_f32(&self) -> bool {
+        self.f32_obs
+    }
+
+    /// `(low, high)` of one environment's observation space.
+    #[getter]
+    fn obs_bounds<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let (low, high) = observation_bounds(&self.spec);
+        (PyArray1::from_vec(py, low), PyArray1::from_vec(py, high))
+    }
+
+    /// `(low, high)` of one environment's action.
+    #[getter]
+    fn action_bounds<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        (PyArray1::from_vec(py, self.spec.action_low.clone()), PyArray1::from_vec(py, self.spec.action_high.clone()))
+    }
+
+    /// The time limit of each environment.
+    #[getter]
+    fn max_episode_steps(&self) -> usize {
+        self.inner.lock().map(|i| i.slots[0].limit).unwrap_or(0)
+    }
+
+    /// Number of sub-environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.inner.lock().map(|i| i.slots.len()).unwrap_or(0)
+    }
+
+    /// Threads that step them.
+    #[getter]
+    fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Resets the sub-environments where `mask` is true (all without a
+    /// mask), each drawing from its generator in `generators` (numpy
+    /// generators, one per sub-environment; `None` keeps the one it has).
+    /// Returns the observations of all sub-environments and the infos.
+    #[pyo3(signature = (generators, mask=None))]
+    fn reset<'py>(
+        &self,
+        py: Python<'py>,
+        generators: Vec<Option<Py<PyAny>>>,
+        mask: Option<Vec<bool>>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
+        let mut guard = self.inner.lock().map_err(|_| value_error("a previous call panicked"))?;
+        let inner = &mut *guard;
+        let n = inner.slots.len();
+        if generators.len() != n {
+            return Err(value_error(format!("{} generators for {n} environments", generators.len())));
+        }
+        let mask = mask.unwrap_or_else(|| vec![true; n]);
+        if mask.len() != n {
+            return Err(value_error(format!("reset mask of length {}, expected {n}", mask.len())));
+        }
+        for (slot, g) in inner.slots.iter_mut().zip(generators) {
+            if let Some(g) = g {
+                slot.generator = Some(g);
+            }
+        }
+        let d = self.obs_dim;
+        let Inner { slots, obs } = inner;
+        let results = py.detach(|| self.each(slots, |i, slot| if mask[i] { Some(slot.reset(i)) } else { None }));
+        let mut infos = Vec::with_capacity(n);
+        for (i, r) in results.into_iter().enumerate() {
+            match r {
+                Some(r) => {
+                    let r = r?;
+                    obs[i * d..(i + 1) * d].copy_from_slice(&r.obs);
+                    infos.push(r.info);
+                }
+                None => infos.push(None),
+            }
+        }
+        let obs = self.obs_array(py, obs.clone(), n)?;
+        Ok((obs, vector_info(py, &infos)?))
+    }
+
+    /// Steps every sub-environment with its row of `actions` (`num_envs ×
+    /// act_dim`): `(obs, rewards, terminated, truncated, infos)`.
+    fn step<'py>(&self, py: Python<'py>, actions: PyArrayLike2<'py, f64, AllowTypeChange>) -> PyResult<StepResult<'py>> {
+        let mut guard = self.inner.lock().map_err(|_| value_error("a previous call panicked"))?;
+        let inner = &mut *guard;
+        let n = inner.slots.len();
+        let actions = actions.as_array();
+        if actions.shape() != [n, self.act_dim] {
+            return Err(value_error(format!("actions of shape {:?}, expected ({n}, {})", actions.shape(), self.act_dim)));
+        }
+        let actions: Vec<f64> = actions.iter().copied().collect();
+        let k = self.act_dim;
+        let Inner { slots, obs } = inner;
+        let results = py.detach(|| self.each(slots, |i, slot| slot.step(i, &actions[i * k..(i + 1) * k])));
+        let d = self.obs_dim;
+        let (mut rewards, mut terminated, mut truncated, mut infos) =
+            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for (i, r) in results.into_iter().enumerate() {
+            let r = r?;
+            obs[i * d..(i + 1) * d].copy_from_slice(&r.obs);
+            rewards.push(r.reward);
+            terminated.push(r.terminated);
+            truncated.push(r.truncated);
+            infos.push(r.info);
+        }
+        let info = vector_info(py, &infos)?;
+        Ok((
+            self.obs_array(py, obs.clone(), n)?,
+            PyArray1::from_vec(py, rewards),
+            PyArray1::from_vec(py, terminated),
+            PyArray1::from_vec(py, truncated),
+            info,
+        ))
+    }
+
+    /// `(qpos, qvel)` of sub-environment `index`.
+    fn qpos_qvel<'py>(&self, py: Python<'py>, index: usize) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let guard = self.inner.lock().map_err(|_| value_error("a previous call panicked"))?;
+        let slot = guard.slots.get(index).ok_or_else(|| value_error(format!("no environment {index}")))?;
+        let (q, v) = slot.env.qpos_qvel();
+        Ok((PyArray1::from_vec(py, q), PyArray1::from_vec(py, v)))
+    }
+}
