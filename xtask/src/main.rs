@@ -9,7 +9,9 @@
 //!
 //! Tasks:
 //! - `setup`: provision `.deps/` (idempotent).
-//! - `test [ARGS]`: setup, system packages, then `cargo test --release --workspace ARGS`.
+//! - `test [ARGS]`: setup, system packages, then `cargo test --release --workspace ARGS`,
+//!   then the Python package: built into a virtual environment
+//!   (`target/python-venv`, made once) and its pytest suite (`python/tests`).
 //! - `demo [ARGS]`: setup, then `cargo run --release -- demo ARGS`.
 
 use std::ffi::OsString;
@@ -80,11 +82,17 @@ fn run() -> Result<ExitCode> {
                     std::env::set_var("MGAIL_REQUIRE_SLURM", "1");
                 }
             }
-            let code = cargo(&root, &["test", "--release", "--workspace"], &rest);
+            // The bindings crate is tested by its pytest suite, below (a
+            // test harness of its own would need libpython).
+            let code = cargo(&root, &["test", "--release", "--workspace", "--exclude", "mgail-python"], &rest);
             if slurm && let Err(e) = slurm_cluster(&root, "stop", &root.join(".deps/slurm")) {
                 eprintln!("xtask: warning: stopping the test cluster: {e:#}");
             }
-            code
+            let python = python_tests(&root);
+            match (code?, python?) {
+                (c, _) if c != ExitCode::SUCCESS => Ok(c),
+                (_, p) => Ok(p),
+            }
         }
         "demo" => {
             ensure_system_packages(TEST_SYSTEM_PACKAGES)?;
@@ -247,6 +255,56 @@ fn provision_numpy(root: &Path) -> Result<OsString> {
         paths.extend(std::env::split_paths(&existing));
     }
     Ok(std::env::join_paths(paths)?)
+}
+
+/// What the Python tests need beside the package's own dependencies:
+/// the build backend (used without build isolation, so that the cargo
+/// build is cached between runs), pytest, Gymnasium's MuJoCo extra (the
+/// reference environments) and matplotlib (the docs' example).
+const PYTHON_TEST_PACKAGES: &[&str] =
+    &["maturin>=1.9,<2", "pytest>=8", "gymnasium[mujoco]==1.4.0", "mujoco==3.17.0", "matplotlib>=3.8", "numpy>=1.26"];
+
+/// Builds the Python package (`python/`) into `target/python-venv` (made
+/// once, with [`PYTHON_TEST_PACKAGES`]) and runs its pytest suite with
+/// the CLI beside it (`MGAIL_BIN`, for the tests that compare the two).
+fn python_tests(root: &Path) -> Result<ExitCode> {
+    let venv = root.join("target/python-venv");
+    let bin = venv.join("bin");
+    let stamp = venv.join(format!("READY-{}", PYTHON_TEST_PACKAGES.join(" ").replace(['>', '<', '=', ',', '[', ']'], "_")));
+    let run = |cmd: &mut Command, what: &str| -> Result<()> {
+        let status = cmd.current_dir(root).env_remove("PYTHONPATH").status().with_context(|| what.to_owned())?;
+        if !status.success() {
+            bail!("{what} failed ({status})");
+        }
+        Ok(())
+    };
+    if !stamp.exists() {
+        eprintln!("xtask: making {} for the Python tests", venv.display());
+        let _ = fs::remove_dir_all(&venv);
+        let python = std::env::var_os("PYTHON").unwrap_or_else(|| "python3".into());
+        run(Command::new(&python).args(["-m", "venv"]).arg(&venv), "python3 -m venv (apt-get install python3-venv)")?;
+        run(
+            Command::new(bin.join("pip")).args(["install", "--quiet", "--disable-pip-version-check"]).args(PYTHON_TEST_PACKAGES),
+            "pip install (the Python test packages)",
+        )?;
+        fs::write(&stamp, "")?;
+    }
+    eprintln!("xtask: building the Python package into {}", venv.display());
+    run(
+        Command::new(bin.join("pip"))
+            .args(["install", "--quiet", "--disable-pip-version-check", "--no-build-isolation", "--no-deps", "--force-reinstall"])
+            .arg(root.join("python")),
+        "pip install ./python",
+    )?;
+    let status = Command::new(bin.join("python"))
+        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
+        .arg(root.join("python/tests"))
+        .env("MGAIL_BIN", root.join("target/release/mgail"))
+        .env_remove("PYTHONPATH")
+        .current_dir(root)
+        .status()
+        .context("running pytest")?;
+    Ok(if status.success() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
 
 fn pip_download(root: &Path, dest: &Path) -> Result<()> {
