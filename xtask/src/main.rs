@@ -271,8 +271,19 @@ fn python_tests(root: &Path) -> Result<ExitCode> {
     let venv = root.join("target/python-venv");
     let bin = venv.join("bin");
     let stamp = venv.join(format!("READY-{}", PYTHON_TEST_PACKAGES.join(" ").replace(['>', '<', '=', ',', '[', ']'], "_")));
+    // As if the environment were activated: the build backend runs the
+    // venv's `maturin` from PATH.
+    let mut path = vec![bin.clone()];
+    path.extend(std::env::var_os("PATH").map(|p| std::env::split_paths(&p).collect::<Vec<_>>()).unwrap_or_default());
+    let path = std::env::join_paths(path)?;
     let run = |cmd: &mut Command, what: &str| -> Result<()> {
-        let status = cmd.current_dir(root).env_remove("PYTHONPATH").status().with_context(|| what.to_owned())?;
+        let status = cmd
+            .current_dir(root)
+            .env_remove("PYTHONPATH")
+            .env("PATH", &path)
+            .env("VIRTUAL_ENV", &venv)
+            .status()
+            .with_context(|| what.to_owned())?;
         if !status.success() {
             bail!("{what} failed ({status})");
         }
@@ -301,6 +312,8 @@ fn python_tests(root: &Path) -> Result<ExitCode> {
         .arg(root.join("python/tests"))
         .env("MGAIL_BIN", root.join("target/release/mgail"))
         .env_remove("PYTHONPATH")
+        .env("PATH", &path)
+        .env("VIRTUAL_ENV", &venv)
         .current_dir(root)
         .status()
         .context("running pytest")?;
