@@ -55,6 +55,9 @@ impl Slot {
     /// Gymnasium's next-step autoreset: the step after an episode ended
     /// resets instead (reward 0, flags false) and ignores the action.
     fn step(&mut self, index: usize, action: &[f64]) -> PyResult<Outcome> {
+        if self.generator.is_none() {
+            return Err(value_error(format!("environment {index}: call reset() before step()")));
+        }
         if self.autoreset {
             return self.reset(index);
         }

@@ -79,6 +79,8 @@ def test_gymnasium_make_vec_uses_the_native_vector_env() -> None:
 
 def test_time_limit_and_errors() -> None:
     vec = mgail.make_vec("Pendulum-v1", 2, max_episode_steps=5)
+    with pytest.raises(ValueError, match="call reset"):
+        vec.step(np.zeros((2, 1)))
     vec.reset(seed=0)
     truncated = [vec.step(np.zeros((2, 1)))[3].tolist() for _ in range(6)]
     # Truncated at step 5, reset on step 6 (flags false again).
