@@ -6,10 +6,12 @@ if installed), on the same tasks, numbers of environments and threads.
 
 Every backend steps the same pre-drawn random actions (float32, as
 action_space.sample() gives) with autoreset; the figure is environment
-steps per second over the timed steps, after a warm-up. Prints a Markdown
-table with the ratios, and the machine.
+steps per second over the timed steps, after a warm-up, the median of
+`--rounds` measurements taken in turn (backend after backend, so that a
+shared machine's drift hits them alike). Prints a Markdown table with the
+ratios, and the machine.
 
-    python tools/bench_python_envs.py [--envs Hopper-v5 ...] [--num-envs 1 2 8 16] [--threads 2] [--seconds 2]
+    python tools/bench_python_envs.py [--envs Hopper-v5 ...] [--num-envs 1 2 8 16] [--threads 2] [--seconds 1] [--rounds 3]
 """
 
 from __future__ import annotations
@@ -81,12 +83,13 @@ def main() -> None:
     p.add_argument("--envs", nargs="+", default=["Hopper-v5", "HalfCheetah-v5", "Ant-v5"])
     p.add_argument("--num-envs", nargs="+", type=int, default=[1, 2, 8, 16])
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="threads of mgail and EnvPool (at most one per env)")
-    p.add_argument("--seconds", type=float, default=2.0, help="timed seconds per measurement")
+    p.add_argument("--seconds", type=float, default=1.0, help="timed seconds per measurement")
+    p.add_argument("--rounds", type=int, default=3, help="measurements per backend, taken in turn; the median is shown")
     p.add_argument("--backends", nargs="+", default=["mgail", "envpool", "sync", "async"])
     args = p.parse_args()
     backends = [b for b in args.backends if b != "envpool" or envpool is not None]
     print(f"machine: {machine()}")
-    print(f"threads (mgail, EnvPool): {args.threads}; {args.seconds:g} s per measurement\n")
+    print(f"threads (mgail, EnvPool): {args.threads}; median of {args.rounds} × {args.seconds:g} s per figure\n")
     header = ["task", "envs"] + [f"{b} steps/s" for b in backends]
     ratios = [b for b in ("envpool", "async", "sync") if b in backends and "mgail" in backends]
     header += [f"mgail / {b}" for b in ratios]
@@ -94,7 +97,11 @@ def main() -> None:
     print("|" + "---|" * len(header))
     for env_id in args.envs:
         for n in args.num_envs:
-            rate = {b: steps_per_second(b, env_id, n, args.threads, args.seconds) for b in backends}
+            runs: dict[str, list[float]] = {b: [] for b in backends}
+            for _ in range(args.rounds):
+                for b in backends:
+                    runs[b].append(steps_per_second(b, env_id, n, args.threads, args.seconds))
+            rate = {b: float(np.median(r)) for b, r in runs.items()}
             cells = [env_id, str(n)] + [f"{rate[b]:,.0f}" for b in backends] + [f"{rate['mgail'] / rate[b]:.2f}×" for b in ratios]
             print("| " + " | ".join(cells) + " |", flush=True)
 
