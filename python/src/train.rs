@@ -45,8 +45,8 @@ fn run_expert(config: &ExpertConfig, out: &Path, observer: &mut Observer<'_>) ->
         if let Some(e) = p.eval_return {
             best = best.max(e);
         }
-        let ret = p.stats.mean_return.map(|r| format!("{r:.1}")).unwrap_or_else(|| "-".into());
-        observer.after(p.stats.iteration, &format!("return {ret} | eval best {best:.1} | {:.0} samples/s", p.samples_per_sec));
+        let ret = p.step.mean_return.map(|r| format!("{r:.1}")).unwrap_or_else(|| "-".into());
+        observer.after(p.iteration, &format!("return {ret} | eval best {best:.1} | {:.0} samples/s", p.samples_per_sec));
     })
     .map(|_| ())
     .map_err(|e| e.to_string())
@@ -59,8 +59,8 @@ fn run_imitation(config: &GailConfig, files: &RunFiles<'_>, out: &Path, observer
         if let Some(e) = p.eval_return {
             last_eval = e;
         }
-        let message = format!("eval {last_eval:.1} | reward {:.3} | disc loss {:.3}", p.stats.mean_reward, p.stats.disc_loss);
-        observer.after(p.stats.iteration, &message);
+        let message = format!("eval {last_eval:.1} | reward {:.3} | disc loss {:.3}", p.step.mean_reward, p.step.disc_loss);
+        observer.after(p.iteration, &message);
     })
     .map(|_| ())
     .map_err(|e| e.to_string())
