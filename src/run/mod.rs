@@ -333,14 +333,16 @@ pub fn drive<T: Trainer>(
         let eval_return = if schedule.evaluates(it) { Some(trainer.evaluate()?) } else { None };
         let timing = Timing::new(samples_per_sec, started.elapsed().as_secs_f64());
         progress.append(&(trainer.record(&step, eval_return), timing))?;
+        // Each row reaches the file before anyone is told of it (observers,
+        // such as the Python package's callbacks, read the log).
+        progress.flush()?;
         if schedule.checkpoints_policy(it) {
             save_policy(trainer, dir, &mut index, it, eval_return)?;
         }
         if schedule.saves_state(it) {
-            // The rows first: a crash before the state is saved leaves rows
-            // past the saved state, which the resume drops and redoes.
-            progress.flush()?;
-            index.flush()?;
+            // The rows are in the files first: a crash before the state is
+            // saved leaves rows past the saved state, which the resume drops
+            // and redoes.
             trainer.save_state(&state_path)?;
         }
         observer(&Progress { step: &step, iteration: it, iterations: schedule.iterations, eval_return, samples_per_sec });
