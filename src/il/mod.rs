@@ -6,6 +6,7 @@
 pub mod classes;
 pub mod discriminator;
 pub mod method;
+pub mod offline;
 pub mod run;
 pub mod trainer;
 

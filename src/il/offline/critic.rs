@@ -1,0 +1,295 @@
+//! A scalar-output network (tanh MLP, one linear output) for the offline
+//! methods' discriminators (DWBC's d, ISW-BC's and DemoDICE's cost c) and
+//! DemoDICE's ν(s), with the input-gradient penalties of ISW-BC's and
+//! DemoDICE's code.
+//!
+//! A penalty on ‖∇_x f(x)‖ needs the gradient, with respect to the
+//! parameters θ, of a gradient with respect to the input. For a fixed unit
+//! direction u, uᵀ∇_x f = D_u f, the input-space directional derivative,
+//! which a forward pass carrying tangents computes; its θ-gradient is a
+//! reverse pass through that pass ([`tangent_backward`]). So
+//! ∇_θ ‖∇_x f‖ = ∇_θ D_u f with u = ∇_x f / ‖∇_x f‖ held fixed.
+
+use crate::nn::{self, Adam, AdamConfig, MlpShape, Scalar, Scratch, Tape};
+use crate::rng::SeededRng;
+
+/// A network from `input` features to one output, with its optimiser.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Critic {
+    /// `[input, hidden..., 1]`.
+    pub shape: MlpShape,
+    /// Flat parameters.
+    pub params: Vec<f32>,
+    /// Adam state.
+    pub adam: Adam<f32>,
+}
+
+impl Critic {
+    /// A fresh network (PyTorch-style initialisation, output layer scaled
+    /// by 0.1 as the GAIL family's discriminator).
+    pub fn new(input: usize, hidden: &[usize], adam: AdamConfig, rng: &mut SeededRng) -> Self {
+        let mut sizes = vec![input];
+        sizes.extend_from_slice(hidden);
+        sizes.push(1);
+        let shape = MlpShape::new(&sizes);
+        let params: Vec<f32> = shape.init(0.1, rng);
+        let adam = Adam::new(adam, params.len());
+        Self { shape, params, adam }
+    }
+
+    /// The outputs on `rows` (`n × input`).
+    pub fn outputs(&self, rows: &[f32]) -> Vec<f64> {
+        let n = rows.len() / self.shape.n_in();
+        let mut tape = Tape::default();
+        nn::forward(&self.shape, &self.params, rows, n, &mut tape);
+        tape.output().iter().map(|&x| f64::from(x)).collect()
+    }
+
+    /// `∂(Σ_i dout_i · f(x_i))/∂θ` on `rows`, added into `grad`.
+    pub fn output_grad(&self, rows: &[f32], dout: &[f64], grad: &mut [f32]) {
+        let mut tape = Tape::default();
+        nn::forward(&self.shape, &self.params, rows, dout.len(), &mut tape);
+        let dy: Vec<f32> = dout.iter().map(|&g| g as f32).collect();
+        nn::backward(&self.shape, &self.params, &tape, &dy, grad, None, &mut Scratch::default());
+    }
+
+    /// One Adam step along `grad`.
+    pub fn step(&mut self, grad: &[f32]) {
+        self.adam.step(&mut self.params, grad);
+    }
+}
+
+/// The outputs f(x_i) and input gradients ∇_x f(x_i) (`n × input`) of the
+/// network `(shape, params)` on `rows`.
+pub fn input_gradients<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T]) -> (Vec<T>, Vec<T>) {
+    let n = rows.len() / shape.n_in();
+    let mut tape = Tape::default();
+    nn::forward(shape, params, rows, n, &mut tape);
+    let out = tape.output().to_vec();
+    let mut grad = vec![T::ZERO; params.len()];
+    let mut dx = vec![T::ZERO; rows.len()];
+    nn::backward(shape, params, &tape, &vec![T::ONE; n], &mut grad, Some(&mut dx), &mut Scratch::default());
+    (out, dx)
+}
+
+/// `∇_θ Σ_i (α_i f(x_i) + β_i D_{u_i} f(x_i))` on `rows` (`n × input`),
+/// with the input directions `dirs` (`n × input`) held fixed, added into
+/// `grad`.
+///
+/// The forward pass carries tangents: z = a·W + b, ż = ȧ·W (ȧ₀ = u);
+/// a' = tanh z, ȧ' = (1 − a'²)·ż. The reverse pass, with adjoints z̄, ż̄:
+/// W̄ += aᵀz̄ + ȧᵀż̄, b̄ += Σ z̄, ā = z̄Wᵀ, ǡ = ż̄Wᵀ, then through tanh
+/// ż̄ = (1 − a'²)·ǡ and z̄ = (1 − a'²)·ā − 2a'·ȧ'·ǡ.
+pub fn tangent_backward<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T], dirs: &[T], alpha: &[T], beta: &[T], grad: &mut [T]) {
+    let sizes = shape.sizes();
+    let layers = sizes.len() - 1;
+    let n = alpha.len();
+    assert_eq!(rows.len(), n * sizes[0], "rows are not n × input");
+    assert_eq!(dirs.len(), rows.len(), "one direction per row");
+    assert_eq!(*sizes.last().expect("sizes"), 1, "a scalar network");
+    let mut offsets = vec![0usize];
+    for w in sizes.windows(2) {
+        offsets.push(offsets.last().expect("offset") + w[0] * w[1] + w[1]);
+    }
+    let w_of = |l: usize| offsets[l]..offsets[l] + sizes[l] * sizes[l + 1];
+    let b_of = |l: usize| offsets[l] + sizes[l] * sizes[l + 1]..offsets[l + 1];
+    // Forward with tangents: acts[l], tans[l] are layer l's input.
+    let mut acts = vec![rows.to_vec()];
+    let mut tans = vec![dirs.to_vec()];
+    for l in 0..layers {
+        let (ni, no) = (sizes[l], sizes[l + 1]);
+        let mut z = Vec::with_capacity(n * no);
+        for _ in 0..n {
+            z.extend_from_slice(&params[b_of(l)]);
+        }
+        T::gemm(n, ni, no, T::ONE, &acts[l], false, &params[w_of(l)], false, T::ONE, &mut z);
+        let mut zt = vec![T::ZERO; n * no];
+        T::gemm(n, ni, no, T::ONE, &tans[l], false, &params[w_of(l)], false, T::ZERO, &mut zt);
+        if l + 1 < layers {
+            T::tanh_in_place(&mut z);
+            for (t, &a) in zt.iter_mut().zip(&z) {
+                *t *= T::ONE - a * a;
+            }
+        }
+        acts.push(z);
+        tans.push(zt);
+    }
+    // Reverse.
+    let mut zbar = alpha.to_vec();
+    let mut ztbar = beta.to_vec();
+    for l in (0..layers).rev() {
+        let (ni, no) = (sizes[l], sizes[l + 1]);
+        let gw = &mut grad[w_of(l)];
+        T::gemm(ni, n, no, T::ONE, &acts[l], true, &zbar, false, T::ONE, gw);
+        T::gemm(ni, n, no, T::ONE, &tans[l], true, &ztbar, false, T::ONE, gw);
+        let gb = &mut grad[b_of(l)];
+        for row in zbar.chunks_exact(no) {
+            for (g, &d) in gb.iter_mut().zip(row) {
+                *g += d;
+            }
+        }
+        if l == 0 {
+            break;
+        }
+        let mut abar = vec![T::ZERO; n * ni];
+        let mut atbar = vec![T::ZERO; n * ni];
+        T::gemm(n, no, ni, T::ONE, &zbar, false, &params[w_of(l)], true, T::ZERO, &mut abar);
+        T::gemm(n, no, ni, T::ONE, &ztbar, false, &params[w_of(l)], true, T::ZERO, &mut atbar);
+        let (a, at) = (&acts[l], &tans[l]);
+        let two = T::ONE + T::ONE;
+        zbar = (0..n * ni).map(|i| (T::ONE - a[i] * a[i]) * abar[i] - two * a[i] * at[i] * atbar[i]).collect();
+        ztbar = (0..n * ni).map(|i| (T::ONE - a[i] * a[i]) * atbar[i]).collect();
+    }
+}
+
+/// How a penalised input gradient is formed and scored.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Penalty {
+    /// mean (‖∇_x s(f(x))‖ − 1)² with the cost transform
+    /// s(f) = log(1/(σ(f) + ε₂) − 1 + ε₂), ε₂ = 10⁻³ (ISW-BC's and
+    /// DemoDICE's cost penalty; s ≈ −f).
+    UnitCost,
+    /// mean ‖∇_x f(x)‖² (DemoDICE's penalty on ν).
+    Squared,
+}
+
+/// ε₂ of the cost transform in ISW-BC's and DemoDICE's code.
+pub const EPS2: f64 = 1e-3;
+
+/// s(f) = log(1/(σ(f) + ε₂) − 1 + ε₂) and its first two derivatives.
+pub fn cost_transform(f: f64) -> (f64, f64, f64) {
+    let s = 1.0 / (1.0 + (-f).exp());
+    let (ds, d2s) = (s * (1.0 - s), s * (1.0 - s) * (1.0 - 2.0 * s));
+    let p = s + EPS2;
+    let q = 1.0 / p - 1.0 + EPS2;
+    let dq = -ds / (p * p);
+    let d2q = -d2s / (p * p) + 2.0 * ds * ds / (p * p * p);
+    (q.ln(), dq / q, (d2q * q - dq * dq) / (q * q))
+}
+
+/// The penalty on `rows` (`n × input`) of the network `(shape, params)` and
+/// its θ-gradient, added into `grad`. (The code adds ε = 1.2·10⁻⁷ to
+/// the input gradient before the norm; we do not, which changes nothing
+/// but the gradient at an exactly zero input gradient.)
+pub fn penalty<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T], kind: Penalty, grad: &mut [T]) -> f64 {
+    let d = shape.n_in();
+    let n = rows.len() / d;
+    if n == 0 {
+        return 0.0;
+    }
+    let (out, dx) = input_gradients(shape, params, rows);
+    let (mut value, mut alpha, mut beta, mut dirs) = (0.0, vec![T::ZERO; n], vec![T::ZERO; n], vec![T::ZERO; n * d]);
+    for i in 0..n {
+        let g = &dx[i * d..(i + 1) * d];
+        let norm = g.iter().map(|x| x.to_f64() * x.to_f64()).sum::<f64>().sqrt();
+        match kind {
+            Penalty::Squared => {
+                // ∇_θ ‖g‖² = ∇_θ D_{2g} f.
+                value += norm * norm / n as f64;
+                beta[i] = T::from_f64(2.0 / n as f64);
+                dirs[i * d..(i + 1) * d].copy_from_slice(g);
+            }
+            Penalty::UnitCost => {
+                // ‖∇_x s(f)‖ = |s'(f)|·‖g‖; its θ-gradient is
+                // sign(s')·s''·‖g‖·∇_θ f + |s'|·∇_θ D_u f, u = g/‖g‖.
+                let (_, s1, s2) = cost_transform(out[i].to_f64());
+                let m = s1.abs() * norm;
+                value += (m - 1.0) * (m - 1.0) / n as f64;
+                let k = 2.0 * (m - 1.0) / n as f64;
+                alpha[i] = T::from_f64(k * s1.signum() * s2 * norm);
+                beta[i] = T::from_f64(k * s1.abs());
+                if norm > 0.0 {
+                    for (u, &x) in dirs[i * d..(i + 1) * d].iter_mut().zip(g) {
+                        *u = T::from_f64(x.to_f64() / norm);
+                    }
+                }
+            }
+        }
+    }
+    tangent_backward(shape, params, rows, &dirs, &alpha, &beta, grad);
+    value
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng;
+    use rand::RngExt;
+
+    fn setup() -> (MlpShape, Vec<f64>, Vec<f64>) {
+        let shape = MlpShape::new(&[3, 5, 4, 1]);
+        let mut g = rng::from_seed(11);
+        let params: Vec<f64> = shape.init(1.0, &mut g);
+        let rows: Vec<f64> = (0..4 * 3).map(|_| g.random::<f64>() * 2.0 - 1.0).collect();
+        (shape, params, rows)
+    }
+
+    fn fd_check(shape: &MlpShape, params: &[f64], f: impl Fn(&[f64]) -> f64, grad: &[f64]) {
+        let h = 1e-6;
+        for i in 0..params.len() {
+            let (mut a, mut b) = (params.to_vec(), params.to_vec());
+            a[i] += h;
+            b[i] -= h;
+            let fd = (f(&a) - f(&b)) / (2.0 * h);
+            assert!((fd - grad[i]).abs() < 1e-6 * (1.0 + fd.abs()), "param {i} of {:?}: fd {fd} vs {}", shape.sizes(), grad[i]);
+        }
+    }
+
+    #[test]
+    fn tangent_backward_matches_finite_differences_of_the_directional_derivative() {
+        let (shape, params, rows) = setup();
+        let mut g = rng::from_seed(12);
+        let dirs: Vec<f64> = (0..rows.len()).map(|_| g.random::<f64>() - 0.5).collect();
+        let (alpha, beta) = (vec![0.3, -1.0, 0.0, 2.0], vec![1.5, 0.5, -2.0, 0.25]);
+        // Σ α f + β uᵀ∇_x f, with ∇_x f from the reverse pass.
+        let objective = |p: &[f64]| {
+            let (out, dx) = input_gradients(&shape, p, &rows);
+            (0..4).map(|i| alpha[i] * out[i] + beta[i] * (0..3).map(|j| dirs[i * 3 + j] * dx[i * 3 + j]).sum::<f64>()).sum()
+        };
+        let mut grad = vec![0.0; params.len()];
+        tangent_backward(&shape, &params, &rows, &dirs, &alpha, &beta, &mut grad);
+        fd_check(&shape, &params, objective, &grad);
+    }
+
+    #[test]
+    fn penalties_by_hand_and_by_finite_differences() {
+        let (shape, params, rows) = setup();
+        for kind in [Penalty::UnitCost, Penalty::Squared] {
+            let value = |p: &[f64]| penalty(&shape, p, &rows, kind, &mut vec![0.0; p.len()]);
+            let mut grad = vec![0.0; params.len()];
+            penalty(&shape, &params, &rows, kind, &mut grad);
+            fd_check(&shape, &params, value, &grad);
+        }
+        // A linear network f(x) = w·x + b: ∇_x f = w everywhere.
+        let lin = MlpShape::new(&[2, 1]);
+        let p = vec![3.0, 4.0, 0.0];
+        let x = vec![0.2, -0.1, 0.5, 0.5];
+        assert!((penalty(&lin, &p, &x, Penalty::Squared, &mut vec![0.0; 3]) - 25.0).abs() < 1e-12);
+        // s'(f) by hand at f = w·x: −σ(1−σ)/((σ+ε₂)² q).
+        let mut want = 0.0;
+        for r in x.chunks(2) {
+            let f = 3.0 * r[0] + 4.0 * r[1];
+            let s = 1.0 / (1.0 + (-f as f64).exp());
+            let q = 1.0 / (s + EPS2) - 1.0 + EPS2;
+            let ds = -s * (1.0 - s) / ((s + EPS2) * (s + EPS2) * q);
+            want += (ds.abs() * 5.0 - 1.0).powi(2) / 2.0;
+        }
+        assert!((penalty(&lin, &p, &x, Penalty::UnitCost, &mut vec![0.0; 3]) - want).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cost_transform_derivatives_match_finite_differences() {
+        for f in [-3.0, -0.5, 0.0, 0.7, 4.0] {
+            let (s, s1, s2) = cost_transform(f);
+            let h = 1e-5;
+            let (sp, s1p, _) = cost_transform(f + h);
+            let (sm, s1m, _) = cost_transform(f - h);
+            assert!(((sp - sm) / (2.0 * h) - s1).abs() < 1e-6, "s' at {f}");
+            assert!(((s1p - s1m) / (2.0 * h) - s2).abs() < 1e-6, "s'' at {f}");
+            // s ≈ −f away from the ε₂ corners.
+            if f.abs() < 1.0 {
+                assert!((s + f).abs() < 0.01, "s({f}) = {s}");
+            }
+        }
+    }
+}

@@ -1,0 +1,84 @@
+//! An offline run from its data files: the trainer driven by
+//! [`crate::run::drive`] in its run directory, then `summary.json` (total
+//! and final return over the curve, the dedicated final evaluation when the
+//! config asks for one), as the GAIL family's runs write it.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+use super::trainer::{OfflineError, OfflineStats, OfflineTrainer};
+use super::OfflineConfig;
+use crate::data::npz;
+use crate::eval::{FinalReturn, final_return, mean_se, total_return};
+use crate::il::run::FinalEvaluation;
+use crate::run::{Identity, PolicyCheckpoints, Progress, RunDir, Schedule, drive};
+
+/// What a finished offline run reports (`summary.json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct OfflineSummary {
+    /// `(iteration, mean evaluation return)`; an iteration is
+    /// `steps_per_iteration` gradient steps.
+    pub curve: Vec<(u64, f64)>,
+    /// Area under the learning curve per iteration (over gradient steps:
+    /// not comparable with the online methods' total return).
+    pub total_return: f64,
+    /// Mean of the last evaluations.
+    pub final_return: FinalReturn,
+    /// The dedicated final evaluation, if the config asks for one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub final_evaluation: Option<FinalEvaluation>,
+}
+
+fn sha256(path: &Path) -> Result<String, OfflineError> {
+    let bytes = std::fs::read(path).map_err(|source| crate::run::RunError::Io { path: path.to_owned(), source })?;
+    Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// Runs `config` on D_E = `expert` and D_N = `non_experts` in `out`,
+/// resuming a run of the same config and data found there (only
+/// `iterations` may change), to the numbers of an uninterrupted run.
+pub fn run(
+    config: &OfflineConfig,
+    expert: &Path,
+    non_experts: &[PathBuf],
+    out: &Path,
+    observer: &mut dyn FnMut(&Progress<'_, OfflineStats>),
+) -> Result<OfflineSummary, OfflineError> {
+    let dir = RunDir::create(out)?;
+    let expert_data = npz::load(expert)?;
+    let ne_data = non_experts.iter().map(|p| npz::load(p)).collect::<Result<Vec<_>, _>>()?;
+    let mut trainer = OfflineTrainer::new(config.clone(), &expert_data, &ne_data)?;
+    let mut files = serde_json::Map::new();
+    files.insert("expert".into(), serde_json::json!({ "sha256": sha256(expert)?, "transitions": expert_data.len() }));
+    for (j, (p, d)) in non_experts.iter().zip(&ne_data).enumerate() {
+        files.insert(format!("non_expert_{}", j + 1), serde_json::json!({ "sha256": sha256(p)?, "transitions": d.len() }));
+    }
+    let identity = Identity {
+        config: serde_json::to_value(OfflineConfig { iterations: 0, ..config.clone() }).expect("serialises"),
+        files,
+    };
+    let schedule = Schedule {
+        iterations: config.iterations,
+        eval_every: config.eval_every,
+        save_every: config.checkpoint_every,
+        policies: PolicyCheckpoints::AtEvaluations,
+        row_zero: true,
+    };
+    let toml = toml::to_string(config).expect("serialises");
+    let driven = drive(&mut trainer, &dir, &identity, &toml, &schedule, observer)?;
+    let final_evaluation = trainer.final_evaluation()?.map(|e| {
+        let (mean, se) = mean_se(&e.returns);
+        FinalEvaluation { mean, se, episodes: e.returns.len() }
+    });
+    let curve = driven.curve;
+    let summary = OfflineSummary {
+        total_return: total_return(&curve).expect("row 0 is there"),
+        final_return: final_return(&curve, config.iterations).expect("row 0 is there"),
+        curve,
+        final_evaluation,
+    };
+    dir.write_json("summary.json", &summary)?;
+    Ok(summary)
+}

@@ -1,0 +1,587 @@
+//! The offline trainer: one [`crate::run::Trainer`] for every offline
+//! method. An iteration is a block of `steps_per_iteration` gradient steps;
+//! each step draws its minibatches, updates the method's networks and takes
+//! one Adam step on the policy's weighted likelihood.
+
+use std::path::Path;
+
+use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
+
+use super::critic::{Critic, Penalty, cost_transform, penalty};
+use super::normalize::Normalizer;
+use super::{OfflineConfig, OfflineMethod, cost, demodice, dwbc, nll::weighted_nll};
+use crate::data::Dataset;
+use crate::env::EnvError;
+use crate::nn::Adam;
+use crate::rl::checkpoint::{CheckpointError, PolicyFile, TensorFile, save_tensors};
+use crate::rl::evaluate::evaluate_clipping;
+use crate::rl::{EvalStats, GaussianPolicy};
+use crate::rng::{self, SeededRng};
+use crate::run::{Decimal, RunError, Trainer};
+
+/// Errors of an offline run; each names its file or field.
+#[derive(Debug, thiserror::Error)]
+#[allow(missing_docs)]
+pub enum OfflineError {
+    #[error(transparent)]
+    Run(#[from] RunError),
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error(transparent)]
+    Data(#[from] crate::data::DataError),
+    #[error("{0}")]
+    Config(String),
+}
+
+/// Generator streams (`rng::derive(seed, stream)`). 3 initialises the
+/// policy and 6 seeds the evaluation, as in the GAIL family's learner, so
+/// that every method starts from the same policy and is evaluated on the
+/// same episodes; 9 is the final evaluation's.
+const POLICY_INIT: u64 = 3;
+const EVAL_STREAM: u64 = 6;
+const CRITIC_INIT: u64 = 7;
+const NU_INIT: u64 = 8;
+const FINAL_EVAL_STREAM: u64 = 9;
+/// The first minibatch of a step: D_E for BC, DWBC, ISW-BC and DemoDICE,
+/// D_U for BC-all (so BC-all on D_E alone is BC, draw for draw).
+const FIRST_STREAM: u64 = 12;
+/// The union minibatch of DWBC, ISW-BC and DemoDICE.
+const UNION_STREAM: u64 = 14;
+/// DemoDICE's initial states.
+const INIT_STREAM: u64 = 16;
+/// The gradient penalties' interpolation coefficients and shuffles.
+const MIX_STREAM: u64 = 18;
+
+/// Transitions in f32, observations standardised.
+#[derive(Debug, Clone)]
+struct Rows {
+    obs: Vec<f32>,
+    actions: Vec<f32>,
+    next_obs: Vec<f32>,
+    obs_dim: usize,
+    act_dim: usize,
+}
+
+impl Rows {
+    fn new(sets: &[&Dataset], norm: &Normalizer) -> Self {
+        let (obs_dim, act_dim) = (sets[0].obs_dim(), sets[0].act_dim());
+        let (mut obs, mut actions, mut next_obs) = (Vec::new(), Vec::new(), Vec::new());
+        for d in sets {
+            obs.extend(norm.apply(&d.observations));
+            actions.extend(d.actions.iter().map(|&a| a as f32));
+            next_obs.extend(norm.apply(&d.next_observations));
+        }
+        Self { obs, actions, next_obs, obs_dim, act_dim }
+    }
+
+    fn len(&self) -> usize {
+        self.actions.len() / self.act_dim
+    }
+
+    /// `count` rows drawn uniformly with replacement: (obs, actions, next obs).
+    fn draw(&self, count: usize, rng: &mut SeededRng) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        let (d, k, n) = (self.obs_dim, self.act_dim, self.len());
+        let (mut o, mut a, mut s) = (Vec::with_capacity(count * d), Vec::with_capacity(count * k), Vec::with_capacity(count * d));
+        for _ in 0..count {
+            let i = rng.random_range(0..n);
+            o.extend_from_slice(&self.obs[i * d..(i + 1) * d]);
+            a.extend_from_slice(&self.actions[i * k..(i + 1) * k]);
+            s.extend_from_slice(&self.next_obs[i * d..(i + 1) * d]);
+        }
+        (o, a, s)
+    }
+}
+
+/// `[s, a]` rows (`n × (d + k)`).
+fn pairs(obs: &[f32], actions: &[f32], d: usize, k: usize) -> Vec<f32> {
+    obs.chunks_exact(d).zip(actions.chunks_exact(k)).flat_map(|(o, a)| o.iter().chain(a).copied()).collect()
+}
+
+/// The random draws of the gradient penalties of one step.
+struct Mixing {
+    /// Interpolation coefficients of the cost's penalty.
+    r: Vec<f32>,
+    /// The shuffle of the union rows.
+    perm: Vec<usize>,
+    /// Interpolation coefficients of ν's penalty (DemoDICE).
+    r2: Vec<f32>,
+}
+
+/// One iteration's means over its gradient steps.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OfflineStats {
+    /// Iterations completed, this one included.
+    pub iteration: u64,
+    /// Gradient steps so far.
+    pub gradient_steps: u64,
+    /// The policy's (weighted) loss.
+    pub policy_loss: f64,
+    /// The unweighted mean −log π of the rows the policy loss saw.
+    pub nll: f64,
+    /// The discriminator's or cost's loss (DWBC, ISW-BC, DemoDICE).
+    pub disc_loss: Option<f64>,
+    /// The cost's gradient penalty (ISW-BC, DemoDICE), unweighted.
+    pub penalty: Option<f64>,
+    /// DemoDICE's ν loss.
+    pub nu_loss: Option<f64>,
+}
+
+/// A `progress.csv` row (before the timings).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OfflineRecord {
+    iteration: u64,
+    gradient_steps: u64,
+    eval_return: Option<Decimal>,
+    policy_loss: Option<Decimal>,
+    nll: Option<Decimal>,
+    disc_loss: Option<Decimal>,
+    penalty: Option<Decimal>,
+    nu_loss: Option<Decimal>,
+    log_std: Decimal,
+}
+
+const HEADER: [&str; 9] = ["iteration", "gradient_steps", "eval_return", "policy_loss", "nll", "disc_loss", "penalty", "nu_loss", "log_std"];
+
+/// The non-tensor part of a saved state.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SavedState {
+    iteration: u64,
+    policy_adam_t: u64,
+    critic_adam_t: Option<u64>,
+    nu_adam_t: Option<u64>,
+    rngs: [SeededRng; 4],
+}
+
+/// The state of an offline run.
+pub struct OfflineTrainer {
+    config: OfflineConfig,
+    policy: GaussianPolicy,
+    policy_adam: Adam<f32>,
+    /// DWBC's d, ISW-BC's and DemoDICE's cost c.
+    critic: Option<Critic>,
+    /// DemoDICE's ν.
+    nu: Option<Critic>,
+    norm: Normalizer,
+    expert: Rows,
+    union: Rows,
+    /// The union's episode starts (DemoDICE's s₀), standardised.
+    init_states: Vec<f32>,
+    /// First, union, initial-state and mixing generators.
+    rngs: [SeededRng; 4],
+    iteration: u64,
+}
+
+impl OfflineTrainer {
+    /// A fresh run fitting `expert` (D_E) and the non-expert sets (D_N).
+    pub fn new(config: OfflineConfig, expert: &Dataset, non_experts: &[Dataset]) -> Result<Self, OfflineError> {
+        config.validate().map_err(OfflineError::Config)?;
+        let m = config.method;
+        if m.uses_non_experts() && m != OfflineMethod::BcAll && non_experts.is_empty() {
+            return Err(OfflineError::Config(format!("{m} needs at least one non-expert set")));
+        }
+        let env = crate::env::make(&config.env_id)?;
+        let spec = env.spec();
+        for d in std::iter::once(expert).chain(non_experts) {
+            if d.meta.env_id != config.env_id {
+                return Err(OfflineError::Config(format!("a dataset is of {}, the run of {}", d.meta.env_id, config.env_id)));
+            }
+            if (d.obs_dim(), d.act_dim()) != (spec.obs_dim, spec.action_dim()) {
+                return Err(OfflineError::Config(format!(
+                    "a dataset has {} observations and {} actions, {} has {} and {}",
+                    d.obs_dim(),
+                    d.act_dim(),
+                    config.env_id,
+                    spec.obs_dim,
+                    spec.action_dim()
+                )));
+            }
+        }
+        let (d, k) = (spec.obs_dim, spec.action_dim());
+        let mut union_sets = vec![expert];
+        union_sets.extend(non_experts.iter());
+        let fitted: Vec<f64> = if m == OfflineMethod::Bc {
+            expert.observations.clone()
+        } else {
+            union_sets.iter().flat_map(|s| s.observations.iter().copied()).collect()
+        };
+        let norm = if config.normalize_observations { Normalizer::fit(&fitted, d) } else { Normalizer::identity(d) };
+        let expert_rows = Rows::new(&[expert], &norm);
+        let union = Rows::new(&union_sets, &norm);
+        let starts: Vec<f64> =
+            union_sets.iter().flat_map(|s| s.episodes().into_iter().flat_map(|(_, r)| s.obs(r.start).to_vec())).collect();
+        let init_states = norm.apply(&starts);
+        let policy = GaussianPolicy::new(d, &config.policy.hidden, k, config.policy.init_log_std, &mut rng::derive(config.seed, POLICY_INIT));
+        let policy_adam = Adam::new(config.policy_adam, policy.n_params());
+        let critic_input = match m {
+            OfflineMethod::Dwbc => Some(d + 2 * k),
+            OfflineMethod::IswBc | OfflineMethod::Demodice => Some(d + k),
+            _ => None,
+        };
+        let critic =
+            critic_input.map(|w| Critic::new(w, &config.critic_hidden, config.critic_adam, &mut rng::derive(config.seed, CRITIC_INIT)));
+        let nu = (m == OfflineMethod::Demodice)
+            .then(|| Critic::new(d, &config.critic_hidden, config.critic_adam, &mut rng::derive(config.seed, NU_INIT)));
+        let s = config.seed;
+        let rngs = [FIRST_STREAM, UNION_STREAM, INIT_STREAM, MIX_STREAM].map(|st| rng::derive(s, st));
+        Ok(Self { config, policy, policy_adam, critic, nu, norm, expert: expert_rows, union, init_states, rngs, iteration: 0 })
+    }
+
+    /// The run's config.
+    pub fn config(&self) -> &OfflineConfig {
+        &self.config
+    }
+
+    /// The current policy on raw observations (the standardisation folded
+    /// in): the policy that is evaluated and saved.
+    pub fn policy(&self) -> GaussianPolicy {
+        self.norm.fold(&self.policy)
+    }
+
+    /// The policy's episodes: `episodes` with the mean action from the
+    /// reset seed of `stream` (6: the periodic evaluations, the GAIL
+    /// family's; 9: the final one).
+    fn episodes(&self, episodes: usize, stream: u64) -> Result<EvalStats, EnvError> {
+        let c = &self.config;
+        let seed = rng::derive(c.seed, stream).next_u64();
+        evaluate_clipping(&self.policy(), &c.env_id, episodes, false, false, seed, c.workers)
+    }
+
+    /// The dedicated final evaluation (`None` when `final_eval_episodes` is 0).
+    pub fn final_evaluation(&self) -> Result<Option<EvalStats>, EnvError> {
+        match self.config.final_eval_episodes {
+            0 => Ok(None),
+            e => self.episodes(e, FINAL_EVAL_STREAM).map(Some),
+        }
+    }
+
+    /// One gradient step; returns `(policy loss, nll, disc loss, penalty, ν loss)`.
+    fn step(&mut self) -> (f64, f64, Option<f64>, Option<f64>, Option<f64>) {
+        let b = self.config.minibatch;
+        let [first, union_rng, init_rng, mix] = &mut self.rngs;
+        let mut grad = vec![0.0f32; self.policy.n_params()];
+        let out = match self.config.method {
+            OfflineMethod::Bc | OfflineMethod::BcAll => {
+                let rows = if self.config.method == OfflineMethod::Bc { &self.expert } else { &self.union };
+                let (o, a, _) = rows.draw(b, first);
+                let (loss, nll) = weighted_nll(&self.policy, &o, &a, &vec![1.0 / b as f64; b], &mut grad);
+                (loss, nll, None, None, None)
+            }
+            OfflineMethod::Dwbc => {
+                let e = self.expert.draw(b, first);
+                let u = self.union.draw(b, union_rng);
+                self.dwbc_step(&e, &u, &mut grad)
+            }
+            OfflineMethod::IswBc | OfflineMethod::Demodice => {
+                let e = self.expert.draw(b, first);
+                let u = self.union.draw(b, union_rng);
+                let (d, n) = (self.expert.obs_dim, self.init_states.len() / self.expert.obs_dim);
+                let init: Vec<f32> = (0..b)
+                    .flat_map(|_| {
+                        let i = init_rng.random_range(0..n);
+                        self.init_states[i * d..(i + 1) * d].to_vec()
+                    })
+                    .collect();
+                // Interpolation coefficients and the shuffle of the cost's
+                // penalty, then ν's coefficients (DemoDICE).
+                let r: Vec<f32> = (0..b).map(|_| mix.random::<f32>()).collect();
+                let mut perm: Vec<usize> = (0..b).collect();
+                for i in (1..b).rev() {
+                    perm.swap(i, mix.random_range(0..=i));
+                }
+                let nu_mix = self.config.method == OfflineMethod::Demodice && self.config.demodice.nu_penalty > 0.0;
+                let r2: Vec<f32> = if nu_mix { (0..b).map(|_| mix.random::<f32>()).collect() } else { Vec::new() };
+                self.weighted_step(&e, &u, &init, &Mixing { r, perm, r2 }, &mut grad)
+            }
+        };
+        self.policy_adam.step(&mut self.policy.params, &grad);
+        out
+    }
+
+    /// DWBC: the discriminator step, then the policy's gradient with the
+    /// weights of the discriminator before its step (as the code).
+    fn dwbc_step(&mut self, e: &(Vec<f32>, Vec<f32>, Vec<f32>), u: &(Vec<f32>, Vec<f32>, Vec<f32>), grad: &mut [f32]) -> (f64, f64, Option<f64>, Option<f64>, Option<f64>) {
+        let c = self.config.dwbc;
+        let (d, k) = (self.expert.obs_dim, self.expert.act_dim);
+        let inputs = |(o, a, _): &(Vec<f32>, Vec<f32>, Vec<f32>)| -> Vec<f32> {
+            let lp = log_density(&self.policy, o, a, c.log_pi_min, c.log_pi_max);
+            o.chunks_exact(d)
+                .zip(a.chunks_exact(k))
+                .zip(lp.chunks_exact(k))
+                .flat_map(|((o, a), l)| o.iter().chain(a).chain(l).copied())
+                .collect()
+        };
+        let (xe, xo) = (inputs(e), inputs(u));
+        let critic = self.critic.as_mut().expect("DWBC has a discriminator");
+        let (le, lo) = (critic.outputs(&xe), critic.outputs(&xo));
+        let (loss, ge, go) = dwbc::disc_loss(&le, &lo, &c);
+        let mut cg = vec![0.0f32; critic.params.len()];
+        critic.output_grad(&xe, &ge, &mut cg);
+        critic.output_grad(&xo, &go, &mut cg);
+        critic.step(&cg);
+        let (we, wo) = dwbc::policy_weights(&dwbc::outputs(&le, &c), &dwbc::outputs(&lo, &c), &c);
+        let b = we.len() as f64;
+        let coef: Vec<f64> = we.iter().chain(&wo).map(|w| w / b).collect();
+        let obs: Vec<f32> = e.0.iter().chain(&u.0).copied().collect();
+        let act: Vec<f32> = e.1.iter().chain(&u.1).copied().collect();
+        let (pl, nll) = weighted_nll(&self.policy, &obs, &act, &coef, grad);
+        (pl, nll, Some(loss), None, None)
+    }
+
+    /// ISW-BC and DemoDICE: the cost step (minimax loss + gradient
+    /// penalty), DemoDICE's ν step, and the policy's gradient with the
+    /// weights of the networks before their steps (as the code).
+    fn weighted_step(
+        &mut self,
+        e: &(Vec<f32>, Vec<f32>, Vec<f32>),
+        u: &(Vec<f32>, Vec<f32>, Vec<f32>),
+        init: &[f32],
+        mixing: &Mixing,
+        grad: &mut [f32],
+    ) -> (f64, f64, Option<f64>, Option<f64>, Option<f64>) {
+        let (d, k) = (self.expert.obs_dim, self.expert.act_dim);
+        let b = u.1.len() / k;
+        let demodice = self.config.method == OfflineMethod::Demodice;
+        let gp = if demodice { self.config.demodice.cost_penalty } else { self.config.isw_bc.cost_penalty };
+        let (xe, xu) = (pairs(&e.0, &e.1, d, k), pairs(&u.0, &u.1, d, k));
+        let w = d + k;
+        // Interpolates: r·x_E + (1−r)·x_U and r·x_U[perm] + (1−r)·x_U.
+        let (r, perm) = (&mixing.r, &mixing.perm);
+        let mut mixed = Vec::with_capacity(2 * b * w);
+        for i in 0..b {
+            mixed.extend((0..w).map(|j| r[i] * xe[i * w + j] + (1.0 - r[i]) * xu[i * w + j]));
+        }
+        for i in 0..b {
+            mixed.extend((0..w).map(|j| r[i] * xu[perm[i] * w + j] + (1.0 - r[i]) * xu[i * w + j]));
+        }
+        let critic = self.critic.as_mut().expect("a cost network");
+        let (le, lu) = (critic.outputs(&xe), critic.outputs(&xu));
+        let (loss, ge, gu) = cost::minimax_loss(&le, &lu);
+        let mut cg = vec![0.0f32; critic.params.len()];
+        critic.output_grad(&xe, &ge, &mut cg);
+        critic.output_grad(&xu, &gu, &mut cg);
+        let mut pg = vec![0.0f32; cg.len()];
+        let pen = penalty(&critic.shape, &critic.params, &mixed, Penalty::UnitCost, &mut pg);
+        for (g, p) in cg.iter_mut().zip(&pg) {
+            *g += (gp as f32) * p;
+        }
+        critic.step(&cg);
+        let (coef, nu_loss) = if demodice {
+            let c = self.config.demodice;
+            let nu = self.nu.as_mut().expect("DemoDICE has ν");
+            let rewards: Vec<f64> = lu.iter().map(|&x| -cost_transform(x).0).collect();
+            let (n0, ns, nn) = (nu.outputs(init), nu.outputs(&u.0), nu.outputs(&u.2));
+            let l = demodice::nu_loss(&n0, &ns, &nn, &rewards, &c);
+            let mut g = vec![0.0f32; nu.params.len()];
+            nu.output_grad(init, &l.d_init, &mut g);
+            nu.output_grad(&u.0, &l.d_nu, &mut g);
+            nu.output_grad(&u.2, &l.d_next, &mut g);
+            if c.nu_penalty > 0.0 {
+                // On s_U and on interpolates of (s_E, s_U) and (s'_E, s'_U).
+                let r2 = &mixing.r2;
+                let mut rows = u.0.clone();
+                for (src_e, src_u) in [(&e.0, &u.0), (&e.2, &u.2)] {
+                    for i in 0..b {
+                        rows.extend((0..d).map(|j| r2[i] * src_e[i * d + j] + (1.0 - r2[i]) * src_u[i * d + j]));
+                    }
+                }
+                let mut pg = vec![0.0f32; g.len()];
+                penalty(&nu.shape, &nu.params, &rows, Penalty::Squared, &mut pg);
+                for (g, p) in g.iter_mut().zip(&pg) {
+                    *g += (c.nu_penalty as f32) * p;
+                }
+            }
+            nu.step(&g);
+            (l.coef, Some(l.loss))
+        } else {
+            let delta = self.config.isw_bc.delta;
+            let coef = lu
+                .iter()
+                .map(|&x| {
+                    let w = cost::weight(x);
+                    if w >= delta { w / b as f64 } else { 0.0 }
+                })
+                .collect();
+            (coef, None)
+        };
+        let (pl, nll) = weighted_nll(&self.policy, &u.0, &u.1, &coef, grad);
+        (pl, nll, Some(loss), Some(pen), nu_loss)
+    }
+}
+
+/// Per-component log densities log N(a_j; μ_j, σ_j²) (`B × act_dim`),
+/// clipped to `[lo, hi]`: DWBC's discriminator input.
+pub fn log_density(policy: &GaussianPolicy, obs: &[f32], actions: &[f32], lo: f64, hi: f64) -> Vec<f32> {
+    let k = policy.act_dim();
+    let b = actions.len() / k;
+    let mut tape = crate::nn::Tape::default();
+    policy.forward(obs, b, &mut tape);
+    let mu = tape.output();
+    let ls = policy.log_std();
+    (0..b * k)
+        .map(|i| {
+            let l = f64::from(ls[i % k]);
+            let z = (f64::from(actions[i]) - f64::from(mu[i])) / l.exp();
+            (-0.5 * z * z - l - 0.918_938_533_204_672_7).clamp(lo, hi) as f32
+        })
+        .collect()
+}
+
+fn opt(x: Option<f64>) -> Option<Decimal> {
+    x.map(Decimal)
+}
+
+impl Trainer for OfflineTrainer {
+    type Error = OfflineError;
+    type Step = OfflineStats;
+    type Record = OfflineRecord;
+
+    fn iteration(&self) -> u64 {
+        self.iteration
+    }
+
+    fn samples_per_iteration(&self) -> usize {
+        self.config.steps_per_iteration as usize * self.config.minibatch
+    }
+
+    fn progress_header(&self) -> Vec<String> {
+        HEADER.iter().map(|s| s.to_string()).collect()
+    }
+
+    fn iterate(&mut self) -> Result<OfflineStats, OfflineError> {
+        let n = self.config.steps_per_iteration;
+        let mut sums = [0.0f64; 5];
+        let mut seen = [false; 3];
+        for _ in 0..n {
+            let (pl, nll, dl, pen, nu) = self.step();
+            sums[0] += pl;
+            sums[1] += nll;
+            for (j, x) in [dl, pen, nu].into_iter().enumerate() {
+                if let Some(x) = x {
+                    sums[2 + j] += x;
+                    seen[j] = true;
+                }
+            }
+        }
+        self.iteration += 1;
+        let mean = |j: usize| sums[j] / n as f64;
+        Ok(OfflineStats {
+            iteration: self.iteration,
+            gradient_steps: self.iteration * n,
+            policy_loss: mean(0),
+            nll: mean(1),
+            disc_loss: seen[0].then(|| mean(2)),
+            penalty: seen[1].then(|| mean(3)),
+            nu_loss: seen[2].then(|| mean(4)),
+        })
+    }
+
+    fn evaluate(&mut self) -> Result<f64, OfflineError> {
+        Ok(self.episodes(self.config.eval_episodes, EVAL_STREAM)?.mean())
+    }
+
+    fn record(&self, s: &OfflineStats, eval_return: Option<f64>) -> OfflineRecord {
+        OfflineRecord {
+            iteration: s.iteration,
+            gradient_steps: s.gradient_steps,
+            eval_return: opt(eval_return),
+            policy_loss: Some(Decimal(s.policy_loss)),
+            nll: Some(Decimal(s.nll)),
+            disc_loss: opt(s.disc_loss),
+            penalty: opt(s.penalty),
+            nu_loss: opt(s.nu_loss),
+            log_std: Decimal(self.mean_log_std()),
+        }
+    }
+
+    fn initial_record(&self, eval_return: f64) -> Option<OfflineRecord> {
+        Some(OfflineRecord {
+            iteration: 0,
+            gradient_steps: 0,
+            eval_return: Some(Decimal(eval_return)),
+            policy_loss: None,
+            nll: None,
+            disc_loss: None,
+            penalty: None,
+            nu_loss: None,
+            log_std: Decimal(self.mean_log_std()),
+        })
+    }
+
+    fn save_policy(&self, path: &Path, eval_return: Option<f64>) -> Result<(), OfflineError> {
+        let mut info = std::collections::BTreeMap::new();
+        info.insert("method".to_string(), serde_json::json!(self.config.method.name()));
+        if let Some(e) = eval_return {
+            info.insert("eval_return".to_string(), serde_json::json!(e));
+        }
+        let file = PolicyFile { env_id: self.config.env_id.clone(), policy: self.policy(), iteration: self.iteration, info };
+        Ok(file.save(path)?)
+    }
+
+    fn save_state(&mut self, path: &Path) -> Result<(), OfflineError> {
+        let saved = SavedState {
+            iteration: self.iteration,
+            policy_adam_t: self.policy_adam.t,
+            critic_adam_t: self.critic.as_ref().map(|c| c.adam.t),
+            nu_adam_t: self.nu.as_ref().map(|c| c.adam.t),
+            rngs: self.rngs.clone(),
+        };
+        let mut meta = std::collections::BTreeMap::new();
+        meta.insert("format".to_string(), serde_json::to_string("mgail-offline-state/1").expect("serialises"));
+        meta.insert("state".to_string(), serde_json::to_string(&saved).expect("serialises"));
+        let mut tensors: Vec<(&str, &[f32])> =
+            vec![("policy", &self.policy.params), ("policy_adam_m", &self.policy_adam.m), ("policy_adam_v", &self.policy_adam.v)];
+        if let Some(c) = &self.critic {
+            tensors.extend([("critic", &c.params[..]), ("critic_adam_m", &c.adam.m[..]), ("critic_adam_v", &c.adam.v[..])]);
+        }
+        if let Some(c) = &self.nu {
+            tensors.extend([("nu", &c.params[..]), ("nu_adam_m", &c.adam.m[..]), ("nu_adam_v", &c.adam.v[..])]);
+        }
+        Ok(save_tensors(path, &tensors, meta)?)
+    }
+
+    fn restore_state(&mut self, path: &Path) -> Result<(), OfflineError> {
+        let file = TensorFile::read(path)?;
+        let format: String = file.meta("format")?;
+        if format != "mgail-offline-state/1" {
+            return Err(CheckpointError::Field {
+                path: path.to_owned(),
+                field: "format".into(),
+                message: format!("`{format}`, expected `mgail-offline-state/1`"),
+            }
+            .into());
+        }
+        let saved: SavedState = file.meta("state")?;
+        let n = self.policy.n_params();
+        self.policy.params = file.tensor("policy", n)?;
+        self.policy_adam.m = file.tensor("policy_adam_m", n)?;
+        self.policy_adam.v = file.tensor("policy_adam_v", n)?;
+        self.policy_adam.t = saved.policy_adam_t;
+        for (net, name, t) in [(&mut self.critic, "critic", saved.critic_adam_t), (&mut self.nu, "nu", saved.nu_adam_t)] {
+            if let Some(c) = net {
+                let n = c.params.len();
+                c.params = file.tensor(name, n)?;
+                c.adam.m = file.tensor(&format!("{name}_adam_m"), n)?;
+                c.adam.v = file.tensor(&format!("{name}_adam_v"), n)?;
+                c.adam.t = t.ok_or_else(|| CheckpointError::Field {
+                    path: path.to_owned(),
+                    field: format!("state.{name}_adam_t"),
+                    message: "missing for a method that has this network".into(),
+                })?;
+            }
+        }
+        self.rngs = saved.rngs;
+        self.iteration = saved.iteration;
+        Ok(())
+    }
+}
+
+impl OfflineTrainer {
+    fn mean_log_std(&self) -> f64 {
+        let ls = self.policy.log_std();
+        ls.iter().map(|&x| f64::from(x)).sum::<f64>() / ls.len() as f64
+    }
+}
