@@ -4,6 +4,7 @@ mod data;
 mod demo;
 mod env;
 mod imitate;
+mod offline;
 mod train;
 
 use anyhow::Result;
@@ -39,6 +40,9 @@ enum Command {
     },
     /// Imitation with the GAIL family (GAIL, U-, V-, M-, MM-GAIL).
     Train(imitate::TrainArgs),
+    /// Offline baselines from the same data (BC, BC-all, DWBC, ISW-BC,
+    /// DemoDICE): gradient steps on the datasets, no environment steps.
+    Offline(offline::OfflineArgs),
     /// Total and final return of imitation runs, with mean ± SE.
     Summarize(imitate::SummarizeArgs),
     /// Learning curves of groups of imitation runs (mean ± SE over each
@@ -277,6 +281,7 @@ pub fn run() -> Result<()> {
             Ok(())
         }
         Command::Train(args) => imitate::train(args),
+        Command::Offline(args) => offline::run(args),
         Command::Summarize(args) => imitate::summarize(args),
         Command::Plot(args) => imitate::plot(args),
         Command::Policy(cmd) => train::policy(cmd),
