@@ -204,7 +204,9 @@ impl RunDir {
                 if file.identity != *identity {
                     return Err(RunError::Resume {
                         path,
-                        message: "holds a run with another config or other data; choose another --out (only `iterations` may change on resume)".into(),
+                        message:
+                            "holds a run with another config or other data; choose another --out (only `iterations` may change on resume)"
+                                .into(),
                     });
                 }
                 Ok(())

@@ -21,6 +21,8 @@ pub mod cost;
 pub mod critic;
 pub mod demodice;
 pub mod dwbc;
+#[cfg(test)]
+mod invariants;
 pub mod nll;
 pub mod normalize;
 pub mod run;

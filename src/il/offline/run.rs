@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
-use super::trainer::{OfflineError, OfflineStats, OfflineTrainer};
 use super::OfflineConfig;
+use super::trainer::{OfflineError, OfflineStats, OfflineTrainer};
 use crate::data::npz;
 use crate::eval::{FinalReturn, final_return, mean_se, total_return};
 use crate::il::run::FinalEvaluation;
@@ -55,10 +55,7 @@ pub fn run(
     for (j, (p, d)) in non_experts.iter().zip(&ne_data).enumerate() {
         files.insert(format!("non_expert_{}", j + 1), serde_json::json!({ "sha256": sha256(p)?, "transitions": d.len() }));
     }
-    let identity = Identity {
-        config: serde_json::to_value(OfflineConfig { iterations: 0, ..config.clone() }).expect("serialises"),
-        files,
-    };
+    let identity = Identity { config: serde_json::to_value(OfflineConfig { iterations: 0, ..config.clone() }).expect("serialises"), files };
     let schedule = Schedule {
         iterations: config.iterations,
         eval_every: config.eval_every,

@@ -143,7 +143,8 @@ pub struct OfflineRecord {
     log_std: Decimal,
 }
 
-const HEADER: [&str; 9] = ["iteration", "gradient_steps", "eval_return", "policy_loss", "nll", "disc_loss", "penalty", "nu_loss", "log_std"];
+const HEADER: [&str; 9] =
+    ["iteration", "gradient_steps", "eval_return", "policy_loss", "nll", "disc_loss", "penalty", "nu_loss", "log_std"];
 
 /// The non-tensor part of a saved state.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -214,7 +215,8 @@ impl OfflineTrainer {
         let starts: Vec<f64> =
             union_sets.iter().flat_map(|s| s.episodes().into_iter().flat_map(|(_, r)| s.obs(r.start).to_vec())).collect();
         let init_states = norm.apply(&starts);
-        let policy = GaussianPolicy::new(d, &config.policy.hidden, k, config.policy.init_log_std, &mut rng::derive(config.seed, POLICY_INIT));
+        let policy =
+            GaussianPolicy::new(d, &config.policy.hidden, k, config.policy.init_log_std, &mut rng::derive(config.seed, POLICY_INIT));
         let policy_adam = Adam::new(config.policy_adam, policy.n_params());
         let critic_input = match m {
             OfflineMethod::Dwbc => Some(d + 2 * k),
@@ -303,7 +305,12 @@ impl OfflineTrainer {
 
     /// DWBC: the discriminator step, then the policy's gradient with the
     /// weights of the discriminator before its step (as the code).
-    fn dwbc_step(&mut self, e: &(Vec<f32>, Vec<f32>, Vec<f32>), u: &(Vec<f32>, Vec<f32>, Vec<f32>), grad: &mut [f32]) -> (f64, f64, Option<f64>, Option<f64>, Option<f64>) {
+    fn dwbc_step(
+        &mut self,
+        e: &(Vec<f32>, Vec<f32>, Vec<f32>),
+        u: &(Vec<f32>, Vec<f32>, Vec<f32>),
+        grad: &mut [f32],
+    ) -> (f64, f64, Option<f64>, Option<f64>, Option<f64>) {
         let c = self.config.dwbc;
         let (d, k) = (self.expert.obs_dim, self.expert.act_dim);
         let inputs = |(o, a, _): &(Vec<f32>, Vec<f32>, Vec<f32>)| -> Vec<f32> {
@@ -583,5 +590,95 @@ impl OfflineTrainer {
     fn mean_log_std(&self) -> f64 {
         let ls = self.policy.log_std();
         ls.iter().map(|&x| f64::from(x)).sum::<f64>() / ls.len() as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::collect::{Budget, collect};
+    use crate::data::{Dataset, DatasetMeta};
+
+    fn data(seed: u64, n: usize) -> Dataset {
+        let p = GaussianPolicy::new(3, &[4], 1, 0.0, &mut rng::from_seed(seed));
+        let a = collect(&p, "Pendulum-v1", Budget::Transitions(n), true, seed).unwrap();
+        Dataset::new(DatasetMeta::new("Pendulum-v1", "test", seed, serde_json::json!({})), a).unwrap()
+    }
+
+    fn config(method: OfflineMethod) -> OfflineConfig {
+        let mut c = OfflineConfig::paper("Pendulum-v1", method);
+        c.steps_per_iteration = 5;
+        c.minibatch = 16;
+        c.eval_episodes = 1;
+        c.critic_hidden = vec![8];
+        c.policy.hidden = vec![8];
+        c
+    }
+
+    #[test]
+    fn bc_all_on_the_expert_data_alone_is_bc_draw_for_draw() {
+        let e = data(0, 250);
+        let mut bc = OfflineTrainer::new(config(OfflineMethod::Bc), &e, &[]).unwrap();
+        let mut all = OfflineTrainer::new(config(OfflineMethod::BcAll), &e, &[]).unwrap();
+        for _ in 0..3 {
+            assert_eq!(bc.iterate().unwrap(), all.iterate().unwrap());
+        }
+        assert_eq!(bc.policy.params, all.policy.params);
+        // With a non-expert set, BC-all fits other rows.
+        let mut mixed = OfflineTrainer::new(config(OfflineMethod::BcAll), &e, &[data(1, 250)]).unwrap();
+        mixed.iterate().unwrap();
+        assert_ne!(
+            mixed.policy.params,
+            OfflineTrainer::new(config(OfflineMethod::Bc), &e, &[])
+                .map(|mut t| {
+                    t.iterate().unwrap();
+                    t.policy.params
+                })
+                .unwrap()
+        );
+    }
+
+    #[test]
+    fn every_method_is_deterministic_and_resumes_from_its_state_bit_for_bit() {
+        let (e, n) = (data(2, 200), data(3, 300));
+        let dir = std::env::temp_dir().join(format!("mgail-offline-state-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for m in OfflineMethod::ALL {
+            let mut a = OfflineTrainer::new(config(m), &e, std::slice::from_ref(&n)).unwrap();
+            let mut b = OfflineTrainer::new(config(m), &e, std::slice::from_ref(&n)).unwrap();
+            a.iterate().unwrap();
+            b.iterate().unwrap();
+            let path = dir.join(format!("{m}.safetensors"));
+            a.save_state(&path).unwrap();
+            let sa = a.iterate().unwrap();
+            // A fresh trainer restored from the state continues as `a` did.
+            let mut c = OfflineTrainer::new(config(m), &e, std::slice::from_ref(&n)).unwrap();
+            c.restore_state(&path).unwrap();
+            assert_eq!(c.iterate().unwrap(), sa, "{m}");
+            assert_eq!(c.policy.params, a.policy.params, "{m}");
+            assert_eq!(b.iterate().unwrap(), sa, "{m}: same seed, same numbers");
+            assert!(sa.policy_loss.is_finite() && sa.nll.is_finite(), "{m}: {sa:?}");
+            assert_eq!(sa.disc_loss.is_some(), matches!(m, OfflineMethod::Dwbc | OfflineMethod::IswBc | OfflineMethod::Demodice));
+            assert_eq!(sa.nu_loss.is_some(), m == OfflineMethod::Demodice);
+        }
+        // A state of another method is refused, naming the tensor.
+        let mut bc = OfflineTrainer::new(config(OfflineMethod::Demodice), &e, std::slice::from_ref(&n)).unwrap();
+        let err = bc.restore_state(&dir.join("bc.safetensors")).unwrap_err().to_string();
+        assert!(err.contains("bc.safetensors") && err.contains("critic"), "{err}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn bad_configs_and_data_are_errors_that_name_them() {
+        let e = data(4, 100);
+        let err = OfflineTrainer::new(config(OfflineMethod::Dwbc), &e, &[]).err().unwrap().to_string();
+        assert!(err.contains("dwbc") && err.contains("non-expert"), "{err}");
+        let mut c = config(OfflineMethod::Bc);
+        c.minibatch = 0;
+        assert!(OfflineTrainer::new(c, &e, &[]).err().unwrap().to_string().contains("minibatch"));
+        let mut c = config(OfflineMethod::Bc);
+        c.env_id = "Hopper-v5".into();
+        let err = OfflineTrainer::new(c, &e, &[]).err().unwrap().to_string();
+        assert!(err.contains("Pendulum-v1") && err.contains("Hopper-v5"), "{err}");
     }
 }
