@@ -45,12 +45,19 @@ impl Critic {
         tape.output().iter().map(|&x| f64::from(x)).collect()
     }
 
-    /// `∂(Σ_i dout_i · f(x_i))/∂θ` on `rows`, added into `grad`.
-    pub fn output_grad(&self, rows: &[f32], dout: &[f64], grad: &mut [f32]) {
+    /// The outputs on `rows` with the pass recorded, for [`Critic::backprop`].
+    pub fn forward(&self, rows: &[f32]) -> (Tape<f32>, Vec<f64>) {
+        let n = rows.len() / self.shape.n_in();
         let mut tape = Tape::default();
-        nn::forward(&self.shape, &self.params, rows, dout.len(), &mut tape);
+        nn::forward(&self.shape, &self.params, rows, n, &mut tape);
+        let out = tape.output().iter().map(|&x| f64::from(x)).collect();
+        (tape, out)
+    }
+
+    /// `∂(Σ_i dout_i · f(x_i))/∂θ` of the pass on `tape`, added into `grad`.
+    pub fn backprop(&self, tape: &Tape<f32>, dout: &[f64], grad: &mut [f32]) {
         let dy: Vec<f32> = dout.iter().map(|&g| g as f32).collect();
-        nn::backward(&self.shape, &self.params, &tape, &dy, grad, None, &mut Scratch::default());
+        nn::backward(&self.shape, &self.params, tape, &dy, grad, None, &mut Scratch::default());
     }
 
     /// One Adam step along `grad`.

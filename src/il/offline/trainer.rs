@@ -323,11 +323,11 @@ impl OfflineTrainer {
         };
         let (xe, xo) = (inputs(e), inputs(u));
         let critic = self.critic.as_mut().expect("DWBC has a discriminator");
-        let (le, lo) = (critic.outputs(&xe), critic.outputs(&xo));
+        let ((te, le), (to, lo)) = (critic.forward(&xe), critic.forward(&xo));
         let (loss, ge, go) = dwbc::disc_loss(&le, &lo, &c);
         let mut cg = vec![0.0f32; critic.params.len()];
-        critic.output_grad(&xe, &ge, &mut cg);
-        critic.output_grad(&xo, &go, &mut cg);
+        critic.backprop(&te, &ge, &mut cg);
+        critic.backprop(&to, &go, &mut cg);
         critic.step(&cg);
         let (we, wo) = dwbc::policy_weights(&dwbc::outputs(&le, &c), &dwbc::outputs(&lo, &c), &c);
         let b = we.len() as f64;
@@ -365,11 +365,11 @@ impl OfflineTrainer {
             mixed.extend((0..w).map(|j| r[i] * xu[perm[i] * w + j] + (1.0 - r[i]) * xu[i * w + j]));
         }
         let critic = self.critic.as_mut().expect("a cost network");
-        let (le, lu) = (critic.outputs(&xe), critic.outputs(&xu));
+        let ((te, le), (tu, lu)) = (critic.forward(&xe), critic.forward(&xu));
         let (loss, ge, gu) = cost::minimax_loss(&le, &lu);
         let mut cg = vec![0.0f32; critic.params.len()];
-        critic.output_grad(&xe, &ge, &mut cg);
-        critic.output_grad(&xu, &gu, &mut cg);
+        critic.backprop(&te, &ge, &mut cg);
+        critic.backprop(&tu, &gu, &mut cg);
         let mut pg = vec![0.0f32; cg.len()];
         let pen = penalty(&critic.shape, &critic.params, &mixed, Penalty::UnitCost, &mut pg);
         for (g, p) in cg.iter_mut().zip(&pg) {
@@ -380,12 +380,12 @@ impl OfflineTrainer {
             let c = self.config.demodice;
             let nu = self.nu.as_mut().expect("DemoDICE has ν");
             let rewards: Vec<f64> = lu.iter().map(|&x| -cost_transform(x).0).collect();
-            let (n0, ns, nn) = (nu.outputs(init), nu.outputs(&u.0), nu.outputs(&u.2));
+            let ((t0, n0), (ts, ns), (tn, nn)) = (nu.forward(init), nu.forward(&u.0), nu.forward(&u.2));
             let l = demodice::nu_loss(&n0, &ns, &nn, &rewards, &c);
             let mut g = vec![0.0f32; nu.params.len()];
-            nu.output_grad(init, &l.d_init, &mut g);
-            nu.output_grad(&u.0, &l.d_nu, &mut g);
-            nu.output_grad(&u.2, &l.d_next, &mut g);
+            nu.backprop(&t0, &l.d_init, &mut g);
+            nu.backprop(&ts, &l.d_nu, &mut g);
+            nu.backprop(&tn, &l.d_next, &mut g);
             if c.nu_penalty > 0.0 {
                 // On s_U and on interpolates of (s_E, s_U) and (s'_E, s'_U).
                 let r2 = &mixing.r2;
