@@ -46,6 +46,11 @@ pub fn markdown() -> String {
             "`mgail train --config FILE`; `[imitation]` of a grid (its env, seed, method, K, iterations and eval_every are set per cell)",
             Some(GailConfig::default()),
         ),
+        section::<crate::il::offline::OfflineConfig>(
+            "Offline baseline run",
+            "`mgail offline --config FILE` (defaults: BC's; `OfflineConfig::paper(env, method)` in the code gives each method's learning rates)",
+            Some(crate::il::offline::OfflineConfig::default()),
+        ),
         section::<DataBuildConfig>(
             "Data build",
             "`mgail data build --config FILE`; `[data.\"ENV\"]` of a grid (its N values and non-expert fractions come from the grid's axes)",

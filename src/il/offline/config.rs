@@ -120,29 +120,33 @@ impl OfflineConfig {
             demodice: DemoDiceConfig::default(),
         }
     }
+}
 
-    /// Checks values a run cannot work with; the message names the field.
-    pub fn validate(&self) -> Result<(), String> {
-        let d = &self.dwbc;
-        let checks = [
-            (self.steps_per_iteration == 0, "steps_per_iteration must be at least 1"),
-            (self.minibatch == 0, "minibatch must be at least 1"),
-            (self.eval_episodes == 0, "eval_episodes must be at least 1"),
-            (self.workers == 0, "workers must be at least 1"),
-            (!(self.policy_adam.lr > 0.0), "policy_adam.lr must be positive"),
-            (!(self.critic_adam.lr > 0.0), "critic_adam.lr must be positive"),
-            (!(d.d_min > 0.0 && d.d_min < d.d_max && d.d_max < 1.0), "dwbc: need 0 < d_min < d_max < 1"),
-            (!(d.eta >= 0.0), "dwbc.eta must be at least 0"),
-            (!(d.log_pi_min < d.log_pi_max), "dwbc: need log_pi_min < log_pi_max"),
-            (!(self.demodice.gamma > 0.0 && self.demodice.gamma < 1.0), "demodice.gamma must be in (0, 1)"),
-            (!(self.demodice.alpha > -1.0), "demodice.alpha must be greater than -1"),
-            (!(self.isw_bc.cost_penalty >= 0.0), "isw_bc.cost_penalty must be at least 0"),
-            (!(self.demodice.cost_penalty >= 0.0 && self.demodice.nu_penalty >= 0.0), "demodice penalties must be at least 0"),
-        ];
-        if let Some((_, msg)) = checks.iter().find(|(bad, _)| *bad) {
-            return Err((*msg).to_owned());
-        }
-        crate::nn::check_hidden("policy.hidden", &self.policy.hidden)?;
-        crate::nn::check_hidden("critic_hidden", &self.critic_hidden)
+impl crate::config::Validate for OfflineConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::{MAX_EPISODES, MAX_ITERATIONS, MAX_SAMPLES_PER_ITERATION, MAX_THREADS};
+        c.count("iterations", self.iterations, 1, MAX_ITERATIONS);
+        c.count("steps_per_iteration", self.steps_per_iteration, 1, MAX_ITERATIONS);
+        c.count("minibatch", self.minibatch as u64, 1, MAX_SAMPLES_PER_ITERATION);
+        c.count("eval_every", self.eval_every, 0, MAX_ITERATIONS);
+        c.count("checkpoint_every", self.checkpoint_every, 0, MAX_ITERATIONS);
+        c.count("eval_episodes", self.eval_episodes as u64, 1, MAX_EPISODES);
+        c.count("final_eval_episodes", self.final_eval_episodes as u64, 0, MAX_EPISODES);
+        c.count("workers", self.workers as u64, 1, MAX_THREADS);
+        c.nest("policy", |c| self.policy.check(c));
+        c.nest("policy_adam", |c| self.policy_adam.check(c));
+        c.hidden("critic_hidden", &self.critic_hidden);
+        c.nest("critic_adam", |c| self.critic_adam.check(c));
+        c.nest("dwbc", |c| self.dwbc.check(c));
+        c.nest("isw_bc", |c| self.isw_bc.check(c));
+        c.nest("demodice", |c| self.demodice.check(c));
+    }
+}
+
+impl crate::config::Validate for IswBcConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::Bound::{Closed, Open};
+        c.real("delta", self.delta, Closed(0.0), Open(f64::INFINITY));
+        c.real("cost_penalty", self.cost_penalty, Closed(0.0), Open(f64::INFINITY));
     }
 }

@@ -26,6 +26,16 @@ impl Default for DemoDiceConfig {
     }
 }
 
+impl crate::config::Validate for DemoDiceConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::Bound::{Closed, Open};
+        c.real("alpha", self.alpha, Open(-1.0), Open(f64::INFINITY));
+        c.real("gamma", self.gamma, Open(0.0), Open(1.0));
+        c.real("cost_penalty", self.cost_penalty, Closed(0.0), Open(f64::INFINITY));
+        c.real("nu_penalty", self.nu_penalty, Closed(0.0), Open(f64::INFINITY));
+    }
+}
+
 /// What [`nu_loss`] returns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NuLoss {

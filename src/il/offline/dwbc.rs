@@ -23,13 +23,28 @@ pub struct DwbcConfig {
     pub union_threshold: f64,
     /// The discriminator's log π(a|s) input is clipped below at this.
     pub log_pi_min: f64,
-    /// … and above at this.
+    /// The upper clip of that input.
     pub log_pi_max: f64,
 }
 
 impl Default for DwbcConfig {
     fn default() -> Self {
         Self { alpha: 10.0, eta: 0.5, d_min: 0.1, d_max: 0.9, union_threshold: 0.5, log_pi_min: -20.0, log_pi_max: 10.0 }
+    }
+}
+
+impl crate::config::Validate for DwbcConfig {
+    fn check(&self, c: &mut crate::config::Checks) {
+        use crate::config::Bound::{Closed, Open};
+        c.real("alpha", self.alpha, Open(f64::NEG_INFINITY), Open(f64::INFINITY));
+        c.real("eta", self.eta, Closed(0.0), Open(f64::INFINITY));
+        c.real("d_min", self.d_min, Open(0.0), Open(1.0));
+        c.real("d_max", self.d_max, Open(0.0), Open(1.0));
+        c.require("d_max", self.d_max, self.d_max > self.d_min, &format!("greater than d_min ({})", self.d_min));
+        c.real("union_threshold", self.union_threshold, Closed(0.0), Open(1.0));
+        c.real("log_pi_min", self.log_pi_min, Open(f64::NEG_INFINITY), Open(f64::INFINITY));
+        c.real("log_pi_max", self.log_pi_max, Open(f64::NEG_INFINITY), Open(f64::INFINITY));
+        c.require("log_pi_max", self.log_pi_max, self.log_pi_max > self.log_pi_min, &format!("greater than log_pi_min ({})", self.log_pi_min));
     }
 }
 

@@ -179,7 +179,7 @@ pub struct OfflineTrainer {
 impl OfflineTrainer {
     /// A fresh run fitting `expert` (D_E) and the non-expert sets (D_N).
     pub fn new(config: OfflineConfig, expert: &Dataset, non_experts: &[Dataset]) -> Result<Self, OfflineError> {
-        config.validate().map_err(OfflineError::Config)?;
+        crate::config::Validate::validate(&config).map_err(|e| OfflineError::Config(e.to_string()))?;
         let m = config.method;
         if m.uses_non_experts() && m != OfflineMethod::BcAll && non_experts.is_empty() {
             return Err(OfflineError::Config(format!("{m} needs at least one non-expert set")));
