@@ -152,13 +152,11 @@ fn isw_bc_ends_no_lower_than_bc_all_on_an_imperfect_set() {
     assert!(m >= b - tolerance, "ISW-BC ends at {m:.1}, below BC-all's {b:.1} by more than {tolerance:.1}");
 }
 
-/// The expectation for DWBC, which does not hold here: with
-/// N = 100, the policy fits D_E's rows so closely that the discriminator's
-/// log π input tells them from everything else, and DWBC's policy ends at
-/// about −1300 (below its start, −1100) while BC-all reaches about −840;
-/// without the log π input (`dwbc.log_pi_min/max` clipping it to a
-/// constant) it learns. See docs/baselines.md. Kept, ignored, so that a
-/// change that fixes it shows.
+/// The expectation for DWBC, which does not hold here: DWBC's
+/// policy ends at about −1280 (below its start, −1100) while BC-all
+/// reaches about −840. Its discriminator's log π input is where it goes
+/// wrong: clipped to a constant (`dwbc.log_pi_min/max`), DWBC learns. See
+/// docs/baselines.md. Kept, ignored, so that a change that fixes it shows.
 #[test]
 #[ignore = "DWBC loses to BC-all at N = 100 (docs/baselines.md); run with --ignored"]
 fn dwbc_ends_no_lower_than_bc_all_on_an_imperfect_set() {
