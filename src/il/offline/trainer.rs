@@ -36,6 +36,9 @@ pub enum OfflineError {
     Config(String),
 }
 
+/// Version of an offline run's `state.safetensors`.
+pub const STATE_FORMAT: &str = "mgail-offline-state/1";
+
 /// Generator streams (`rng::derive(seed, stream)`). 3 initialises the
 /// policy and 6 seeds the evaluation, as in the GAIL family's learner, so
 /// that every method starts from the same policy and is evaluated on the
@@ -537,7 +540,7 @@ impl Trainer for OfflineTrainer {
             rngs: self.rngs.clone(),
         };
         let mut meta = std::collections::BTreeMap::new();
-        meta.insert("format".to_string(), serde_json::to_string("mgail-offline-state/1").expect("serialises"));
+        meta.insert("format".to_string(), serde_json::to_string(STATE_FORMAT).expect("serialises"));
         meta.insert("state".to_string(), serde_json::to_string(&saved).expect("serialises"));
         let mut tensors: Vec<(&str, &[f32])> =
             vec![("policy", &self.policy.params), ("policy_adam_m", &self.policy_adam.m), ("policy_adam_v", &self.policy_adam.v)];
@@ -553,11 +556,11 @@ impl Trainer for OfflineTrainer {
     fn restore_state(&mut self, path: &Path) -> Result<(), OfflineError> {
         let file = TensorFile::read(path)?;
         let format: String = file.meta("format")?;
-        if format != "mgail-offline-state/1" {
+        if format != STATE_FORMAT {
             return Err(CheckpointError::Field {
                 path: path.to_owned(),
                 field: "format".into(),
-                message: format!("`{format}`, expected `mgail-offline-state/1`"),
+                message: format!("`{format}`, expected `{STATE_FORMAT}`"),
             }
             .into());
         }
