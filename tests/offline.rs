@@ -153,8 +153,8 @@ fn isw_bc_ends_no_lower_than_bc_all_on_an_imperfect_set() {
 }
 
 /// The expectation for DWBC, which does not hold here: DWBC's
-/// policy ends at about −1280 (below its start, −1100) while BC-all
-/// reaches about −840. Its discriminator's log π input is where it goes
+/// policy ends at −1337 (below its start, −1100) while BC-all reaches
+/// −990 (−346 ± 92). Its discriminator's log π input is where it goes
 /// wrong: clipped to a constant (`dwbc.log_pi_min/max`), DWBC learns. See
 /// docs/baselines.md. Kept, ignored, so that a change that fixes it shows.
 #[test]
