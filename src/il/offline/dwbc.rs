@@ -44,7 +44,12 @@ impl crate::config::Validate for DwbcConfig {
         c.real("union_threshold", self.union_threshold, Closed(0.0), Open(1.0));
         c.real("log_pi_min", self.log_pi_min, Open(f64::NEG_INFINITY), Open(f64::INFINITY));
         c.real("log_pi_max", self.log_pi_max, Open(f64::NEG_INFINITY), Open(f64::INFINITY));
-        c.require("log_pi_max", self.log_pi_max, self.log_pi_max > self.log_pi_min, &format!("greater than log_pi_min ({})", self.log_pi_min));
+        c.require(
+            "log_pi_max",
+            self.log_pi_max,
+            self.log_pi_max > self.log_pi_min,
+            &format!("greater than log_pi_min ({})", self.log_pi_min),
+        );
     }
 }
 
