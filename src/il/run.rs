@@ -13,7 +13,6 @@ use sha2::{Digest, Sha256};
 
 use super::trainer::{GailConfig, GailError, GailStats, GailTrainer};
 use crate::data::{DataError, npz};
-use crate::eval::{FinalReturn, final_return, total_return};
 use crate::rl::checkpoint::{CheckpointError, PolicyFile};
 use crate::run::{Decimal, Identity, PolicyCheckpoints, RunDir, Schedule};
 
@@ -56,31 +55,7 @@ impl<'a> RunFiles<'a> {
     }
 }
 
-/// The dedicated evaluation of a run's last policy
-/// ([`GailConfig::final_eval_episodes`]).
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
-pub struct FinalEvaluation {
-    /// Mean return.
-    pub mean: f64,
-    /// Standard error of the mean (sample standard deviation / √episodes).
-    pub se: f64,
-    /// Episodes.
-    pub episodes: usize,
-}
-
-/// What a finished run reports.
-#[derive(Debug, Clone, Serialize)]
-pub struct RunSummary {
-    /// `(iteration, mean evaluation return)`.
-    pub curve: Vec<(u64, f64)>,
-    /// Area under the learning curve per iteration.
-    pub total_return: f64,
-    /// Mean of the last evaluations.
-    pub final_return: FinalReturn,
-    /// The dedicated final evaluation, if the config asks for one.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub final_evaluation: Option<FinalEvaluation>,
-}
+pub use crate::run::{FinalEvaluation, RunSummary};
 
 fn sha256(path: &Path) -> Result<String, RunError> {
     let bytes = std::fs::read(path).map_err(|source| RunError::Io { path: path.to_owned(), source })?;
@@ -291,17 +266,8 @@ pub fn run(config: &GailConfig, data: &RunFiles<'_>, out: &Path, observer: &mut 
     dir.write_json("data.json", &serde_json::json!({ "files": files, "paths": paths }))?;
     let toml = toml::to_string(config).expect("serialises");
     let driven = crate::run::drive(&mut trainer, &dir, &identity, &toml, &schedule, observer)?;
-    let curve = driven.curve;
-    let final_evaluation = trainer.final_evaluation()?.map(|e| {
-        let (mean, se) = crate::eval::mean_se(&e.returns);
-        FinalEvaluation { mean, se, episodes: e.returns.len() }
-    });
-    let summary = RunSummary {
-        total_return: total_return(&curve).expect("row 0 is there"),
-        final_return: final_return(&curve, config.iterations).expect("row 0 is there"),
-        curve,
-        final_evaluation,
-    };
+    let final_returns = trainer.final_evaluation()?.map(|e| e.returns);
+    let summary = RunSummary::new(driven.curve, config.iterations, final_returns.as_deref());
     dir.write_json("summary.json", &summary)?;
     Ok(summary)
 }

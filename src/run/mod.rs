@@ -25,12 +25,14 @@
 //! row and the next state save leaves rows that the resume redoes).
 
 mod records;
+mod summary;
 mod trainer;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 pub use records::{Appender, Decimal, Fixed, IndexEntry, IndexRow, Timing, read_curve, read_index, read_rows};
+pub use summary::{FinalEvaluation, RunSummary};
 pub use trainer::Trainer;
 
 use crate::io::{DirLock, LockError, write_atomic};

@@ -5,31 +5,17 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use super::OfflineConfig;
 use super::trainer::{OfflineError, OfflineStats, OfflineTrainer};
 use crate::data::npz;
-use crate::eval::{FinalReturn, final_return, mean_se, total_return};
-use crate::il::run::FinalEvaluation;
 use crate::run::{Identity, PolicyCheckpoints, Progress, RunDir, Schedule, drive};
 
-/// What a finished offline run reports (`summary.json`).
-#[derive(Debug, Clone, Serialize)]
-pub struct OfflineSummary {
-    /// `(iteration, mean evaluation return)`; an iteration is
-    /// `steps_per_iteration` gradient steps.
-    pub curve: Vec<(u64, f64)>,
-    /// Area under the learning curve per iteration (over gradient steps:
-    /// not comparable with the online methods' total return).
-    pub total_return: f64,
-    /// Mean of the last evaluations.
-    pub final_return: FinalReturn,
-    /// The dedicated final evaluation, if the config asks for one.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub final_evaluation: Option<FinalEvaluation>,
-}
+/// What a finished offline run reports (`summary.json`): the GAIL family's
+/// summary, over iterations of `steps_per_iteration` gradient steps (so its
+/// total return is not comparable with the online methods').
+pub type OfflineSummary = crate::run::RunSummary;
 
 fn sha256(path: &Path) -> Result<String, OfflineError> {
     let bytes = std::fs::read(path).map_err(|source| crate::run::RunError::Io { path: path.to_owned(), source })?;
@@ -65,17 +51,8 @@ pub fn run(
     };
     let toml = toml::to_string(config).expect("serialises");
     let driven = drive(&mut trainer, &dir, &identity, &toml, &schedule, observer)?;
-    let final_evaluation = trainer.final_evaluation()?.map(|e| {
-        let (mean, se) = mean_se(&e.returns);
-        FinalEvaluation { mean, se, episodes: e.returns.len() }
-    });
-    let curve = driven.curve;
-    let summary = OfflineSummary {
-        total_return: total_return(&curve).expect("row 0 is there"),
-        final_return: final_return(&curve, config.iterations).expect("row 0 is there"),
-        curve,
-        final_evaluation,
-    };
+    let final_returns = trainer.final_evaluation()?.map(|e| e.returns);
+    let summary = OfflineSummary::new(driven.curve, config.iterations, final_returns.as_deref());
     dir.write_json("summary.json", &summary)?;
     Ok(summary)
 }
