@@ -1,5 +1,6 @@
 //! Command-line interface: parses arguments into one [`Cli`] and dispatches.
 
+mod bench;
 mod data;
 mod demo;
 mod env;
@@ -58,7 +59,7 @@ enum Command {
     Data(data::DataCommand),
     /// Benchmarks.
     #[command(subcommand)]
-    Bench(BenchCommand),
+    Bench(bench::BenchCommand),
     /// Configuration files.
     #[command(subcommand)]
     Config(ConfigCommand),
@@ -186,19 +187,6 @@ enum ConfigCommand {
     Reference,
 }
 
-#[derive(Debug, Subcommand)]
-enum BenchCommand {
-    /// End-to-end training samples/s with one and two rollout workers,
-    /// next to the raw physics rate.
-    Train(train::BenchTrainArgs),
-    /// The imitation loop's overhead over plain TRPO (discriminator steps,
-    /// reward relabelling).
-    Gail(train::BenchGailArgs),
-    /// Microseconds per network operation (forward, backward, Adam,
-    /// Fisher-vector product) on the paper's MLP shapes.
-    Nn,
-}
-
 /// Parses the command line and runs the command.
 pub fn run() -> Result<()> {
     mgail::env::check_mujoco_version()?;
@@ -287,14 +275,7 @@ pub fn run() -> Result<()> {
         Command::Summarize(args) => imitate::summarize(args),
         Command::Plot(args) => imitate::plot(args),
         Command::Policy(cmd) => train::policy(cmd),
-        Command::Bench(BenchCommand::Train(args)) => train::bench_train(args),
-        Command::Bench(BenchCommand::Gail(args)) => train::bench_gail(args),
-        Command::Bench(BenchCommand::Nn) => {
-            for row in mgail::nn::bench::bench_all() {
-                println!("{:<72} {:>10.1} µs", row.op, row.micros);
-            }
-            Ok(())
-        }
+        Command::Bench(cmd) => bench::run(cmd),
         Command::Demo(args) => demo::run(args),
         Command::Config(ConfigCommand::Reference) => {
             print!("{}", mgail::reference::markdown());

@@ -3,6 +3,7 @@
 //! the adversarial training loop of Algorithm 1, which learns the policy
 //! with [`crate::rl`]'s TRPO learner from the discriminator's rewards only.
 
+pub mod bench;
 pub mod classes;
 pub mod discriminator;
 pub mod method;

@@ -4,6 +4,7 @@
 //! A learner takes its rewards from a [`Batch`], so it does not care
 //! whether they came from the environment or from a discriminator.
 
+pub mod bench;
 pub mod cg;
 pub mod checkpoint;
 pub mod evaluate;
