@@ -7,6 +7,7 @@ mod env;
 mod imitate;
 mod offline;
 mod progress;
+mod results;
 mod train;
 
 use anyhow::Result;
@@ -47,10 +48,10 @@ enum Command {
     /// DemoDICE): gradient steps on the datasets, no environment steps.
     Offline(offline::OfflineArgs),
     /// Total and final return of imitation runs, with mean ± SE.
-    Summarize(imitate::SummarizeArgs),
+    Summarize(results::SummarizeArgs),
     /// Learning curves of groups of imitation runs (mean ± SE over each
     /// group's runs), as SVG and PNG.
-    Plot(imitate::PlotArgs),
+    Plot(results::PlotArgs),
     /// Experiment grids: plan, run locally, status.
     #[command(subcommand)]
     Grid(GridCommand),
@@ -272,8 +273,8 @@ pub fn run() -> Result<()> {
         }
         Command::Train(args) => imitate::train(args),
         Command::Offline(args) => offline::run(args),
-        Command::Summarize(args) => imitate::summarize(args),
-        Command::Plot(args) => imitate::plot(args),
+        Command::Summarize(args) => results::summarize(args),
+        Command::Plot(args) => results::plot(args),
         Command::Policy(cmd) => train::policy(cmd),
         Command::Bench(cmd) => bench::run(cmd),
         Command::Demo(args) => demo::run(args),

@@ -25,6 +25,7 @@
 //! row and the next state save leaves rows that the resume redoes).
 
 mod records;
+mod results;
 mod summary;
 mod trainer;
 
@@ -32,6 +33,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 pub use records::{Appender, Decimal, Fixed, IndexEntry, IndexRow, Timing, read_curve, read_index, read_rows};
+pub use results::{Axis, RunResults};
 pub use summary::{FinalEvaluation, RunSummary};
 pub use trainer::Trainer;
 
@@ -57,6 +59,14 @@ pub enum RunError {
         /// The file or directory.
         path: PathBuf,
         /// What is wrong and what to do.
+        message: String,
+    },
+    /// A file read back is not what the run wrote.
+    #[error("{path}: {message}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
         message: String,
     },
     /// Another process writes the directory.
