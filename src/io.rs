@@ -53,9 +53,36 @@ pub fn last_iteration(text: &str) -> Option<u64> {
     text.lines().last()?.split(',').next()?.parse().ok()
 }
 
+/// The SHA-256 of `bytes`, in lowercase hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The SHA-256 of the file at `path`, in lowercase hex, read in pieces
+/// (datasets can be large).
+pub fn sha256_file(path: &Path) -> std::io::Result<String> {
+    use sha2::Digest;
+    let mut hasher = sha2::Sha256::new();
+    std::io::copy(&mut std::fs::File::open(path)?, &mut hasher)?;
+    Ok(hasher.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sha256_of_bytes_and_files_agree_with_the_standard_vector() {
+        // FIPS 180-2's "abc".
+        let abc = "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad";
+        assert_eq!(sha256_hex(b"abc"), abc);
+        let path = std::env::temp_dir().join(format!("mgail-sha-{}", std::process::id()));
+        std::fs::write(&path, b"abc").unwrap();
+        assert_eq!(sha256_file(&path).unwrap(), abc);
+        std::fs::remove_file(&path).unwrap();
+        assert!(sha256_file(&path).is_err());
+    }
 
     #[test]
     fn last_iteration_reads_the_last_row() {

@@ -16,7 +16,6 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use super::collect::{Budget, collect};
 use super::subsample::{SubsampleConfig, choose_pieces, extract};
@@ -290,8 +289,7 @@ impl BuildSummary {
 }
 
 fn sha256_hex(path: &Path) -> Result<String, DataError> {
-    let bytes = std::fs::read(path).map_err(|source| DataError::Io { path: path.to_owned(), source })?;
-    Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+    crate::io::sha256_file(path).map_err(|source| DataError::Io { path: path.to_owned(), source })
 }
 
 fn meta(

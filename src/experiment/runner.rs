@@ -359,11 +359,7 @@ fn check_finished_cells_data(dir: &Path, cells: &[&Cell]) -> Result<(), String> 
         for (role, file) in roles {
             let Some(recorded) = files.pointer(&format!("/{role}/sha256")).and_then(|v| v.as_str()) else { continue };
             if !hashes.contains_key(&file) {
-                let bytes = std::fs::read(&file).map_err(|e| format!("{}: {e}", file.display()))?;
-                let hex: String = sha2::Digest::finalize(<sha2::Sha256 as sha2::Digest>::new_with_prefix(&bytes))
-                    .iter()
-                    .map(|b| format!("{b:02x}"))
-                    .collect();
+                let hex = crate::io::sha256_file(&file).map_err(|e| format!("{}: {e}", file.display()))?;
                 hashes.insert(file.clone(), hex);
             }
             let now = &hashes[&file];

@@ -9,7 +9,6 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use sha2::{Digest, Sha256};
 
 use super::trainer::{GailConfig, GailError, GailStats, GailTrainer};
 use crate::data::{DataError, npz};
@@ -58,8 +57,7 @@ impl<'a> RunFiles<'a> {
 pub use crate::run::{FinalEvaluation, RunSummary};
 
 fn sha256(path: &Path) -> Result<String, RunError> {
-    let bytes = std::fs::read(path).map_err(|source| RunError::Io { path: path.to_owned(), source })?;
-    Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+    crate::io::sha256_file(path).map_err(|source| RunError::Io { path: path.to_owned(), source })
 }
 
 /// The progress.csv header for `sets` non-expert sets and a discriminator

@@ -324,14 +324,7 @@ impl GailTrainer {
     /// with the same config and data).
     pub fn restore(&mut self, path: &std::path::Path) -> Result<(), CheckpointError> {
         let file = TensorFile::read(path)?;
-        let format: String = file.meta("format")?;
-        if format != STATE_FORMAT {
-            return Err(CheckpointError::Field {
-                path: path.to_owned(),
-                field: "format".into(),
-                message: format!("`{format}`, expected `{STATE_FORMAT}`"),
-            });
-        }
+        file.expect_format(STATE_FORMAT)?;
         let saved: SavedState = file.meta("state")?;
         let mismatch = |what: &str| CheckpointError::Field {
             path: path.to_owned(),

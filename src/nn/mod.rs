@@ -16,10 +16,12 @@
 pub mod adam;
 pub mod bench;
 pub mod mlp;
+mod net;
 mod scalar;
 
 pub use adam::{Adam, AdamConfig};
 pub use mlp::{MlpError, MlpShape, Scratch, Tape, backward, forward, jvp};
+pub use net::Net;
 
 /// Checks the hidden widths of a network in a config (`field` names it):
 /// no zero width, and within [`mlp::MAX_PARAMS`] with an input and an

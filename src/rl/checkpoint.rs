@@ -198,6 +198,16 @@ impl TensorFile {
         Ok(t.clone())
     }
 
+    /// Checks that the file's `format` entry is `expected` (a file of
+    /// another kind or version is an error naming both).
+    pub fn expect_format(&self, expected: &str) -> Result<(), CheckpointError> {
+        let format: String = self.meta("format")?;
+        if format != expected {
+            return Err(self.field_error("format", format!("`{format}`, expected `{expected}`")));
+        }
+        Ok(())
+    }
+
     /// Metadata entry `key`, parsed as JSON into `T`.
     pub fn meta<T: serde::de::DeserializeOwned>(&self, key: &str) -> Result<T, CheckpointError> {
         let text = self.metadata.get(key).ok_or_else(|| self.field_error(key, "missing metadata entry"))?;
@@ -235,10 +245,7 @@ impl PolicyFile {
     /// Reads and validates a policy file.
     pub fn load(path: &Path) -> Result<Self, CheckpointError> {
         let file = TensorFile::read(path)?;
-        let format: String = file.meta("format")?;
-        if format != POLICY_FORMAT {
-            return Err(file.field_error("format", format!("`{format}`, expected `{POLICY_FORMAT}`")));
-        }
+        file.expect_format(POLICY_FORMAT)?;
         let sizes: Vec<usize> = file.meta("sizes")?;
         let shape = MlpShape::try_new(&sizes).map_err(|e| file.field_error("sizes", e.to_string()))?;
         let params = file.tensor("params", shape.n_params() + shape.n_out())?;

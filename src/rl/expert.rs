@@ -283,10 +283,7 @@ impl ExpertTrainer {
     /// config).
     pub fn restore(&mut self, path: &Path) -> Result<(), TrainError> {
         let file = TensorFile::read(path)?;
-        let format: String = file.meta("format")?;
-        if format != STATE_FORMAT {
-            return Err(TrainError::Config { path: path.into(), message: format!("state format `{format}`, expected `{STATE_FORMAT}`") });
-        }
+        file.expect_format(STATE_FORMAT)?;
         let saved: SavedState = file.meta("state")?;
         if saved.workers.len() != self.workers.len() {
             return Err(TrainError::Config {

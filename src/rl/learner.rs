@@ -223,23 +223,23 @@ impl Learner {
     pub fn tensors(&self) -> [(&'static str, &[f32]); 4] {
         assert!(self.pending.is_none(), "checkpoint taken with a value fit pending");
         let v = &self.value;
-        [("policy", &self.policy.params), ("value", &v.params), ("value_adam_m", &v.adam.m), ("value_adam_v", &v.adam.v)]
+        [("policy", &self.policy.params), ("value", &v.net.params), ("value_adam_m", &v.net.adam.m), ("value_adam_v", &v.net.adam.v)]
     }
 
     /// The rest of the learner's checkpoint (after [`Learner::finish_fit`]).
     pub fn state(&self) -> LearnerState {
         assert!(self.pending.is_none(), "checkpoint taken with a value fit pending");
-        LearnerState { value_adam_t: self.value.adam.t, rng: self.rng.clone() }
+        LearnerState { value_adam_t: self.value.net.adam.t, rng: self.rng.clone() }
     }
 
     /// Restores what [`Learner::tensors`] and [`Learner::state`] saved.
     pub fn restore(&mut self, file: &TensorFile, state: LearnerState) -> Result<(), CheckpointError> {
         self.policy.params = file.tensor("policy", self.policy.params.len())?;
-        let n = self.value.params.len();
-        self.value.params = file.tensor("value", n)?;
-        self.value.adam.m = file.tensor("value_adam_m", n)?;
-        self.value.adam.v = file.tensor("value_adam_v", n)?;
-        self.value.adam.t = state.value_adam_t;
+        let n = self.value.net.params.len();
+        self.value.net.params = file.tensor("value", n)?;
+        self.value.net.adam.m = file.tensor("value_adam_m", n)?;
+        self.value.net.adam.v = file.tensor("value_adam_v", n)?;
+        self.value.net.adam.t = state.value_adam_t;
         self.rng = state.rng;
         self.pending = None;
         Ok(())

@@ -2,30 +2,20 @@
 
 use rand::seq::SliceRandom;
 
-use crate::nn::{self, Adam, AdamConfig, MlpShape, Scratch, Tape};
+use crate::nn::{self, AdamConfig, Net, Scratch, Tape};
 use crate::rng::SeededRng;
 
 /// A value network with its optimiser.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ValueFunction {
-    /// `[obs_dim, hidden..., 1]`.
-    pub shape: MlpShape,
-    /// Flat parameters.
-    pub params: Vec<f32>,
-    /// Adam state.
-    pub adam: Adam<f32>,
+    /// `[obs_dim, hidden..., 1]`, its parameters and Adam state.
+    pub net: Net,
 }
 
 impl ValueFunction {
     /// A fresh network (output layer scaled by 0.1, zero bias).
     pub fn new(obs_dim: usize, hidden: &[usize], adam: AdamConfig, rng: &mut SeededRng) -> Self {
-        let mut sizes = vec![obs_dim];
-        sizes.extend_from_slice(hidden);
-        sizes.push(1);
-        let shape = MlpShape::new(&sizes);
-        let params: Vec<f32> = shape.init(0.1, rng);
-        let adam = Adam::new(adam, params.len());
-        Self { shape, params, adam }
+        Self { net: Net::scalar(obs_dim, hidden, adam, rng) }
     }
 
     /// V of each observation (`n × obs_dim`).
@@ -33,11 +23,11 @@ impl ValueFunction {
         let mut tape = Tape::default();
         let mut out = Vec::with_capacity(n);
         // Chunks keep the activations small and cache-resident.
-        let d = self.shape.n_in();
+        let d = self.net.shape.n_in();
         for (i, chunk) in obs.chunks(512 * d).enumerate() {
             let rows = chunk.len() / d;
             debug_assert!(i * 512 + rows <= n);
-            nn::forward(&self.shape, &self.params, chunk, rows, &mut tape);
+            nn::forward(&self.net.shape, &self.net.params, chunk, rows, &mut tape);
             out.extend(tape.output().iter().map(|&v| f64::from(v)));
         }
         out
@@ -107,7 +97,7 @@ impl Fit {
             self.order.shuffle(rng);
             self.next = 0;
         }
-        let d = vf.shape.n_in();
+        let d = vf.net.shape.n_in();
         let end = (self.next + self.minibatch).min(self.order.len());
         let idx = &self.order[self.next..end];
         self.next = end;
@@ -115,14 +105,14 @@ impl Fit {
         for &i in idx {
             self.x.extend_from_slice(&obs[i * d..(i + 1) * d]);
         }
-        nn::forward(&vf.shape, &vf.params, &self.x, idx.len(), &mut self.tape);
+        nn::forward(&vf.net.shape, &vf.net.params, &self.x, idx.len(), &mut self.tape);
         let scale = 2.0 / idx.len() as f64;
         self.dy.clear();
         self.dy.extend(self.tape.output().iter().zip(idx).map(|(&v, &i)| (scale * (f64::from(v) - targets[i])) as f32));
         self.grad.clear();
-        self.grad.resize(vf.params.len(), 0.0);
-        nn::backward(&vf.shape, &vf.params, &self.tape, &self.dy, &mut self.grad, None, &mut self.scratch);
-        vf.adam.step(&mut vf.params, &self.grad);
+        self.grad.resize(vf.net.params.len(), 0.0);
+        nn::backward(&vf.net.shape, &vf.net.params, &self.tape, &self.dy, &mut self.grad, None, &mut self.scratch);
+        vf.net.adam.step(&mut vf.net.params, &self.grad);
         true
     }
 }
@@ -138,10 +128,10 @@ mod tests {
     fn the_stepped_fit_is_the_one_shot_loop() {
         fn one_shot(vf: &mut ValueFunction, obs: &[f32], targets: &[f64], epochs: usize, minibatch: usize, rng: &mut SeededRng) {
             let n = targets.len();
-            let d = vf.shape.n_in();
+            let d = vf.net.shape.n_in();
             let mut order: Vec<usize> = (0..n).collect();
             let (mut tape, mut scratch) = (Tape::default(), Scratch::default());
-            let mut grad = vec![0.0f32; vf.params.len()];
+            let mut grad = vec![0.0f32; vf.net.params.len()];
             let (mut x, mut dy) = (Vec::new(), Vec::new());
             for _ in 0..epochs {
                 order.shuffle(rng);
@@ -150,13 +140,13 @@ mod tests {
                     for &i in idx {
                         x.extend_from_slice(&obs[i * d..(i + 1) * d]);
                     }
-                    nn::forward(&vf.shape, &vf.params, &x, idx.len(), &mut tape);
+                    nn::forward(&vf.net.shape, &vf.net.params, &x, idx.len(), &mut tape);
                     let scale = 2.0 / idx.len() as f64;
                     dy.clear();
                     dy.extend(tape.output().iter().zip(idx).map(|(&v, &i)| (scale * (f64::from(v) - targets[i])) as f32));
                     grad.fill(0.0);
-                    nn::backward(&vf.shape, &vf.params, &tape, &dy, &mut grad, None, &mut scratch);
-                    vf.adam.step(&mut vf.params, &grad);
+                    nn::backward(&vf.net.shape, &vf.net.params, &tape, &dy, &mut grad, None, &mut scratch);
+                    vf.net.adam.step(&mut vf.net.params, &grad);
                 }
             }
         }
@@ -195,8 +185,8 @@ mod tests {
         let vf = ValueFunction::new(3, &[5], AdamConfig::default(), &mut g);
         let obs: Vec<f32> = (0..4 * 3).map(|i| (i as f32 * 0.37).sin()).collect();
         let targets = [0.5, -1.0, 2.0, 0.0];
-        let shape = vf.shape.clone();
-        let p64: Vec<f64> = vf.params.iter().map(|&p| f64::from(p)).collect();
+        let shape = vf.net.shape.clone();
+        let p64: Vec<f64> = vf.net.params.iter().map(|&p| f64::from(p)).collect();
         let o64: Vec<f64> = obs.iter().map(|&p| f64::from(p)).collect();
         let loss = |p: &[f64]| {
             let mut t = Tape::default();

@@ -10,61 +10,11 @@
 //! reverse pass through that pass ([`tangent_backward`]). So
 //! ∇_θ ‖∇_x f‖ = ∇_θ D_u f with u = ∇_x f / ‖∇_x f‖ held fixed.
 
-use crate::nn::{self, Adam, AdamConfig, MlpShape, Scalar, Scratch, Tape};
-use crate::rng::SeededRng;
+use crate::nn::{self, MlpShape, Scalar, Scratch, Tape};
 
-/// A network from `input` features to one output, with its optimiser.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Critic {
-    /// `[input, hidden..., 1]`.
-    pub shape: MlpShape,
-    /// Flat parameters.
-    pub params: Vec<f32>,
-    /// Adam state.
-    pub adam: Adam<f32>,
-}
-
-impl Critic {
-    /// A fresh network (PyTorch-style initialisation, output layer scaled
-    /// by 0.1 as the GAIL family's discriminator).
-    pub fn new(input: usize, hidden: &[usize], adam: AdamConfig, rng: &mut SeededRng) -> Self {
-        let mut sizes = vec![input];
-        sizes.extend_from_slice(hidden);
-        sizes.push(1);
-        let shape = MlpShape::new(&sizes);
-        let params: Vec<f32> = shape.init(0.1, rng);
-        let adam = Adam::new(adam, params.len());
-        Self { shape, params, adam }
-    }
-
-    /// The outputs on `rows` (`n × input`).
-    pub fn outputs(&self, rows: &[f32]) -> Vec<f64> {
-        let n = rows.len() / self.shape.n_in();
-        let mut tape = Tape::default();
-        nn::forward(&self.shape, &self.params, rows, n, &mut tape);
-        tape.output().iter().map(|&x| f64::from(x)).collect()
-    }
-
-    /// The outputs on `rows` with the pass recorded, for [`Critic::backprop`].
-    pub fn forward(&self, rows: &[f32]) -> (Tape<f32>, Vec<f64>) {
-        let n = rows.len() / self.shape.n_in();
-        let mut tape = Tape::default();
-        nn::forward(&self.shape, &self.params, rows, n, &mut tape);
-        let out = tape.output().iter().map(|&x| f64::from(x)).collect();
-        (tape, out)
-    }
-
-    /// `∂(Σ_i dout_i · f(x_i))/∂θ` of the pass on `tape`, added into `grad`.
-    pub fn backprop(&self, tape: &Tape<f32>, dout: &[f64], grad: &mut [f32]) {
-        let dy: Vec<f32> = dout.iter().map(|&g| g as f32).collect();
-        nn::backward(&self.shape, &self.params, tape, &dy, grad, None, &mut Scratch::default());
-    }
-
-    /// One Adam step along `grad`.
-    pub fn step(&mut self, grad: &[f32]) {
-        self.adam.step(&mut self.params, grad);
-    }
-}
+/// The network of a discriminator, cost or ν: one output, with its
+/// optimiser.
+pub type Critic = crate::nn::Net;
 
 /// The outputs f(x_i) and input gradients ∇_x f(x_i) (`n × input`) of the
 /// network `(shape, params)` on `rows`.

@@ -5,8 +5,6 @@
 
 use std::path::{Path, PathBuf};
 
-use sha2::{Digest, Sha256};
-
 use super::OfflineConfig;
 use super::trainer::{OfflineError, OfflineStats, OfflineTrainer};
 use crate::data::npz;
@@ -18,8 +16,7 @@ use crate::run::{Identity, PolicyCheckpoints, Progress, RunDir, Schedule, drive}
 pub type OfflineSummary = crate::run::RunSummary;
 
 fn sha256(path: &Path) -> Result<String, OfflineError> {
-    let bytes = std::fs::read(path).map_err(|source| crate::run::RunError::Io { path: path.to_owned(), source })?;
-    Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+    crate::io::sha256_file(path).map_err(|source| crate::run::RunError::Io { path: path.to_owned(), source }.into())
 }
 
 /// Runs `config` on D_E = `expert` and D_N = `non_experts` in `out`,

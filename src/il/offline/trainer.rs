@@ -227,9 +227,9 @@ impl OfflineTrainer {
             _ => None,
         };
         let critic =
-            critic_input.map(|w| Critic::new(w, &config.critic_hidden, config.critic_adam, &mut rng::derive(config.seed, CRITIC_INIT)));
+            critic_input.map(|w| Critic::scalar(w, &config.critic_hidden, config.critic_adam, &mut rng::derive(config.seed, CRITIC_INIT)));
         let nu = (m == OfflineMethod::Demodice)
-            .then(|| Critic::new(d, &config.critic_hidden, config.critic_adam, &mut rng::derive(config.seed, NU_INIT)));
+            .then(|| Critic::scalar(d, &config.critic_hidden, config.critic_adam, &mut rng::derive(config.seed, NU_INIT)));
         let s = config.seed;
         let rngs = [FIRST_STREAM, UNION_STREAM, INIT_STREAM, MIX_STREAM].map(|st| rng::derive(s, st));
         Ok(Self { config, policy, policy_adam, critic, nu, norm, expert: expert_rows, union, init_states, rngs, iteration: 0 })
@@ -555,15 +555,7 @@ impl Trainer for OfflineTrainer {
 
     fn restore_state(&mut self, path: &Path) -> Result<(), OfflineError> {
         let file = TensorFile::read(path)?;
-        let format: String = file.meta("format")?;
-        if format != STATE_FORMAT {
-            return Err(CheckpointError::Field {
-                path: path.to_owned(),
-                field: "format".into(),
-                message: format!("`{format}`, expected `{STATE_FORMAT}`"),
-            }
-            .into());
-        }
+        file.expect_format(STATE_FORMAT)?;
         let saved: SavedState = file.meta("state")?;
         let n = self.policy.n_params();
         self.policy.params = file.tensor("policy", n)?;
