@@ -18,10 +18,10 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use super::collect::{Budget, collect};
+use super::collect::{Budget, collect_in};
 use super::subsample::{SubsampleConfig, choose_pieces, extract};
 use super::{DataError, Dataset, DatasetMeta, PolicySource, ReturnStats, npz};
-use crate::env::EnvError;
+use crate::env::{EnvError, EnvFactory};
 use crate::io::write_atomic;
 use crate::rl::checkpoint::{CheckpointError, PolicyFile};
 use crate::rl::evaluate;
@@ -348,10 +348,30 @@ pub fn collect_file_in(
     extra_sampling: serde_json::Map<String, serde_json::Value>,
     out: &Path,
 ) -> Result<Dataset, BuildError> {
+    let env = env.map(str::to_owned);
+    collect_file_with(checkpoint, env.as_ref().map(|e| e as &dyn EnvFactory), budget, seed, role, returns, extra_sampling, out)
+}
+
+/// [`collect_file_in`] on an environment `envs` makes, if given (e.g. a
+/// user's own environment); the dataset is of `envs.id()`.
+#[allow(clippy::too_many_arguments)]
+pub fn collect_file_with(
+    checkpoint: &Path,
+    envs: Option<&dyn EnvFactory>,
+    budget: Budget,
+    seed: u64,
+    role: &str,
+    returns: Option<ReturnStats>,
+    extra_sampling: serde_json::Map<String, serde_json::Value>,
+    out: &Path,
+) -> Result<Dataset, BuildError> {
     let mut file = PolicyFile::load(checkpoint)?;
     let trained_in = file.env_id.clone();
-    if let Some(env) = env {
-        let spec = crate::env::make(env)?.spec().clone();
+    let own = file.env_id.clone();
+    let envs = envs.unwrap_or(&own);
+    let mut env = envs.make()?;
+    if envs.id() != file.env_id {
+        let (env, spec) = (envs.id(), env.spec());
         if (spec.obs_dim, spec.action_dim()) != (file.policy.obs_dim(), file.policy.act_dim()) {
             return Err(BuildError::Config(format!(
                 "{}: the policy (of {}) observes {} values and acts on {}; {env} observes {} and acts on {}",
@@ -365,7 +385,7 @@ pub fn collect_file_in(
         }
         file.env_id = env.to_owned();
     }
-    let arrays = collect(&file.policy, &file.env_id, budget, true, seed)?;
+    let arrays = collect_in(&file.policy, env.as_mut(), budget, true, seed)?;
     let source = PolicySource { checkpoint: recorded_path(checkpoint, out), sha256: sha256_hex(checkpoint)?, iteration: file.iteration };
     let mut sampling = serde_json::json!({ "kind": "rollout", "budget": budget, "stochastic": true });
     if trained_in != file.env_id {

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::Arrays;
-use crate::env::{self, EnvError};
+use crate::env::{self, Env, EnvError};
 use crate::nn::Tape;
 use crate::rl::GaussianPolicy;
 use crate::rng;
@@ -36,7 +36,12 @@ const COLLECT_STREAM: u64 = 0x636f_6c6c_6563_7400;
 /// `stochastic`) and records every transition. Episode i resets and samples
 /// from a generator derived from `(seed, i)`.
 pub fn collect(policy: &GaussianPolicy, env_id: &str, budget: Budget, stochastic: bool, seed: u64) -> Result<Arrays, EnvError> {
-    let mut env = env::make(env_id)?;
+    collect_in(policy, env::make(env_id)?.as_mut(), budget, stochastic, seed)
+}
+
+/// [`collect`] on `env` (any environment, e.g. one made by an
+/// [`env::EnvFactory`]).
+pub fn collect_in(policy: &GaussianPolicy, env: &mut dyn Env, budget: Budget, stochastic: bool, seed: u64) -> Result<Arrays, EnvError> {
     let spec = env.spec().clone();
     let (d, k) = (spec.obs_dim, spec.action_dim());
     let mut a = Arrays { obs_dim: d, act_dim: k, ..Arrays::default() };

@@ -22,6 +22,7 @@
 
 pub mod args;
 pub mod bench;
+mod factory;
 pub mod id;
 pub mod model;
 mod mujoco;
@@ -37,6 +38,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::rng::SeededRng;
 
+pub use factory::EnvFactory;
 pub use id::file_name;
 pub use mujoco::{Derived, MUJOCO_VERSION, Sim, check_mujoco_version};
 pub use mujoco_env::{MujocoEnv, Task};
@@ -218,6 +220,14 @@ pub trait Env: Send {
     /// has the wrong size.
     fn restore_state(&mut self, state: &EnvState) -> Result<(), EnvError>;
 
+    /// Whether [`Env::save_state`] holds the whole state, so that a resumed
+    /// run continues to the numbers of an uninterrupted one. An environment
+    /// whose state cannot be read (a Python one) says `false`: a resumed
+    /// worker then starts a fresh episode instead of restoring it.
+    fn saves_state(&self) -> bool {
+        true
+    }
+
     /// The MuJoCo simulator, for benchmarks (`None` without one).
     fn sim(&self) -> Option<&Sim> {
         None
@@ -256,10 +266,17 @@ pub enum EnvError {
     StateMismatch { env: String, reason: String },
     #[error("MuJoCo: {0}")]
     Mujoco(String),
+    /// Raised by an environment implemented outside the library (e.g. a
+    /// Python one), or by what it returned.
+    #[error("{env}: {message}")]
+    External { env: String, message: String },
 }
 
 /// Checks an action against the spec: length and finiteness.
-pub(crate) fn check_action(spec: &EnvSpec, action: &[f64]) -> Result<(), EnvError> {
+///
+/// # Errors
+/// [`EnvError::ActionLength`] or [`EnvError::NonFiniteAction`].
+pub fn check_action(spec: &EnvSpec, action: &[f64]) -> Result<(), EnvError> {
     if action.len() != spec.action_dim() {
         return Err(EnvError::ActionLength { env: spec.id.clone(), expected: spec.action_dim(), got: action.len() });
     }

@@ -7,12 +7,14 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use super::trainer::{GailConfig, GailError, GailStats, GailTrainer};
 use crate::data::{DataError, npz};
+use crate::env::EnvFactory;
 use crate::rl::checkpoint::{CheckpointError, PolicyFile};
 use crate::run::{Decimal, Identity, PolicyCheckpoints, RunDir, Schedule};
 
@@ -220,11 +222,25 @@ pub type Progress<'a> = crate::run::Progress<'a, GailStats>;
 /// end, which an uninterrupted run evaluates only if it falls on
 /// `eval_every`; the training numbers are the same either way.)
 pub fn run(config: &GailConfig, data: &RunFiles<'_>, out: &Path, observer: &mut dyn FnMut(&Progress<'_>)) -> Result<RunSummary, RunError> {
+    run_in(config, Arc::new(config.env_id.clone()), data, out, observer)
+}
+
+/// [`run`] on the environments `envs` makes (their id is
+/// `config.env_id`); what [`EnvFactory::source`] says of them is part of
+/// the run's identity (`run.json`'s `identity.files.env`).
+pub fn run_in(
+    config: &GailConfig,
+    envs: Arc<dyn EnvFactory>,
+    data: &RunFiles<'_>,
+    out: &Path,
+    observer: &mut dyn FnMut(&Progress<'_>),
+) -> Result<RunSummary, RunError> {
     let (expert, non_experts) = (data.expert, data.non_experts);
     let dir = RunDir::create(out)?;
     let expert_data = npz::load(expert)?;
     let ne_data = non_experts.iter().map(|p| npz::load(p)).collect::<Result<Vec<_>, _>>()?;
-    let mut trainer = GailTrainer::new(config.clone(), &expert_data, &ne_data)?;
+    let source = envs.source();
+    let mut trainer = GailTrainer::with_envs(config.clone(), envs, &expert_data, &ne_data)?;
 
     let mut files = serde_json::Map::new();
     let mut paths = BTreeMap::new();
@@ -252,10 +268,13 @@ pub fn run(config: &GailConfig, data: &RunFiles<'_>, out: &Path, observer: &mut 
     }
     // What must not change across a resume: the config (but the iteration
     // count) and the data's content.
-    let identity = Identity {
+    let mut identity = Identity {
         config: serde_json::to_value(GailConfig { iterations: 0, ..config.clone() }).expect("serialises"),
         files: files.clone(),
     };
+    if let Some(source) = source {
+        identity.files.insert("env".into(), source);
+    }
     let schedule = Schedule {
         iterations: config.iterations,
         eval_every: config.eval_every,

@@ -3,15 +3,17 @@
 //! method's reward, one TRPO iteration. The learner never sees the
 //! environment's reward; only evaluation does.
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 
 use super::classes::Class;
 use super::discriminator::{Discriminator, DiscriminatorConfig, Inputs, Minibatch};
 use super::method::{Method, MethodConfig};
 use crate::data::Dataset;
-use crate::env::EnvError;
+use crate::env::{EnvError, EnvFactory};
 use crate::rl::checkpoint::{CheckpointError, TensorFile, save_tensors};
-use crate::rl::evaluate::evaluate_clipping;
+use crate::rl::evaluate::evaluate_in;
 use crate::rl::learner::{GaeConfig, Learner, LearnerConfig, LearnerState, PolicyConfig, UpdateStats, ValueConfig};
 use crate::rl::rollout::WorkerState;
 use crate::rl::{EvalStats, TrpoConfig, Worker};
@@ -196,6 +198,7 @@ pub struct GailTrainer {
     config: GailConfig,
     learner: Learner,
     workers: Vec<Worker>,
+    envs: Arc<dyn EnvFactory>,
     disc: Discriminator,
     expert: Source,
     non_experts: Vec<Source>,
@@ -229,8 +232,19 @@ fn source(d: &Dataset, seed: u64, stream: u64, rows: usize) -> Source {
 }
 
 impl GailTrainer {
-    /// A fresh run imitating `expert`, with the non-expert sets in order.
+    /// A fresh run imitating `expert`, with the non-expert sets in order,
+    /// on the registry's environment `config.env_id`.
     pub fn new(config: GailConfig, expert: &Dataset, non_experts: &[Dataset]) -> Result<Self, GailError> {
+        let envs = Arc::new(config.env_id.clone());
+        Self::with_envs(config, envs, expert, non_experts)
+    }
+
+    /// [`GailTrainer::new`] on the environments `envs` makes (one per
+    /// worker, one per evaluation thread), whose id must be `config.env_id`;
+    /// the datasets must be of that id and of its observation and action
+    /// sizes.
+    pub fn with_envs(config: GailConfig, envs: Arc<dyn EnvFactory>, expert: &Dataset, non_experts: &[Dataset]) -> Result<Self, GailError> {
+        crate::rl::expert::check_id(&config.env_id, envs.as_ref())?;
         config.validate_for(non_experts.len()).map_err(GailError::Config)?;
         crate::rl::parallel::reserve(config.workers.max(config.update_threads));
         if config.method.method != Method::Gail && non_experts.is_empty() {
@@ -242,9 +256,21 @@ impl GailTrainer {
             }
         }
         let workers = (0..config.workers)
-            .map(|i| Worker::new(&config.env_id, config.seed, i).map(|w| w.clipping(config.clip_actions)))
-            .collect::<Result<Vec<_>, _>>()?;
+            .map(|i| Ok(Worker::with_env(envs.make()?, config.seed, i).clipping(config.clip_actions)))
+            .collect::<Result<Vec<_>, EnvError>>()?;
         let spec = workers[0].spec().clone();
+        for d in std::iter::once(expert).chain(non_experts) {
+            if (d.obs_dim(), d.act_dim()) != (spec.obs_dim, spec.action_dim()) {
+                return Err(GailError::Config(format!(
+                    "a dataset of {} has observations of {} values and actions of {}; the environment's have {} and {}",
+                    d.meta.env_id,
+                    d.obs_dim(),
+                    d.act_dim(),
+                    spec.obs_dim,
+                    spec.action_dim()
+                )));
+            }
+        }
         let learner = Learner::new(spec.obs_dim, spec.action_dim(), &config.learner(), config.seed);
         let disc = Discriminator::new(
             spec.obs_dim + spec.action_dim(),
@@ -264,6 +290,7 @@ impl GailTrainer {
             config,
             learner,
             workers,
+            envs,
             disc,
             iteration: 0,
             total_samples: 0,
@@ -410,7 +437,7 @@ impl GailTrainer {
     pub fn evaluate(&self) -> Result<EvalStats, EnvError> {
         let c = &self.config;
         let seed = rand::Rng::next_u64(&mut rng::derive(c.seed, 6));
-        evaluate_clipping(&self.learner.policy, &c.env_id, c.eval_episodes, false, c.clip_actions, seed, c.workers)
+        evaluate_in(&self.learner.policy, self.envs.as_ref(), c.eval_episodes, false, c.clip_actions, seed, c.workers)
     }
 
     /// The dedicated final evaluation: `final_eval_episodes` episodes with
@@ -422,7 +449,7 @@ impl GailTrainer {
         }
         let seed = rand::Rng::next_u64(&mut rng::derive(self.config.seed, FINAL_EVAL_STREAM));
         let c = &self.config;
-        evaluate_clipping(&self.learner.policy, &c.env_id, episodes, false, c.clip_actions, seed, c.workers).map(Some)
+        evaluate_in(&self.learner.policy, self.envs.as_ref(), episodes, false, c.clip_actions, seed, c.workers).map(Some)
     }
 }
 

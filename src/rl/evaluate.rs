@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use super::GaussianPolicy;
 use super::parallel::{par_map, split};
-use crate::env::{self, EnvError};
+use crate::env::{EnvError, EnvFactory};
 use crate::nn::Tape;
 use crate::rng;
 
@@ -58,9 +58,22 @@ pub fn evaluate_clipping(
     seed: u64,
     threads: usize,
 ) -> Result<EvalStats, EnvError> {
+    evaluate_in(policy, &env_id.to_owned(), episodes, stochastic, clip_actions, seed, threads)
+}
+
+/// [`evaluate_clipping`] on environments made by `envs`, one per thread.
+pub fn evaluate_in(
+    policy: &GaussianPolicy,
+    envs: &dyn EnvFactory,
+    episodes: usize,
+    stochastic: bool,
+    clip_actions: bool,
+    seed: u64,
+    threads: usize,
+) -> Result<EvalStats, EnvError> {
     let mut parts = split(episodes, threads);
     let results = par_map(&mut parts, |range| -> Result<Vec<(f64, usize)>, EnvError> {
-        let mut env = env::make(env_id)?;
+        let mut env = envs.make()?;
         let mut tape = Tape::default();
         let mut out = Vec::new();
         for i in range.clone() {

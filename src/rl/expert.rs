@@ -11,6 +11,7 @@
 
 use std::collections::{BTreeMap, VecDeque};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -20,7 +21,7 @@ use super::learner::{GaeConfig, Learner, LearnerConfig, LearnerState, PolicyConf
 use super::rollout::{Worker, WorkerState};
 use super::{EvalStats, TrpoConfig};
 use crate::config::Validate;
-use crate::env::{self, EnvError};
+use crate::env::{EnvError, EnvFactory};
 use crate::run::{Decimal, Identity, PolicyCheckpoints, RunDir, Schedule};
 
 /// Everything that defines an expert-training run.
@@ -161,9 +162,18 @@ pub struct ExpertTrainer {
     config: ExpertConfig,
     learner: Learner,
     workers: Vec<Worker>,
+    envs: Arc<dyn EnvFactory>,
     iteration: u64,
     total_samples: u64,
     recent_returns: VecDeque<f64>,
+}
+
+/// Checks that a run of `env_id` is given that environment's factory.
+pub(crate) fn check_id(env_id: &str, envs: &dyn EnvFactory) -> Result<(), EnvError> {
+    if envs.id() == env_id {
+        return Ok(());
+    }
+    Err(EnvError::BadId { id: env_id.to_owned(), reason: format!("the run's config names it, but its environments are `{}`", envs.id()) })
 }
 
 /// The non-tensor part of a saved trainer state.
@@ -183,15 +193,23 @@ const RECENT: usize = 10;
 pub const STATE_FORMAT: &str = "mgail-expert-state/1";
 
 impl ExpertTrainer {
-    /// A fresh run.
+    /// A fresh run on the registry's environment `config.env_id`.
     pub fn new(config: ExpertConfig) -> Result<Self, EnvError> {
+        let envs = Arc::new(config.env_id.clone());
+        Self::with_envs(config, envs)
+    }
+
+    /// A fresh run on the environments `envs` makes (one per worker, one
+    /// per evaluation thread), whose id must be `config.env_id`.
+    pub fn with_envs(config: ExpertConfig, envs: Arc<dyn EnvFactory>) -> Result<Self, EnvError> {
+        check_id(&config.env_id, envs.as_ref())?;
         super::parallel::reserve(config.workers.max(config.update_threads));
         let workers = (0..config.workers)
-            .map(|i| Worker::new(&config.env_id, config.seed, i).map(|w| w.clipping(config.clip_actions)))
-            .collect::<Result<Vec<_>, _>>()?;
+            .map(|i| Ok(Worker::with_env(envs.make()?, config.seed, i).clipping(config.clip_actions)))
+            .collect::<Result<Vec<_>, EnvError>>()?;
         let spec = workers[0].spec().clone();
         let learner = Learner::new(spec.obs_dim, spec.action_dim(), &config.learner(), config.seed);
-        Ok(Self { config, learner, workers, iteration: 0, total_samples: 0, recent_returns: VecDeque::new() })
+        Ok(Self { config, learner, workers, envs, iteration: 0, total_samples: 0, recent_returns: VecDeque::new() })
     }
 
     /// The run's config.
@@ -252,7 +270,7 @@ impl ExpertTrainer {
     pub fn evaluate(&self) -> Result<EvalStats, EnvError> {
         let c = &self.config;
         let seed = rand::Rng::next_u64(&mut crate::rng::derive(c.seed, 6));
-        super::evaluate::evaluate_clipping(&self.learner.policy, &c.env_id, c.eval_episodes, false, c.clip_actions, seed, c.workers)
+        super::evaluate::evaluate_in(&self.learner.policy, self.envs.as_ref(), c.eval_episodes, false, c.clip_actions, seed, c.workers)
     }
 
     /// Writes the full state to `path` (completing the pending value fit
@@ -416,14 +434,27 @@ pub struct RunSummary {
 /// grow), it resumes from its last saved state; a different config is an
 /// error rather than a silent overwrite.
 pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress<'_>)) -> Result<RunSummary, TrainError> {
+    run_in(config, Arc::new(config.env_id.clone()), out, observer)
+}
+
+/// [`run`] on the environments `envs` makes (their id is
+/// `config.env_id`); what [`EnvFactory::source`] says of them is part of
+/// the run's identity (`run.json`'s `identity.files.env`).
+pub fn run_in(
+    config: &ExpertConfig,
+    envs: Arc<dyn EnvFactory>,
+    out: &Path,
+    observer: &mut dyn FnMut(&Progress<'_>),
+) -> Result<RunSummary, TrainError> {
     config.validate().map_err(|e| TrainError::Config { path: out.join("config.toml"), message: e.to_string() })?;
-    env::make(&config.env_id)?;
+    check_id(&config.env_id, envs.as_ref())?;
+    envs.make()?;
     let dir = RunDir::create(out)?;
-    let mut trainer = ExpertTrainer::new(config.clone())?;
     let identity = Identity {
         config: serde_json::to_value(ExpertConfig { iterations: 0, ..config.clone() }).expect("config serialises"),
-        files: Default::default(),
+        files: envs.source().map(|s| ("env".to_string(), s)).into_iter().collect(),
     };
+    let mut trainer = ExpertTrainer::with_envs(config.clone(), envs)?;
     let schedule = Schedule {
         iterations: config.iterations,
         eval_every: config.eval_every,

@@ -57,10 +57,14 @@ impl Worker {
     /// Worker `index` of a run with `seed`: its own environment, reset with
     /// its own generator.
     pub fn new(env_id: &str, seed: u64, index: usize) -> Result<Self, EnvError> {
-        let mut env = env::make(env_id)?;
+        Ok(Self::with_env(env::make(env_id)?, seed, index))
+    }
+
+    /// Worker `index` of a run with `seed` on `env` (see [`Worker::new`]).
+    pub fn with_env(mut env: Box<dyn Env>, seed: u64, index: usize) -> Self {
         let mut rng = rng::derive(seed, 1000 + index as u64);
         let obs = env.reset(&mut rng);
-        Ok(Self { env, rng, obs, episode_return: 0.0, episode_length: 0, clip_actions: false })
+        Self { env, rng, obs, episode_return: 0.0, episode_length: 0, clip_actions: false }
     }
 
     /// The worker with the environment stepped on actions clipped to the
@@ -82,8 +86,17 @@ impl Worker {
         }
     }
 
-    /// Restores a state saved by [`Worker::save`].
+    /// Restores a state saved by [`Worker::save`]. On an environment that
+    /// cannot restore its state ([`Env::saves_state`]) the worker keeps the
+    /// saved generator and starts a fresh episode from it: the run goes on,
+    /// no longer to the numbers of an uninterrupted one.
     pub fn restore(&mut self, state: &WorkerState) -> Result<(), EnvError> {
+        if !self.env.saves_state() {
+            self.rng = state.rng.clone();
+            self.obs = self.env.reset(&mut self.rng);
+            (self.episode_return, self.episode_length) = (0.0, 0);
+            return Ok(());
+        }
         self.env.restore_state(&state.env)?;
         self.rng = state.rng.clone();
         self.obs = state.obs.clone();
