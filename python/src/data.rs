@@ -261,9 +261,11 @@ fn export_minari(py: Python<'_>, dataset: &Bound<'_, PyAny>, path: PathBuf, data
 /// Rolls a policy file out (actions sampled from its Gaussian) and writes
 /// the transitions to `out`, as `mgail data collect`: exactly `transitions`
 /// transitions or `episodes` whole episodes, resets from `seed`, in `env_id`
-/// (default: the policy's environment). Returns the dataset written.
+/// (default: the policy's environment) or in `env`, the user's Gymnasium
+/// environment (or a callable that makes one), recorded as `env_id`
+/// (default its `spec.id` or class path). Returns the dataset written.
 #[pyfunction]
-#[pyo3(signature = (checkpoint, out, *, episodes=None, transitions=None, seed=0, role="expert", env_id=None))]
+#[pyo3(signature = (checkpoint, out, *, episodes=None, transitions=None, seed=0, role="expert", env_id=None, env=None))]
 #[allow(clippy::too_many_arguments)]
 fn collect(
     py: Python<'_>,
@@ -274,6 +276,7 @@ fn collect(
     seed: u64,
     role: &str,
     env_id: Option<String>,
+    env: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Dataset> {
     use mgail::data::collect::Budget;
     let budget = match (transitions, episodes) {
@@ -281,8 +284,14 @@ fn collect(
         (None, Some(e)) => Budget::Episodes(e),
         _ => return Err(value_error("collect: give one of episodes= or transitions=")),
     };
+    let envs = match (env, env_id) {
+        (Some(env), env_id) => Some(crate::train::RunEnvs::new(py, env, env_id)?),
+        (None, Some(id)) => Some(crate::train::RunEnvs::new(py, pyo3::types::PyString::new(py, &id).as_any(), None)?),
+        (None, None) => None,
+    };
+    let factory = envs.as_ref().map(|e| e.factory.as_ref());
     let d = py
-        .detach(|| mgail::data::build::collect_file_in(&checkpoint, env_id.as_deref(), budget, seed, role, None, Default::default(), &out))
-        .map_err(value_error)?;
+        .detach(|| mgail::data::build::collect_file_with(&checkpoint, factory, budget, seed, role, None, Default::default(), &out))
+        .map_err(|e| envs.as_ref().map_or_else(|| value_error(&e), |envs| envs.error(value_error(&e))))?;
     Dataset::from_library(py, d)
 }

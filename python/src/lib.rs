@@ -11,12 +11,14 @@
 //! - [`noise`]: reset noise drawn from the environment's numpy generator;
 //! - [`data`]: datasets as numpy arrays;
 //! - [`policy`]: policy and discriminator files;
+//! - [`pyenv`]: a Gymnasium environment of the user's, stepped by the trainers;
 //! - [`train`]: the trainers (the one module that calls the run functions).
 
 mod data;
 mod env;
 mod noise;
 mod policy;
+mod pyenv;
 mod train;
 mod vector;
 

@@ -15,6 +15,7 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use mgail::il::run::{self as il_run, RunFiles};
@@ -27,7 +28,10 @@ use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use mgail::env::EnvFactory;
+
 use crate::policy::{Discriminator, Policy};
+use crate::pyenv::{ErrorSlot, PyEnvFactory, take_error};
 use crate::value_error;
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -38,10 +42,68 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// Calls `mgail::rl::expert::run`.
-fn run_expert(config: &ExpertConfig, out: &Path, observer: &mut Observer<'_>) -> Result<(), String> {
+/// The environments of a run: mgail's own (an id of the registry) or the
+/// user's Gymnasium environment.
+pub(crate) struct RunEnvs {
+    /// The id the run records.
+    pub(crate) id: String,
+    pub(crate) factory: Arc<dyn EnvFactory>,
+    /// For a Python environment: its observation and action sizes, and
+    /// where its first exception is kept.
+    python: Option<((usize, usize), ErrorSlot)>,
+}
+
+impl RunEnvs {
+    /// `env` is an mgail id (`env_id` must then be None), a `gymnasium.Env`
+    /// or a zero-argument callable that makes one (recorded as `env_id`,
+    /// default its `spec.id` or class path).
+    pub(crate) fn new(py: Python<'_>, env: &Bound<'_, PyAny>, env_id: Option<String>) -> PyResult<Self> {
+        if let Ok(id) = env.extract::<String>() {
+            if env_id.is_some() {
+                return Err(value_error(format!("env_id= names a Python environment's runs; `{id}` is an mgail id already")));
+            }
+            return Ok(Self { id: id.clone(), factory: Arc::new(id), python: None });
+        }
+        let f = PyEnvFactory::new(py, env, env_id)?;
+        let (dims, errors) = ((f.spec().obs_dim, f.spec().action_dim()), f.errors());
+        Ok(Self { id: f.id().to_owned(), factory: Arc::new(f), python: Some((dims, errors)) })
+    }
+
+    /// Observation and action sizes.
+    fn dims(&self) -> PyResult<(usize, usize)> {
+        match &self.python {
+            Some((dims, _)) => Ok(*dims),
+            None => {
+                let env = mgail::env::make(&self.id).map_err(value_error)?;
+                Ok((env.spec().obs_dim, env.spec().action_dim()))
+            }
+        }
+    }
+
+    /// On a Python environment, warns that resuming `out` will not be exact.
+    fn warn_on_resume(&self, py: Python<'_>, out: &Path) -> PyResult<()> {
+        if self.python.is_some() && out.join("state.safetensors").exists() {
+            let message = format!(
+                "mgail: resuming the run in {} on a Python environment, whose state cannot be saved: the workers start fresh \
+                 episodes, so the run will not give the numbers of an uninterrupted one",
+                out.display()
+            );
+            let warning = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
+            PyErr::warn(py, &warning, &std::ffi::CString::new(message).expect("no NUL"), 1)?;
+        }
+        Ok(())
+    }
+
+    /// The Python exception that stopped the run, if one did, else `e`.
+    pub(crate) fn error(&self, e: PyErr) -> PyErr {
+        self.python.as_ref().and_then(|(_, slot)| take_error(slot)).unwrap_or(e)
+    }
+}
+
+/// Calls `mgail::rl::expert::run_in`.
+fn run_expert(config: &ExpertConfig, envs: &RunEnvs, out: &Path, observer: &mut Observer<'_>) -> Result<(), String> {
     let mut best = f64::NEG_INFINITY;
-    expert::run(config, out, &mut |p| {
+    expert::run_in(config, envs.factory.clone(), out, &mut |p| {
         if let Some(e) = p.eval_return {
             best = best.max(e);
         }
@@ -52,10 +114,10 @@ fn run_expert(config: &ExpertConfig, out: &Path, observer: &mut Observer<'_>) ->
     .map_err(|e| e.to_string())
 }
 
-/// Calls `mgail::il::run::run`.
-fn run_imitation(config: &GailConfig, files: &RunFiles<'_>, out: &Path, observer: &mut Observer<'_>) -> Result<(), String> {
+/// Calls `mgail::il::run::run_in`.
+fn run_imitation(config: &GailConfig, envs: &RunEnvs, files: &RunFiles<'_>, out: &Path, observer: &mut Observer<'_>) -> Result<(), String> {
     let mut last_eval = f64::NAN;
-    il_run::run(config, files, out, &mut |p| {
+    il_run::run_in(config, envs.factory.clone(), files, out, &mut |p| {
         if let Some(e) = p.eval_return {
             last_eval = e;
         }
@@ -228,9 +290,7 @@ fn last_policy(out: &Path) -> PyResult<PolicyFile> {
 /// The discriminator saved in an imitation run's state (`state.safetensors`,
 /// tensor `disc`, the network `[obs_dim + act_dim, hidden…, g + 1]` with
 /// g = max(1, non-expert sets)).
-fn saved_discriminator(out: &Path, config: &GailConfig, sets: usize) -> PyResult<Discriminator> {
-    let env = mgail::env::make(&config.env_id).map_err(value_error)?;
-    let (obs_dim, act_dim) = (env.spec().obs_dim, env.spec().action_dim());
+fn saved_discriminator(out: &Path, config: &GailConfig, sets: usize, (obs_dim, act_dim): (usize, usize)) -> PyResult<Discriminator> {
     let mut sizes = vec![obs_dim + act_dim];
     sizes.extend_from_slice(&config.discriminator.hidden);
     sizes.push(sets.max(1) + 1);
@@ -296,16 +356,19 @@ fn result(py: Python<'_>, out: &Path, iterations: u64, discriminator: Option<Dis
     })
 }
 
-/// Trains a TRPO expert on `env_id` into `out`, as `mgail expert train`
+/// Trains a TRPO expert on `env` into `out`, as `mgail expert train`
 /// (the paper's config for the environment, overlaid with `config`, then
 /// the keyword arguments); calling it again on the same `out` resumes.
+/// `env` is an mgail id or the user's Gymnasium environment (see
+/// [`RunEnvs::new`]).
 #[pyfunction]
-#[pyo3(signature = (env_id, out, *, seed=0, iterations=None, samples_per_iteration=None, workers=None, config=None, callback=None, progress=None))]
+#[pyo3(signature = (env, out, *, env_id=None, seed=0, iterations=None, samples_per_iteration=None, workers=None, config=None, callback=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn expert_train(
     py: Python<'_>,
-    env_id: &str,
+    env: &Bound<'_, PyAny>,
     out: PathBuf,
+    env_id: Option<String>,
     seed: u64,
     iterations: Option<u64>,
     samples_per_iteration: Option<usize>,
@@ -314,8 +377,9 @@ fn expert_train(
     callback: Option<Py<PyAny>>,
     progress: Option<bool>,
 ) -> PyResult<TrainResult> {
-    let mut c = overlay(py, ExpertConfig::paper(env_id), config)?;
-    c.env_id = env_id.to_owned();
+    let envs = RunEnvs::new(py, env, env_id)?;
+    let mut c = overlay(py, ExpertConfig::paper(&envs.id), config)?;
+    c.env_id = envs.id.clone();
     c.seed = seed;
     if let Some(n) = iterations {
         c.iterations = n;
@@ -326,8 +390,9 @@ fn expert_train(
     if let Some(w) = workers {
         c.workers = w;
     }
+    envs.warn_on_resume(py, &out)?;
     let mut observer = Observer::new(&out, c.iterations, callback.as_ref(), progress);
-    observer.drive(py, c.iterations, |o| run_expert(&c, &out, o))?;
+    observer.drive(py, c.iterations, |o| run_expert(&c, &envs, &out, o)).map_err(|e| envs.error(e))?;
     result(py, &out, c.iterations, None)
 }
 
@@ -335,17 +400,19 @@ fn expert_train(
 /// `env_id` with the expert dataset and the non-expert datasets into
 /// `out`, as `mgail train` (the paper's config, overlaid with `config`,
 /// then the keyword arguments; `lambda_` is `--lambda`); calling it again
-/// on the same `out` resumes.
+/// on the same `out` resumes. `env` is an mgail id or the user's
+/// Gymnasium environment (see [`RunEnvs::new`]).
 #[pyfunction]
-#[pyo3(signature = (method, env_id, expert, non_expert=Vec::new(), *, out, seed=0, lambda_=None, omega=None, iterations=None, samples_per_iteration=None, eval_every=None, final_eval_episodes=None, heldout_expert=None, clip_actions=false, workers=None, config=None, callback=None, progress=None))]
+#[pyo3(signature = (method, env, expert, non_expert=Vec::new(), *, out, env_id=None, seed=0, lambda_=None, omega=None, iterations=None, samples_per_iteration=None, eval_every=None, final_eval_episodes=None, heldout_expert=None, clip_actions=false, workers=None, config=None, callback=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn train(
     py: Python<'_>,
     method: &str,
-    env_id: &str,
+    env: &Bound<'_, PyAny>,
     expert: PathBuf,
     non_expert: Vec<PathBuf>,
     out: PathBuf,
+    env_id: Option<String>,
     seed: u64,
     lambda_: Option<f64>,
     omega: Option<f64>,
@@ -364,8 +431,9 @@ fn train(
         .into_iter()
         .find(|m| m.name() == method)
         .ok_or_else(|| value_error(format!("unknown method `{method}`; the methods: {}", Method::ALL.map(|m| m.name()).join(", "))))?;
-    let mut c = overlay(py, GailConfig::paper(env_id, m), config)?;
-    c.env_id = env_id.to_owned();
+    let envs = RunEnvs::new(py, env, env_id)?;
+    let mut c = overlay(py, GailConfig::paper(&envs.id, m), config)?;
+    c.env_id = envs.id.clone();
     c.seed = seed;
     c.method.method = m;
     if let Some(l) = lambda_ {
@@ -397,8 +465,9 @@ fn train(
         c.workers = w;
     }
     let files = RunFiles { heldout_expert: heldout_expert.as_deref(), ..RunFiles::new(&expert, &non_expert) };
+    envs.warn_on_resume(py, &out)?;
     let mut observer = Observer::new(&out, c.iterations, callback.as_ref(), progress);
-    observer.drive(py, c.iterations, |o| run_imitation(&c, &files, &out, o))?;
-    let disc = saved_discriminator(&out, &c, non_expert.len())?;
+    observer.drive(py, c.iterations, |o| run_imitation(&c, &envs, &files, &out, o)).map_err(|e| envs.error(e))?;
+    let disc = saved_discriminator(&out, &c, non_expert.len(), envs.dims()?)?;
     result(py, &out, c.iterations, Some(disc))
 }
