@@ -4,6 +4,7 @@ from collections.abc import Callable, Sequence
 from os import PathLike
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
@@ -12,6 +13,8 @@ MUJOCO_VERSION: str
 
 _Path = str | PathLike[str]
 _F64 = npt.NDArray[np.float64]
+# A Gymnasium environment of one's own, or a zero-argument callable that makes one.
+_EnvSource = gym.Env | Callable[[], gym.Env]
 
 # Environment ids (python/src/env.rs)
 
@@ -145,8 +148,12 @@ def collect(
     seed: int = 0,
     role: str = "expert",
     env_id: str | None = None,
+    env: _EnvSource | None = None,
 ) -> Dataset:
-    """``mgail data collect``: rolls a policy file out and writes the dataset."""
+    """``mgail data collect``: rolls a policy file out and writes the dataset,
+    in its own environment, in the mgail environment ``env_id``, or in
+    ``env`` (a Gymnasium environment of one's own or a callable that makes
+    one, as in :func:`expert_train`; the dataset is of ``env_id``)."""
 
 def import_minari(path: _Path) -> Dataset:
     """Reads a Minari dataset directory (Minari 0.5's HDF5 layout, Box spaces)."""
@@ -211,9 +218,10 @@ def read_progress(path: _Path) -> dict[str, np.ndarray]:
     """A run's progress.csv (the file, or its run directory) as numpy columns."""
 
 def expert_train(
-    env_id: str,
+    env: str | _EnvSource,
     out: _Path,
     *,
+    env_id: str | None = None,
     seed: int = 0,
     iterations: int | None = None,
     samples_per_iteration: int | None = None,
@@ -222,15 +230,25 @@ def expert_train(
     callback: Callable[[dict[str, Any]], object] | None = None,
     progress: bool | None = None,
 ) -> TrainResult:
-    """``mgail expert train``; resumes a run in ``out``; ``callback(row)`` after every iteration."""
+    """``mgail expert train``; resumes a run in ``out``; ``callback(row)`` after every iteration.
+
+    ``env`` is an mgail id, or a Gymnasium environment of one's own (a
+    ``gymnasium.Env``, copied for every worker and evaluation, or a
+    zero-argument callable that makes one) with ``Box`` observation and
+    action spaces, recorded as ``env_id`` (default its ``spec.id``, else its
+    class path). Its resets are ``reset(seed=s)`` with ``s`` from the run's
+    seeded generators; its own ``terminated`` and ``truncated`` are used. Its
+    state cannot be saved, so a resumed run starts fresh episodes (and warns
+    that it is not exact)."""
 
 def train(
     method: str,
-    env_id: str,
+    env: str | _EnvSource,
     expert: _Path,
     non_expert: Sequence[_Path] = (),
     *,
     out: _Path,
+    env_id: str | None = None,
     seed: int = 0,
     lambda_: float | None = None,
     omega: float | None = None,
@@ -245,4 +263,7 @@ def train(
     callback: Callable[[dict[str, Any]], object] | None = None,
     progress: bool | None = None,
 ) -> TrainResult:
-    """``mgail train --method METHOD``; resumes a run in ``out``; ``callback(row)`` after every iteration."""
+    """``mgail train --method METHOD``; resumes a run in ``out``; ``callback(row)`` after every iteration.
+
+    ``env`` as in :func:`expert_train`; the datasets must be of its id and
+    of its observation and action sizes."""

@@ -9,6 +9,7 @@ from which the Rust reset draws) and the return values.
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import gymnasium as gym
@@ -32,22 +33,70 @@ def _spaces(raw: Any) -> tuple[spaces.Box, spaces.Box]:
     return observation_space, action_space
 
 
+# gymnasium.MujocoEnv's rendering arguments: they go to the renderer,
+# not to the task.
+RENDER_KWARGS = frozenset({"width", "height", "camera_id", "camera_name", "default_camera_config", "max_geom", "visual_options"})
+
+
+def _renderer(task: str, kwargs: dict[str, Any], render_mode: str, render_kwargs: dict[str, Any]) -> Any:
+    """Gymnasium's own environment ``task`` (unwrapped), made with the same
+    arguments: only its renderer is used, on mgail's state (see
+    :meth:`Env.render`).
+
+    Without a display, MuJoCo renders offscreen through EGL (Mesa's
+    ``libegl1`` and ``libgl1-mesa-dri`` on Debian) unless ``MUJOCO_GL``
+    says otherwise (``osmesa`` needs ``libosmesa6``)."""
+    if render_mode not in Env.metadata["render_modes"]:
+        raise ValueError(f"render_mode={render_mode!r}: expected one of {Env.metadata['render_modes']} or None")
+    if task == "Pendulum-v1":
+        raise ValueError(f"render_mode={render_mode!r}: {task} does not render (the MuJoCo tasks do)")
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"
+    return gym.make(task, render_mode=render_mode, disable_env_checker=True, **kwargs, **render_kwargs).unwrapped
+
+
 class Env(gym.Env):
     """One mgail environment: Gymnasium's ``task`` made with ``kwargs``.
 
     Made by :func:`mgail.make` (``gymnasium.make("mgail/Hopper-v5")`` is the
     same), which adds Gymnasium's usual wrappers and time limit; like
     Gymnasium's unwrapped environments, this class itself never truncates.
+    ``render_mode="rgb_array"`` (or ``"depth_array"``) renders the MuJoCo
+    tasks with Gymnasium's renderer, which takes Gymnasium's ``width``,
+    ``height``, ``camera_id``, ``camera_name``, ... arguments.
     """
 
-    metadata: dict[str, Any] = {"render_modes": []}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "depth_array"]}
 
     def __init__(self, task: str = "Hopper-v5", render_mode: str | None = None, **kwargs: Any) -> None:
-        if render_mode is not None:
-            raise ValueError(f"render_mode={render_mode!r}: mgail environments do not render yet (only render_mode=None)")
+        render_kwargs = {k: kwargs.pop(k) for k in list(kwargs) if k in RENDER_KWARGS}
         self._raw = _mgail.RawEnv(_mgail.make_id(task, kwargs))
-        self.render_mode = None
+        self._renderer = None if render_mode is None else _renderer(task, kwargs, render_mode, render_kwargs)
+        self.render_mode = render_mode
+        self.metadata = {**Env.metadata, "render_fps": int(np.round(1.0 / self._raw.dt))}
         self.observation_space, self.action_space = _spaces(self._raw)
+
+    def render(self) -> np.ndarray | None:
+        """A frame of the current state (``render_mode="rgb_array"``: height ×
+        width × 3 uint8; ``"depth_array"``: height × width float32), drawn by
+        Gymnasium's MuJoCo renderer after its copy of the model is set to
+        this state (``set_state(qpos, qvel)``); None without a render mode.
+
+        After a step, Gymnasium's own environment draws the body positions
+        of its last physics substep's start (``mj_step`` computes them
+        before integrating); this draws those of the state reached, as
+        Gymnasium's own does after ``set_state``."""
+        if self._renderer is None:
+            return None
+        qpos, qvel = self._raw.qpos_qvel()
+        self._renderer.set_state(qpos, qvel)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        """Closes the renderer, if there is one."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
     @property
     def env_id(self) -> str:

@@ -48,17 +48,17 @@ fn class_path(obj: &Bound<'_, PyAny>) -> PyResult<String> {
 /// A Box space's bounds as float64, checked to be 1-D.
 fn box_bounds(py: Python<'_>, space: &Bound<'_, PyAny>, what: &str, floats_only: bool) -> PyResult<(Vec<f64>, Vec<f64>)> {
     let gym_box = py.import("gymnasium.spaces")?.getattr("Box")?;
+    let expected = if floats_only { "a gymnasium.spaces.Box of floats" } else { "a gymnasium.spaces.Box of numbers" };
+    let refuse = || -> PyResult<PyErr> {
+        Ok(PyTypeError::new_err(format!("{what}: {} is not supported; expected {expected} of shape (n,), n ≥ 1", space.repr()?)))
+    };
     if !space.is_instance(&gym_box)? {
-        return Err(PyTypeError::new_err(format!(
-            "{what}: {} is not supported; mgail's learners need a gymnasium.spaces.Box of shape (n,)",
-            space.repr()?
-        )));
+        return Err(refuse()?);
     }
     let shape: Vec<usize> = space.getattr("shape")?.extract()?;
     let kind: String = space.getattr("dtype")?.getattr("kind")?.extract()?;
     if shape.len() != 1 || shape[0] == 0 || (floats_only && kind != "f") || !matches!(kind.as_str(), "f" | "i" | "u") {
-        let expected = if floats_only { "a Box of floats" } else { "a Box of numbers" };
-        return Err(PyTypeError::new_err(format!("{what}: {} is not supported; expected {expected} of shape (n,), n ≥ 1", space.repr()?)));
+        return Err(refuse()?);
     }
     let bound = |name: &str| -> PyResult<Vec<f64>> {
         py.import("numpy")?.call_method1("asarray", (space.getattr(name)?, "float64"))?.call_method0("tolist")?.extract()

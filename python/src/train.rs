@@ -80,18 +80,15 @@ impl RunEnvs {
         }
     }
 
-    /// On a Python environment, warns that resuming `out` will not be exact.
-    fn warn_on_resume(&self, py: Python<'_>, out: &Path) -> PyResult<()> {
-        if self.python.is_some() && out.join("state.safetensors").exists() {
-            let message = format!(
-                "mgail: resuming the run in {} on a Python environment, whose state cannot be saved: the workers start fresh \
+    /// On a Python environment, the warning a resumed run of `out` gives.
+    fn resume_warning(&self, out: &Path) -> Option<String> {
+        self.python.as_ref().map(|_| {
+            format!(
+                "mgail: resumed the run in {} on a Python environment, whose state cannot be saved: the workers started fresh \
                  episodes, so the run will not give the numbers of an uninterrupted one",
                 out.display()
-            );
-            let warning = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
-            PyErr::warn(py, &warning, &std::ffi::CString::new(message).expect("no NUL"), 1)?;
-        }
-        Ok(())
+            )
+        })
     }
 
     /// The Python exception that stopped the run, if one did, else `e`.
@@ -139,6 +136,9 @@ struct Observer<'a> {
     error: Option<PyErr>,
     /// The last iteration seen.
     iteration: u64,
+    /// Given as a `RuntimeWarning` if the first iteration seen is not the
+    /// first of the run (it resumed).
+    resume_warning: Option<String>,
 }
 
 impl<'a> Observer<'a> {
@@ -152,7 +152,7 @@ impl<'a> Observer<'a> {
             );
             bar
         });
-        Self { out, callback, bar, error: None, iteration: 0 }
+        Self { out, callback, bar, error: None, iteration: 0, resume_warning: None }
     }
 
     fn after(&mut self, iteration: u64, message: &str) {
@@ -161,7 +161,12 @@ impl<'a> Observer<'a> {
             bar.set_position(iteration);
             bar.set_message(message.to_owned());
         }
+        let warning = self.resume_warning.take().filter(|_| iteration > 1);
         let result = Python::attach(|py| -> PyResult<()> {
+            if let Some(w) = warning {
+                let category = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
+                PyErr::warn(py, &category, &std::ffi::CString::new(w).expect("no NUL"), 1)?;
+            }
             py.check_signals()?;
             if let Some(cb) = self.callback {
                 let row = last_row(py, &self.out.join("progress.csv"))?;
@@ -390,8 +395,8 @@ fn expert_train(
     if let Some(w) = workers {
         c.workers = w;
     }
-    envs.warn_on_resume(py, &out)?;
     let mut observer = Observer::new(&out, c.iterations, callback.as_ref(), progress);
+    observer.resume_warning = envs.resume_warning(&out);
     observer.drive(py, c.iterations, |o| run_expert(&c, &envs, &out, o)).map_err(|e| envs.error(e))?;
     result(py, &out, c.iterations, None)
 }
@@ -465,8 +470,8 @@ fn train(
         c.workers = w;
     }
     let files = RunFiles { heldout_expert: heldout_expert.as_deref(), ..RunFiles::new(&expert, &non_expert) };
-    envs.warn_on_resume(py, &out)?;
     let mut observer = Observer::new(&out, c.iterations, callback.as_ref(), progress);
+    observer.resume_warning = envs.resume_warning(&out);
     observer.drive(py, c.iterations, |o| run_imitation(&c, &envs, &files, &out, o)).map_err(|e| envs.error(e))?;
     let disc = saved_discriminator(&out, &c, non_expert.len(), envs.dims()?)?;
     result(py, &out, c.iterations, Some(disc))

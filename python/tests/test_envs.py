@@ -210,3 +210,32 @@ def test_seeding_follows_gymnasium() -> None:
     assert np.array_equal(env.reset(seed=11)[0], first)
     # The generator is Gymnasium's: np_random_seed as gymnasium reports it.
     assert env.unwrapped.np_random_seed == 11
+
+
+def test_rendering_draws_the_state_as_gymnasium_does() -> None:
+    """``render_mode="rgb_array"``: Gymnasium's renderer on mgail's state,
+    headless (EGL): the frame of Gymnasium's own environment set to the
+    same state, and frames that follow the motion. A few small frames."""
+    size = dict(width=48, height=32)
+    env = mgail.make("Hopper-v5", render_mode="rgb_array", **size)
+    reference = gym.make("Hopper-v5", render_mode="rgb_array", **size)
+    env.reset(seed=0)
+    reference.reset(seed=0)
+    first = env.render()
+    assert first.shape == (32, 48, 3) and first.dtype == np.uint8 and first.std() > 0
+    for _ in range(20):
+        env.step(np.ones(3))
+    frame = env.render()
+    qpos, qvel = env.unwrapped._raw.qpos_qvel()
+    reference.unwrapped.set_state(qpos, qvel)
+    assert np.array_equal(frame, reference.render())
+    assert not np.array_equal(frame, first), "the hopper moved"
+    assert env.metadata["render_fps"] == reference.metadata["render_fps"] == 125
+    depth = mgail.make("Hopper-v5", render_mode="depth_array", **size)
+    depth.reset(seed=0)
+    assert depth.render().shape == (32, 48)
+    assert mgail.make("Hopper-v5").unwrapped.render() is None
+    with pytest.raises(ValueError, match="Pendulum-v1 does not render"):
+        mgail.make("Pendulum-v1", render_mode="rgb_array")
+    for e in (env, reference, depth):
+        e.close()

@@ -19,7 +19,7 @@ def test_stubs_cover_the_extension() -> None:
     stubbed |= {t.id for n in tree.body if isinstance(n, ast.AnnAssign) for t in [n.target] if isinstance(t, ast.Name)}
     defined = {name for name in dir(_mgail) if not name.startswith("_")} | {"__version__"}
     assert defined - stubbed - {"__version__"} == set()
-    assert stubbed - defined - {"_Path", "_F64"} == set()
+    assert stubbed - defined - {"_Path", "_F64", "_EnvSource"} == set()
 
 
 def test_public_api_has_docstrings() -> None:
