@@ -371,6 +371,61 @@ mod tests {
         assert_eq!(got, expect);
     }
 
+    /// Pendulum, as an environment whose state cannot be saved (as a
+    /// Python one).
+    struct Forgetful(Box<dyn Env>);
+
+    impl Env for Forgetful {
+        fn spec(&self) -> &env::EnvSpec {
+            self.0.spec()
+        }
+        fn reset_with(&mut self, noise: &mut dyn crate::env::ResetNoise) -> Vec<f64> {
+            self.0.reset_with(noise)
+        }
+        fn step(&mut self, action: &[f64]) -> Result<env::Step, EnvError> {
+            self.0.step(action)
+        }
+        fn observation(&self) -> Vec<f64> {
+            self.0.observation()
+        }
+        fn qpos_qvel(&self) -> (Vec<f64>, Vec<f64>) {
+            self.0.qpos_qvel()
+        }
+        fn set_qpos_qvel(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<(), EnvError> {
+            self.0.set_qpos_qvel(qpos, qvel)
+        }
+        fn save_state(&self) -> EnvState {
+            self.0.save_state()
+        }
+        fn restore_state(&mut self, _: &EnvState) -> Result<(), EnvError> {
+            unreachable!("a worker does not restore an environment that cannot save its state")
+        }
+        fn saves_state(&self) -> bool {
+            false
+        }
+    }
+
+    /// A worker on such an environment resumes with the saved generator and
+    /// a fresh episode drawn from it; on the registry's, exactly.
+    #[test]
+    fn a_worker_whose_env_cannot_save_restarts_its_episode() {
+        let p = policy(3);
+        let forgetful = || Worker::with_env(Box::new(Forgetful(env::make("Pendulum-v1").unwrap())), 7, 0);
+        let mut a = vec![forgetful()];
+        collect(&mut a, &p, 137).unwrap();
+        let saved = a[0].save();
+        let mut b = vec![Worker::with_env(Box::new(Forgetful(env::make("Pendulum-v1").unwrap())), 99, 0)];
+        b[0].restore(&saved).unwrap();
+        let mut rng = saved.rng.clone();
+        assert_eq!(b[0].obs, env::make("Pendulum-v1").unwrap().reset(&mut rng));
+        assert_eq!((b[0].episode_length, b[0].episode_return, &b[0].rng), (0, 0.0, &rng));
+        let batch = collect(&mut b, &p, 300).unwrap();
+        assert!(batch.end[199] && !batch.end[136], "a whole episode from the restore on");
+        // The registry's Pendulum through `with_env` is `Worker::new`'s.
+        let (mut x, mut y) = (vec![Worker::new("Pendulum-v1", 7, 0).unwrap()], vec![forgetful()]);
+        assert_eq!(collect(&mut x, &p, 300).unwrap(), collect(&mut y, &p, 300).unwrap());
+    }
+
     #[test]
     fn next_values_follow_the_boundaries() {
         let b = Batch {
