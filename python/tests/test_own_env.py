@@ -187,9 +187,11 @@ def test_a_resume_on_a_python_environment_says_it_is_not_exact(tmp_path) -> None
     assert any(issubclass(w.category, RuntimeWarning) and "not give the numbers of an uninterrupted" in str(w.message)
                for w in caught), [str(w.message) for w in caught]
     assert list(result.progress["iteration"]) == [1, 2, 3, 4]
-    # The same directory does not resume with mgail's own Pendulum under that id.
+    # A run of mgail's own Pendulum-v1 does not resume on a Python
+    # environment of that id: the run's identity names the Python class.
+    own = mgail.expert_train("Pendulum-v1", tmp_path / "own", seed=0, **SMALL)
     with pytest.raises(ValueError, match="another config or other data"):
-        mgail.expert_train(numpy_pendulum, out, env_id="Pendulum-v1", seed=0, **SMALL)
+        mgail.expert_train(numpy_pendulum, own.out, env_id="Pendulum-v1", seed=0, **SMALL)
 
 
 @pytest.mark.parametrize(
