@@ -231,6 +231,7 @@ def test_rendering_draws_the_state_as_gymnasium_does() -> None:
     assert np.array_equal(frame, reference.render())
     assert not np.array_equal(frame, first), "the hopper moved"
     assert env.metadata["render_fps"] == reference.metadata["render_fps"] == 125
+    check_env(mgail.make("Hopper-v5", render_mode="rgb_array", **size).unwrapped)
     depth = mgail.make("Hopper-v5", render_mode="depth_array", **size)
     depth.reset(seed=0)
     assert depth.render().shape == (32, 48)
