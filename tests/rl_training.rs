@@ -145,3 +145,24 @@ fn cli_trains_evaluates_and_rejects_bad_configs() {
     assert!(err.contains("cg_dampning") && err.contains("c.toml"), "{err}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// The registry's id as the run's [`mgail::env::EnvFactory`] is the run of
+/// that id; a factory of another environment than the config names is
+/// refused before anything is written.
+#[test]
+fn a_run_on_its_ids_factory_is_the_run_of_the_id() {
+    let (a, b, c) = (temp_dir("factory-a"), temp_dir("factory-b"), temp_dir("factory-c"));
+    let mut config = pendulum(3, 300);
+    config.workers = 1;
+    config.eval_episodes = 2;
+    expert::run(&config, &a, &mut |_| {}).unwrap();
+    expert::run_in(&config, std::sync::Arc::new("Pendulum-v1".to_string()), &b, &mut |_| {}).unwrap();
+    assert_eq!(deterministic_progress(&a), deterministic_progress(&b));
+    assert_eq!(std::fs::read_to_string(a.join("run.json")).unwrap(), std::fs::read_to_string(b.join("run.json")).unwrap());
+    let err = expert::run_in(&config, std::sync::Arc::new("Hopper-v5".to_string()), &c, &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("its environments are `Hopper-v5`"), "{err}");
+    assert!(!c.exists());
+    for d in [a, b] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
