@@ -57,10 +57,14 @@ impl Worker {
     /// Worker `index` of a run with `seed`: its own environment, reset with
     /// its own generator.
     pub fn new(env_id: &str, seed: u64, index: usize) -> Result<Self, EnvError> {
-        let mut env = env::make(env_id)?;
+        Ok(Self::with_env(env::make(env_id)?, seed, index))
+    }
+
+    /// Worker `index` of a run with `seed` on `env` (see [`Worker::new`]).
+    pub fn with_env(mut env: Box<dyn Env>, seed: u64, index: usize) -> Self {
         let mut rng = rng::derive(seed, 1000 + index as u64);
         let obs = env.reset(&mut rng);
-        Ok(Self { env, rng, obs, episode_return: 0.0, episode_length: 0, clip_actions: false })
+        Self { env, rng, obs, episode_return: 0.0, episode_length: 0, clip_actions: false }
     }
 
     /// The worker with the environment stepped on actions clipped to the
@@ -82,8 +86,17 @@ impl Worker {
         }
     }
 
-    /// Restores a state saved by [`Worker::save`].
+    /// Restores a state saved by [`Worker::save`]. On an environment that
+    /// cannot restore its state ([`Env::saves_state`]) the worker keeps the
+    /// saved generator and starts a fresh episode from it: the run goes on,
+    /// no longer to the numbers of an uninterrupted one.
     pub fn restore(&mut self, state: &WorkerState) -> Result<(), EnvError> {
+        if !self.env.saves_state() {
+            self.rng = state.rng.clone();
+            self.obs = self.env.reset(&mut self.rng);
+            (self.episode_return, self.episode_length) = (0.0, 0);
+            return Ok(());
+        }
         self.env.restore_state(&state.env)?;
         self.rng = state.rng.clone();
         self.obs = state.obs.clone();
@@ -356,6 +369,61 @@ mod tests {
         b[0].restore(&saved).unwrap();
         let got = collect(&mut b, &GaussianPolicy::new(11, &[8], 3, 0.0, &mut rng::from_seed(2)), 300).unwrap();
         assert_eq!(got, expect);
+    }
+
+    /// Pendulum, as an environment whose state cannot be saved (as a
+    /// Python one).
+    struct Forgetful(Box<dyn Env>);
+
+    impl Env for Forgetful {
+        fn spec(&self) -> &env::EnvSpec {
+            self.0.spec()
+        }
+        fn reset_with(&mut self, noise: &mut dyn crate::env::ResetNoise) -> Vec<f64> {
+            self.0.reset_with(noise)
+        }
+        fn step(&mut self, action: &[f64]) -> Result<env::Step, EnvError> {
+            self.0.step(action)
+        }
+        fn observation(&self) -> Vec<f64> {
+            self.0.observation()
+        }
+        fn qpos_qvel(&self) -> (Vec<f64>, Vec<f64>) {
+            self.0.qpos_qvel()
+        }
+        fn set_qpos_qvel(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<(), EnvError> {
+            self.0.set_qpos_qvel(qpos, qvel)
+        }
+        fn save_state(&self) -> EnvState {
+            self.0.save_state()
+        }
+        fn restore_state(&mut self, _: &EnvState) -> Result<(), EnvError> {
+            unreachable!("a worker does not restore an environment that cannot save its state")
+        }
+        fn saves_state(&self) -> bool {
+            false
+        }
+    }
+
+    /// A worker on such an environment resumes with the saved generator and
+    /// a fresh episode drawn from it; on the registry's, exactly.
+    #[test]
+    fn a_worker_whose_env_cannot_save_restarts_its_episode() {
+        let p = policy(3);
+        let forgetful = || Worker::with_env(Box::new(Forgetful(env::make("Pendulum-v1").unwrap())), 7, 0);
+        let mut a = vec![forgetful()];
+        collect(&mut a, &p, 137).unwrap();
+        let saved = a[0].save();
+        let mut b = vec![Worker::with_env(Box::new(Forgetful(env::make("Pendulum-v1").unwrap())), 99, 0)];
+        b[0].restore(&saved).unwrap();
+        let mut rng = saved.rng.clone();
+        assert_eq!(b[0].obs, env::make("Pendulum-v1").unwrap().reset(&mut rng));
+        assert_eq!((b[0].episode_length, b[0].episode_return, &b[0].rng), (0, 0.0, &rng));
+        let batch = collect(&mut b, &p, 300).unwrap();
+        assert!(batch.end[199] && !batch.end[136], "a whole episode from the restore on");
+        // The registry's Pendulum through `with_env` is `Worker::new`'s.
+        let (mut x, mut y) = (vec![Worker::new("Pendulum-v1", 7, 0).unwrap()], vec![forgetful()]);
+        assert_eq!(collect(&mut x, &p, 300).unwrap(), collect(&mut y, &p, 300).unwrap());
     }
 
     #[test]
