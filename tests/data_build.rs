@@ -1,8 +1,11 @@
 //! The whole data build on Pendulum-v1 at a small budget, and the
 //! invariants of what it writes.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+
+use std::path::Path;
+
+use common::{TempDir, mgail};
 
 use mgail::data::build::{DataBuildConfig, build};
 use mgail::data::npz;
@@ -16,16 +19,9 @@ fn config() -> DataBuildConfig {
     c.expert_episodes = 4;
     c.demo_sizes = vec![100, 300, 500, 600];
     c.subsample.whole_trajectories_from = 600;
-    let e = &mut c.expert;
-    e.iterations = 30;
-    e.samples_per_iteration = 1000;
-    e.checkpoint_every = 2;
-    e.eval_every = 0;
-    e.eval_episodes = 3;
-    e.gae.gamma = 0.95;
-    e.gae.lambda = 0.95;
-    e.value.epochs = 10;
-    e.value.adam.lr = 1e-3;
+    c.expert = common::pendulum_expert(30, 1000);
+    c.expert.checkpoint_every = 2;
+    c.expert.eval_episodes = 3;
     c
 }
 
@@ -35,8 +31,8 @@ fn python() -> String {
 
 #[test]
 fn pendulum_build_has_the_papers_invariants() {
-    let out = std::env::temp_dir().join(format!("mgail-build-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+    let tmp = TempDir::new("build");
+    let out = tmp.path();
     let s = build(&config(), &out, &mut |_| {}).unwrap();
 
     // Built: a second build with the same config returns the summary
@@ -100,7 +96,7 @@ fn pendulum_build_has_the_papers_invariants() {
         assert_eq!(std::fs::read(&copy).unwrap(), std::fs::read(&path).unwrap());
         // numpy alone reads it and finds the invariants.
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/read_dataset.py");
-        let py = Command::new(python())
+        let py = std::process::Command::new(python())
             .arg(&script)
             .arg(&path)
             .arg("--check")
@@ -109,21 +105,18 @@ fn pendulum_build_has_the_papers_invariants() {
         assert!(py.status.success(), "{}", String::from_utf8_lossy(&py.stderr));
         assert!(String::from_utf8_lossy(&py.stdout).contains(&format!("ok: {n} transitions")));
     }
-    std::fs::remove_dir_all(out).unwrap();
 }
 
 #[test]
 fn mismatched_files_are_rejected_with_the_file_named() {
-    let dir: PathBuf = std::env::temp_dir().join(format!("mgail-mismatch-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["data", "info"]).arg(dir.join("nope.npz")).output().unwrap();
+    let dir = TempDir::new("mismatch");
+    let out = mgail().args(["data", "info"]).arg(dir.join("nope.npz")).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope.npz"));
     std::fs::write(dir.join("junk.npz"), b"PK\x03\x04 not really").unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["data", "info"]).arg(dir.join("junk.npz")).output().unwrap();
+    let out = mgail().args(["data", "info"]).arg(dir.join("junk.npz")).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("junk.npz"), "{err}");
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 /// A finished build's chosen policies (what `grid export` commits) are
@@ -132,8 +125,7 @@ fn mismatched_files_are_rejected_with_the_file_named() {
 /// give is refused.
 #[test]
 fn recollect_rebuilds_the_datasets_bit_for_bit_from_the_chosen_policies() {
-    let root = std::env::temp_dir().join(format!("mgail-recollect-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
+    let root = TempDir::new("recollect");
     let mut c = config();
     c.expert.iterations = 6;
     c.demo_sizes = vec![100, 600];
@@ -146,7 +138,7 @@ fn recollect_rebuilds_the_datasets_bit_for_bit_from_the_chosen_policies() {
         std::fs::copy(built.join(&rel), kept.join(&rel)).unwrap();
     }
     let again = root.join("again");
-    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["data", "recollect"]).arg(&kept).arg("--out").arg(&again).output().unwrap();
+    let out = mgail().args(["data", "recollect"]).arg(&kept).arg("--out").arg(&again).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(!again.join("experts/seed-0/state.safetensors").exists(), "nothing was trained");
     for file in summary.files() {
@@ -159,14 +151,7 @@ fn recollect_rebuilds_the_datasets_bit_for_bit_from_the_chosen_policies() {
     let recorded = format!("\"expert_deterministic_return\": {}", summary.expert_deterministic_return);
     assert!(text.contains(&recorded), "{text}");
     std::fs::write(kept.join("summary.json"), text.replace(&recorded, "\"expert_deterministic_return\": 1.5")).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_mgail"))
-        .args(["data", "recollect"])
-        .arg(&kept)
-        .arg("--out")
-        .arg(root.join("refused"))
-        .output()
-        .unwrap();
+    let out = mgail().args(["data", "recollect"]).arg(&kept).arg("--out").arg(root.join("refused")).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("not the build's policies"), "{err}");
-    std::fs::remove_dir_all(&root).unwrap();
 }

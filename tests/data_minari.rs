@@ -2,8 +2,11 @@
 //! (tests/fixtures/minari, made by tools/minari_check.py) imports with the
 //! facts Minari reported, and our export imports back to the same data.
 
+mod common;
+
 use std::path::Path;
-use std::process::Command;
+
+use common::{TempDir, mgail};
 
 use mgail::data::{minari, npz};
 use serde::Deserialize;
@@ -41,10 +44,7 @@ fn imports_what_minari_wrote() {
 
 #[test]
 fn cli_round_trip_through_minari() {
-    let dir = std::env::temp_dir().join(format!("mgail-minari-cli-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let mgail = || Command::new(env!("CARGO_BIN_EXE_mgail"));
+    let dir = TempDir::new("minari-cli");
     let npz_path = dir.join("imported.npz");
     assert!(mgail().args(["data", "import-minari"]).arg(fixture()).arg("--out").arg(&npz_path).status().unwrap().success());
     let exported = dir.join("exported");
@@ -53,8 +53,7 @@ fn cli_round_trip_through_minari() {
     let first = npz::load(&npz_path).unwrap();
     assert_eq!(again, first, "export → import reproduces the dataset, metadata included");
     // A directory that is not a Minari dataset is an error naming the file.
-    let out = mgail().args(["data", "import-minari"]).arg(&dir).arg("--out").arg(dir.join("x.npz")).output().unwrap();
+    let out = mgail().args(["data", "import-minari"]).arg(dir.path()).arg("--out").arg(dir.join("x.npz")).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("metadata.json"));
-    std::fs::remove_dir_all(dir).unwrap();
 }

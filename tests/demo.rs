@@ -1,11 +1,13 @@
 //! The demo's pipeline at a tiny budget (the README's main job runs the
 //! same code on Hopper-v5 with a larger one).
 
+mod common;
+
 #[test]
 fn tiny_demo_writes_a_report_and_a_figure() {
-    let out = std::env::temp_dir().join(format!("mgail-demo-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let status = std::process::Command::new(env!("CARGO_BIN_EXE_mgail")).args(["demo", "--tiny", "--out"]).arg(&out).status().unwrap();
+    let tmp = common::TempDir::new("demo");
+    let out = tmp.join("demo");
+    let status = common::mgail().args(["demo", "--tiny", "--out"]).arg(&out).status().unwrap();
     assert!(status.success());
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     for needle in ["GAIL", "U-GAIL", "M-GAIL", "total return", "learning-curves.svg"] {
@@ -17,5 +19,4 @@ fn tiny_demo_writes_a_report_and_a_figure() {
         assert!(out.join("runs").join(run).join("summary.json").exists(), "{run}");
     }
     assert!(out.join("data/figure3.svg").exists());
-    std::fs::remove_dir_all(out).unwrap();
 }
