@@ -53,6 +53,33 @@ fn box_width(meta: &Value, key: &str, path: &Path) -> Result<usize, DataError> {
 
 /// Reads the Minari dataset in `dir` into our format.
 pub fn import(dir: &Path) -> Result<Dataset, DataError> {
+    let (meta, env_id, obs_dim, act_dim) = read_metadata(dir)?;
+    let h5_path = dir.join("data/main_data.hdf5");
+    let a = read_episodes(&h5_path, obs_dim, act_dim)?;
+    // Our own metadata survives a round trip through Minari.
+    let ours: Option<DatasetMeta> = meta.get("mgail_metadata").and_then(|m| serde_json::from_value(m.clone()).ok());
+    // Data made elsewhere: we do not know its environment or MuJoCo version.
+    let dataset_meta = ours.unwrap_or_else(|| {
+        let sampling = json!({
+            "kind": "minari",
+            "directory": dir.display().to_string(),
+            "dataset_id": meta.get("dataset_id"),
+            "minari_version": meta.get("minari_version"),
+            "algorithm_name": meta.get("algorithm_name"),
+        });
+        DatasetMeta {
+            env_version: "unknown (imported from Minari)".into(),
+            mujoco_version: "unknown".into(),
+            ..DatasetMeta::new(&env_id, "imported", 0, sampling)
+        }
+    });
+    Dataset::new(dataset_meta, a).map_err(|e| e.in_file(&h5_path))
+}
+
+/// `data/metadata.json` of the dataset in `dir`: the whole of it, our
+/// environment id for its `env_spec`, and the observation and action
+/// widths.
+fn read_metadata(dir: &Path) -> Result<(Value, String, usize, usize), DataError> {
     let meta_path = dir.join("data/metadata.json");
     let text = std::fs::read_to_string(&meta_path).map_err(|source| DataError::Io { path: meta_path.clone(), source })?;
     // Python's `json` writes bare Infinity/NaN only for non-finite numbers;
@@ -79,8 +106,12 @@ pub fn import(dir: &Path) -> Result<Dataset, DataError> {
     };
     let obs_dim = box_width(&meta, "observation_space", &meta_path)?;
     let act_dim = box_width(&meta, "action_space", &meta_path)?;
+    Ok((meta, env_id, obs_dim, act_dim))
+}
 
-    let h5_path = dir.join("data/main_data.hdf5");
+/// The episodes (`episode_<id>` groups, in id order) of Minari's
+/// `main_data.hdf5` as our arrays, each checked against the widths.
+fn read_episodes(h5_path: &Path, obs_dim: usize, act_dim: usize) -> Result<Arrays, DataError> {
     let file = hdf5::File::open(&h5_path).map_err(hdf5_err(&h5_path, "file"))?;
     let mut groups: Vec<(u64, String)> = file
         .member_names()
@@ -128,24 +159,7 @@ pub fn import(dir: &Path) -> Result<Dataset, DataError> {
         a.truncated.extend(trunc);
         a.episode_id.extend(std::iter::repeat_n(*id as i64, t));
     }
-    // Our own metadata survives a round trip through Minari.
-    let ours: Option<DatasetMeta> = meta.get("mgail_metadata").and_then(|m| serde_json::from_value(m.clone()).ok());
-    // Data made elsewhere: we do not know its environment or MuJoCo version.
-    let dataset_meta = ours.unwrap_or_else(|| {
-        let sampling = json!({
-            "kind": "minari",
-            "directory": dir.display().to_string(),
-            "dataset_id": meta.get("dataset_id"),
-            "minari_version": meta.get("minari_version"),
-            "algorithm_name": meta.get("algorithm_name"),
-        });
-        DatasetMeta {
-            env_version: "unknown (imported from Minari)".into(),
-            mujoco_version: "unknown".into(),
-            ..DatasetMeta::new(&env_id, "imported", 0, sampling)
-        }
-    });
-    Dataset::new(dataset_meta, a).map_err(|e| e.in_file(&h5_path))
+    Ok(a)
 }
 
 /// Gymnasium's registration of our environments, as Minari stores it.

@@ -200,6 +200,21 @@ impl RunDir {
         self.write(name, serde_json::to_string_pretty(value).expect("serialises").as_bytes())
     }
 
+    /// Writes `run.json`: the format, `identity` and the versions of the
+    /// code and of MuJoCo.
+    fn write_run_file(&self, identity: &Identity) -> Result<(), RunError> {
+        self.write_json(
+            "run.json",
+            &RunFile {
+                format: RUN_FORMAT.into(),
+                identity: identity.clone(),
+                mgail_version: crate::VERSION.into(),
+                code_revision: option_env!("MGAIL_GIT_REVISION").unwrap_or("unknown").into(),
+                mujoco_version: crate::env::MUJOCO_VERSION.into(),
+            },
+        )
+    }
+
     /// Checks that the directory holds no other run than `identity`.
     fn check_identity(&self, identity: &Identity) -> Result<(), RunError> {
         let path = self.root.join("run.json");
@@ -276,49 +291,10 @@ pub fn drive<T: Trainer>(
 ) -> Result<Driven, T::Error> {
     dir.check_identity(identity)?;
     let (progress_path, index_path, state_path) = (dir.progress(), dir.index(), dir.state());
-    if state_path.exists() {
-        trainer.restore_state(&state_path)?;
-        let it = trainer.iteration();
-        if it > schedule.iterations {
-            return Err(RunError::Resume {
-                path: state_path,
-                message: format!("the saved run is at iteration {it}, beyond the {} asked for", schedule.iterations),
-            }
-            .into());
-        }
-        for path in [&progress_path, &index_path] {
-            crate::io::truncate_csv_rows(path, it).map_err(io(path))?;
-        }
-        // The log must reach the saved state, or the curve would have a gap.
-        let logged = std::fs::read_to_string(&progress_path).ok().and_then(|t| crate::io::last_iteration(&t));
-        if logged != Some(it) {
-            return Err(RunError::Resume {
-                path: progress_path,
-                message: format!("the log ends at iteration {logged:?} but the saved state is at {it}; cannot resume"),
-            }
-            .into());
-        }
-    } else {
-        // Nothing saved yet: rows from an earlier start are stale.
-        for path in [&progress_path, &index_path] {
-            match std::fs::remove_file(path) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io(path)(e).into()),
-                _ => {}
-            }
-        }
-    }
+    restore_or_start(trainer, dir, schedule)?;
     let resumed_from = (trainer.iteration() > 0).then_some(trainer.iteration());
     dir.write("config.toml", config_toml.as_bytes())?;
-    dir.write_json(
-        "run.json",
-        &RunFile {
-            format: RUN_FORMAT.into(),
-            identity: identity.clone(),
-            mgail_version: crate::VERSION.into(),
-            code_revision: option_env!("MGAIL_GIT_REVISION").unwrap_or("unknown").into(),
-            mujoco_version: crate::env::MUJOCO_VERSION.into(),
-        },
-    )?;
+    dir.write_run_file(identity)?;
 
     let mut header = trainer.progress_header();
     header.extend(["samples_per_sec".to_string(), "wall_sec".to_string()]);
@@ -362,6 +338,38 @@ pub fn drive<T: Trainer>(
     progress.flush()?;
     let curve = read_curve(&progress_path)?;
     Ok(Driven { resumed_from, curve })
+}
+
+/// Continues from the directory's saved state, with its logs cut back to
+/// it, or starts afresh with no stale rows.
+fn restore_or_start<T: Trainer>(trainer: &mut T, dir: &RunDir, schedule: &Schedule) -> Result<(), T::Error> {
+    let (progress_path, index_path, state_path) = (dir.progress(), dir.index(), dir.state());
+    if !state_path.exists() {
+        // Nothing saved yet: rows from an earlier start are stale.
+        for path in [&progress_path, &index_path] {
+            match std::fs::remove_file(path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io(path)(e).into()),
+                _ => {}
+            }
+        }
+        return Ok(());
+    }
+    trainer.restore_state(&state_path)?;
+    let it = trainer.iteration();
+    if it > schedule.iterations {
+        let message = format!("the saved run is at iteration {it}, beyond the {} asked for", schedule.iterations);
+        return Err(RunError::Resume { path: state_path, message }.into());
+    }
+    for path in [&progress_path, &index_path] {
+        crate::io::truncate_csv_rows(path, it).map_err(io(path))?;
+    }
+    // The log must reach the saved state, or the curve would have a gap.
+    let logged = std::fs::read_to_string(&progress_path).ok().and_then(|t| crate::io::last_iteration(&t));
+    if logged != Some(it) {
+        let message = format!("the log ends at iteration {logged:?} but the saved state is at {it}; cannot resume");
+        return Err(RunError::Resume { path: progress_path, message }.into());
+    }
+    Ok(())
 }
 
 fn save_policy<T: Trainer>(trainer: &T, dir: &RunDir, index: &mut Appender, it: u64, eval_return: Option<f64>) -> Result<(), T::Error> {
