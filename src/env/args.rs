@@ -275,6 +275,43 @@ macro_rules! task_args {
 }
 pub(crate) use task_args;
 
+/// What every MuJoCo task's arguments hold: the model file and the
+/// physics steps per environment step (Gymnasium's `MujocoEnv` arguments).
+pub trait MujocoArgs {
+    /// `xml_file`: a Gymnasium asset name, or a path.
+    fn xml_file(&self) -> &str;
+    /// `frame_skip`.
+    fn frame_skip(&self) -> usize;
+}
+
+/// [`task_args!`] for a MuJoCo task: the struct starts with `xml_file` and
+/// `frame_skip` (with the defaults given in the parentheses), followed by
+/// the task's own arguments, and implements [`MujocoArgs`].
+macro_rules! mujoco_task_args {
+    ($(#[$meta:meta])* pub struct $name:ident (xml_file = $xml:literal, frame_skip = $skip:literal) { $($fields:tt)* }) => {
+        $crate::env::args::task_args! {
+            $(#[$meta])*
+            pub struct $name {
+                /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
+                xml_file: String = $xml.into(),
+                /// Physics steps per environment step.
+                frame_skip: ::std::num::NonZeroUsize = $crate::env::args::skip($skip),
+                $($fields)*
+            }
+        }
+
+        impl $crate::env::args::MujocoArgs for $name {
+            fn xml_file(&self) -> &str {
+                &self.xml_file
+            }
+            fn frame_skip(&self) -> usize {
+                self.frame_skip.get()
+            }
+        }
+    };
+}
+pub(crate) use mujoco_task_args;
+
 /// `frame_skip` as a literal default.
 pub const fn skip(n: usize) -> NonZeroUsize {
     match NonZeroUsize::new(n) {

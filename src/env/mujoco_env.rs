@@ -6,8 +6,10 @@
 //! Every arithmetic step of a task follows Gymnasium's expression order
 //! (and numpy's summation order), so that rewards agree bit for bit.
 
+use super::args::{BodyRef, MujocoArgs, TaskArgs};
 use super::model::ModelSource;
 use super::mujoco::{Derived, Sim};
+use super::registry::TaskDef;
 use super::{Env, EnvError, EnvSpec, EnvState, ResetNoise, Step, StepInfo, check_action, check_qpos_qvel};
 
 /// The rules that make a MuJoCo model a task.
@@ -176,6 +178,27 @@ pub(crate) fn add_uniform(init: &[f64], scale: f64, rng: &mut dyn ResetNoise) ->
     init.iter().zip(u).map(|(&x, u)| x + (-scale + (scale - -scale) * u)).collect()
 }
 
+/// How Gymnasium's usual reset perturbs `qvel` (`qpos` always gets
+/// `U(±scale)`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum QvelNoise {
+    /// `qvel + U(±scale)`.
+    Uniform,
+    /// `qvel + scale · N(0, 1)`.
+    Normal,
+}
+
+/// Gymnasium's usual `reset_model`: `init_qpos + U(±scale)`, then `init_qvel`
+/// plus `noise` (in that draw order).
+pub(crate) fn noisy_reset(sim: &Sim, scale: f64, noise: QvelNoise, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
+    let qpos = add_uniform(&sim.init_qpos, scale, rng);
+    let qvel = match noise {
+        QvelNoise::Uniform => add_uniform(&sim.init_qvel, scale, rng),
+        QvelNoise::Normal => add_normal(&sim.init_qvel, scale, rng),
+    };
+    (qpos, qvel)
+}
+
 /// `init + scale · N(0, 1)` for each component.
 pub(crate) fn add_normal(init: &[f64], scale: f64, rng: &mut dyn ResetNoise) -> Vec<f64> {
     let mut z = vec![0.0; init.len()];
@@ -189,21 +212,105 @@ pub(crate) fn gate(flag: bool, x: f64) -> f64 {
     f64::from(u8::from(flag)) * x
 }
 
-/// The index of body `name` in `sim`'s model, or an error naming the task,
-/// the model file and the body.
-pub(crate) fn require_body(sim: &Sim, task: &str, xml_file: &str, name: &str) -> Result<usize, EnvError> {
-    sim.body_id(name).ok_or_else(|| EnvError::ModelLacks {
-        task: task.to_owned(),
-        file: xml_file.to_owned(),
-        what: format!("a body named `{name}`"),
-    })
+/// A task in the registry that runs on MuJoCo: its registry constants, its
+/// arguments (with [`MujocoArgs`]' model file and frame skip), and how it
+/// is made from a loaded model. Every such task is a [`TaskDef`]: the
+/// model is loaded, checked by [`MujocoTask::build`], and wrapped in a
+/// [`MujocoEnv`].
+pub trait MujocoTask: Task + Sized {
+    /// Gymnasium's id, e.g. `"Hopper-v5"`.
+    const ID: &'static str;
+    /// Gymnasium's registered `max_episode_steps`.
+    const MAX_EPISODE_STEPS: usize;
+    /// A few words on the task, for listings.
+    const SUMMARY: &'static str;
+    /// The keyword arguments with Gymnasium's defaults.
+    type Args: TaskArgs + MujocoArgs;
+    /// The task on `model`, which it may refuse for lacking a body, joint or
+    /// site its code reads.
+    ///
+    /// # Errors
+    /// [`EnvError::ModelLacks`], from [`Model`]'s checks.
+    fn build(model: &Model<'_>, args: Self::Args) -> Result<Self, EnvError>;
 }
 
-/// An error unless `sim`'s model has at least `n` entries of `what`
-/// (e.g. qpos values), which the task's code indexes.
-pub(crate) fn require_len(task: &str, xml_file: &str, what: &str, got: usize, n: usize) -> Result<(), EnvError> {
-    if got >= n {
-        return Ok(());
+impl<T: MujocoTask> TaskDef for T {
+    const ID: &'static str = <T as MujocoTask>::ID;
+    const MAX_EPISODE_STEPS: usize = <T as MujocoTask>::MAX_EPISODE_STEPS;
+    const SUMMARY: &'static str = <T as MujocoTask>::SUMMARY;
+    type Args = <T as MujocoTask>::Args;
+
+    fn make(id: String, args: Self::Args) -> Result<Box<dyn Env>, EnvError> {
+        let xml = args.xml_file().to_owned();
+        let steps = <T as MujocoTask>::MAX_EPISODE_STEPS;
+        let env = MujocoEnv::load(id, &xml, args.frame_skip(), steps, |sim| {
+            T::build(&Model { sim, task: <T as MujocoTask>::ID, xml_file: &xml }, args)
+        })?;
+        Ok(Box::new(env))
     }
-    Err(EnvError::ModelLacks { task: task.to_owned(), file: xml_file.to_owned(), what: format!("at least {n} {what} (it has {got})") })
+
+    fn xml_file(args: &Self::Args) -> Option<&str> {
+        Some(args.xml_file())
+    }
+}
+
+/// A loaded model a task is being made for, with the checks that name the
+/// task, the file and what is missing.
+pub struct Model<'a> {
+    /// The simulator, at the model's initial state.
+    pub sim: &'a Sim,
+    task: &'static str,
+    xml_file: &'a str,
+}
+
+impl Model<'_> {
+    /// The index of body `name`.
+    ///
+    /// # Errors
+    /// [`EnvError::ModelLacks`] naming the body.
+    pub fn body(&self, name: &str) -> Result<usize, EnvError> {
+        self.sim.body_id(name).ok_or_else(|| self.lacks(format!("a body named `{name}`")))
+    }
+
+    /// The index of `body` (an index or a name).
+    ///
+    /// # Errors
+    /// [`EnvError::ModelLacks`] for an index past the last body or an
+    /// unknown name.
+    pub fn body_ref(&self, body: &BodyRef) -> Result<usize, EnvError> {
+        match body {
+            BodyRef::Index(i) if *i < self.sim.nbody() => Ok(*i),
+            BodyRef::Index(i) => Err(self.lacks(format!("a body {i} (it has {})", self.sim.nbody()))),
+            BodyRef::Name(name) => self.body(name),
+        }
+    }
+
+    /// An error unless the model has at least `n` qpos values, which the
+    /// task's code indexes (`what` says which, e.g. "x, z, angle").
+    ///
+    /// # Errors
+    /// [`EnvError::ModelLacks`].
+    pub fn require_qpos(&self, what: &str, n: usize) -> Result<(), EnvError> {
+        self.require(&format!("qpos values ({what})"), self.sim.init_qpos.len(), n)
+    }
+
+    /// As [`Self::require_qpos`], for qvel values.
+    ///
+    /// # Errors
+    /// [`EnvError::ModelLacks`].
+    pub fn require_qvel(&self, what: &str, n: usize) -> Result<(), EnvError> {
+        self.require(&format!("qvel values ({what})"), self.sim.init_qvel.len(), n)
+    }
+
+    /// An error unless there are at least `n` entries of `what` (`got`).
+    ///
+    /// # Errors
+    /// [`EnvError::ModelLacks`].
+    pub fn require(&self, what: &str, got: usize, n: usize) -> Result<(), EnvError> {
+        if got >= n { Ok(()) } else { Err(self.lacks(format!("at least {n} {what} (it has {got})"))) }
+    }
+
+    fn lacks(&self, what: String) -> EnvError {
+        EnvError::ModelLacks { task: self.task.to_owned(), file: self.xml_file.to_owned(), what }
+    }
 }

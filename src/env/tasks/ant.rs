@@ -1,23 +1,16 @@
 //! `Ant-v5`: a four-legged ant rewarded for walking forward (along x) and
 //! for staying healthy, charged for its controls and its contact forces.
 
-use std::num::NonZeroUsize;
-
-use crate::env::ResetNoise;
-use crate::env::args::{BodyRef, Range, range, skip, task_args};
+use super::{planar_info, velocity};
+use crate::env::args::{BodyRef, Range, mujoco_task_args, range};
 use crate::env::mujoco::Sim;
-use crate::env::mujoco_env::{MujocoEnv, Task, add_normal, add_uniform, gate, require_body, require_len};
-use crate::env::numpy::{clip, norm, sum_of_squares};
-use crate::env::registry::TaskDef;
-use crate::env::{Env, EnvError, StepInfo};
+use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, gate, noisy_reset};
+use crate::env::numpy::{clip, sum_of_squares};
+use crate::env::{EnvError, ResetNoise, StepInfo};
 
-task_args! {
+mujoco_task_args! {
     /// `Ant-v5`'s keyword arguments.
-    pub struct AntArgs {
-        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
-        xml_file: String = "ant.xml".into(),
-        /// Physics steps per environment step.
-        frame_skip: NonZeroUsize = skip(5),
+    pub struct AntArgs(xml_file = "ant.xml", frame_skip = 5) {
         /// Weight of the forward velocity in the reward.
         forward_reward_weight: f64 = 1.0,
         /// Weight of the squared action in the cost.
@@ -51,34 +44,16 @@ pub struct Ant {
     main_body: usize,
 }
 
-impl TaskDef for Ant {
+impl MujocoTask for Ant {
     const ID: &'static str = "Ant-v5";
     const MAX_EPISODE_STEPS: usize = 1000;
     const SUMMARY: &'static str = "four-legged ant, walk forward";
     type Args = AntArgs;
 
-    fn make(id: String, args: AntArgs) -> Result<Box<dyn Env>, EnvError> {
-        let (xml, skip) = (args.xml_file.clone(), args.frame_skip.get());
-        Ok(Box::new(MujocoEnv::load(id, &xml, skip, Self::MAX_EPISODE_STEPS, |sim| {
-            require_len(Self::ID, &xml, "qpos values (x, y, z)", sim.init_qpos.len(), 3)?;
-            let main_body = body_index(sim, Self::ID, &xml, &args.main_body)?;
-            Ok(Ant { args, main_body })
-        })?))
-    }
-
-    fn xml_file(args: &AntArgs) -> Option<&str> {
-        Some(&args.xml_file)
-    }
-}
-
-/// The index of `body` in `sim`'s model, or an error saying what is missing.
-pub(crate) fn body_index(sim: &Sim, task: &str, xml: &str, body: &BodyRef) -> Result<usize, EnvError> {
-    match body {
-        BodyRef::Index(i) if *i < sim.nbody() => Ok(*i),
-        BodyRef::Index(i) => {
-            Err(EnvError::ModelLacks { task: task.to_owned(), file: xml.to_owned(), what: format!("a body {i} (it has {})", sim.nbody()) })
-        }
-        BodyRef::Name(name) => require_body(sim, task, xml, name),
+    fn build(model: &Model<'_>, args: AntArgs) -> Result<Self, EnvError> {
+        model.require_qpos("x, y, z", 3)?;
+        let main_body = model.body_ref(&args.main_body)?;
+        Ok(Ant { args, main_body })
     }
 }
 
@@ -96,19 +71,11 @@ impl Task for Ant {
     }
 
     fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
-        let s = self.args.reset_noise_scale;
-        let qpos = add_uniform(&sim.init_qpos, s, rng);
-        (qpos, add_normal(&sim.init_qvel, s, rng))
+        noisy_reset(sim, self.args.reset_noise_scale, QvelNoise::Normal, rng)
     }
 
     fn reset_info(&self, sim: &Sim) -> StepInfo {
-        let qpos = sim.qpos();
-        StepInfo {
-            x_position: Some(qpos[0]),
-            y_position: Some(qpos[1]),
-            distance_from_origin: Some(norm(&qpos[..2])),
-            ..StepInfo::default()
-        }
+        planar_info(sim.qpos(), None)
     }
 
     fn observe(&self, sim: &Sim) -> Vec<f64> {
@@ -126,13 +93,11 @@ impl Task for Ant {
 
     fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
         let a = &self.args;
-        let after = self.before(sim);
-        let x_velocity = (after[0] - before[0]) / dt;
-        let y_velocity = (after[1] - before[1]) / dt;
+        let v = velocity(before, self.before(sim), dt);
         let (qpos, qvel) = (sim.qpos(), sim.qvel());
         let z = a.healthy_z_range;
         let healthy = qpos.iter().chain(qvel).all(|s| s.is_finite()) && z.low <= qpos[2] && qpos[2] <= z.high;
-        let forward_reward = x_velocity * a.forward_reward_weight;
+        let forward_reward = v[0] * a.forward_reward_weight;
         let healthy_reward = gate(healthy, a.healthy_reward);
         let rewards = forward_reward + healthy_reward;
         let ctrl_cost = a.ctrl_cost_weight * sum_of_squares(action);
@@ -145,12 +110,7 @@ impl Task for Ant {
             reward_ctrl: Some(-ctrl_cost),
             reward_contact: Some(-contact_cost),
             reward_survive: Some(healthy_reward),
-            x_position: Some(qpos[0]),
-            y_position: Some(qpos[1]),
-            distance_from_origin: Some(norm(&qpos[..2])),
-            x_velocity: Some(x_velocity),
-            y_velocity: Some(y_velocity),
-            ..StepInfo::default()
+            ..planar_info(qpos, Some(v))
         };
         (reward, info, !healthy && a.terminate_when_unhealthy)
     }

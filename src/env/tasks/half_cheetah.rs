@@ -1,23 +1,15 @@
 //! `HalfCheetah-v5`: a planar cheetah rewarded for running forward; it
 //! never terminates.
 
-use std::num::NonZeroUsize;
-
-use crate::env::ResetNoise;
-use crate::env::args::{skip, task_args};
+use super::forward_minus_ctrl;
+use crate::env::args::mujoco_task_args;
 use crate::env::mujoco::Sim;
-use crate::env::mujoco_env::{MujocoEnv, Task, add_normal, add_uniform, require_len};
-use crate::env::numpy::sum_of_squares;
-use crate::env::registry::TaskDef;
-use crate::env::{Env, EnvError, StepInfo};
+use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, noisy_reset};
+use crate::env::{EnvError, ResetNoise, StepInfo};
 
-task_args! {
+mujoco_task_args! {
     /// `HalfCheetah-v5`'s keyword arguments.
-    pub struct HalfCheetahArgs {
-        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
-        xml_file: String = "half_cheetah.xml".into(),
-        /// Physics steps per environment step.
-        frame_skip: NonZeroUsize = skip(5),
+    pub struct HalfCheetahArgs(xml_file = "half_cheetah.xml", frame_skip = 5) {
         /// Weight of the forward velocity in the reward.
         forward_reward_weight: f64 = 1.0,
         /// Weight of the squared action in the cost.
@@ -34,30 +26,21 @@ pub struct HalfCheetah {
     args: HalfCheetahArgs,
 }
 
-impl TaskDef for HalfCheetah {
+impl MujocoTask for HalfCheetah {
     const ID: &'static str = "HalfCheetah-v5";
     const MAX_EPISODE_STEPS: usize = 1000;
     const SUMMARY: &'static str = "planar cheetah, run forward";
     type Args = HalfCheetahArgs;
 
-    fn make(id: String, args: HalfCheetahArgs) -> Result<Box<dyn Env>, EnvError> {
-        let (xml, skip) = (args.xml_file.clone(), args.frame_skip.get());
-        Ok(Box::new(MujocoEnv::load(id, &xml, skip, Self::MAX_EPISODE_STEPS, |sim| {
-            require_len(Self::ID, &xml, "qpos values", sim.init_qpos.len(), 1)?;
-            Ok(HalfCheetah { args })
-        })?))
-    }
-
-    fn xml_file(args: &HalfCheetahArgs) -> Option<&str> {
-        Some(&args.xml_file)
+    fn build(model: &Model<'_>, args: HalfCheetahArgs) -> Result<Self, EnvError> {
+        model.require("qpos values", model.sim.init_qpos.len(), 1)?;
+        Ok(HalfCheetah { args })
     }
 }
 
 impl Task for HalfCheetah {
     fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
-        let s = self.args.reset_noise_scale;
-        let qpos = add_uniform(&sim.init_qpos, s, rng);
-        (qpos, add_normal(&sim.init_qvel, s, rng))
+        noisy_reset(sim, self.args.reset_noise_scale, QvelNoise::Normal, rng)
     }
 
     fn reset_info(&self, sim: &Sim) -> StepInfo {
@@ -73,18 +56,10 @@ impl Task for HalfCheetah {
     }
 
     fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
-        let x_after = sim.qpos()[0];
-        let x_velocity = (x_after - before[0]) / dt;
-        let forward_reward = self.args.forward_reward_weight * x_velocity;
-        let ctrl_cost = self.args.ctrl_cost_weight * sum_of_squares(action);
-        let reward = forward_reward - ctrl_cost;
-        let info = StepInfo {
-            reward_forward: Some(forward_reward),
-            reward_ctrl: Some(-ctrl_cost),
-            x_position: Some(x_after),
-            x_velocity: Some(x_velocity),
-            ..StepInfo::default()
-        };
+        let x_velocity = (sim.qpos()[0] - before[0]) / dt;
+        let info = StepInfo { x_velocity: Some(x_velocity), ..self.reset_info(sim) };
+        let a = &self.args;
+        let (reward, info) = forward_minus_ctrl([a.forward_reward_weight, a.ctrl_cost_weight], x_velocity, action, info);
         (reward, info, false)
     }
 }

@@ -1,23 +1,15 @@
 //! `InvertedDoublePendulum-v5`: a cart balancing two stacked poles;
 //! rewarded for keeping the tip high and still.
 
-use std::num::NonZeroUsize;
-
-use crate::env::ResetNoise;
-use crate::env::args::{skip, task_args};
+use crate::env::args::mujoco_task_args;
 use crate::env::mujoco::{Derived, Sim};
-use crate::env::mujoco_env::{MujocoEnv, Task, add_normal, add_uniform, gate, require_len};
+use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, gate, noisy_reset};
 use crate::env::numpy::{clip, py_square};
-use crate::env::registry::TaskDef;
-use crate::env::{Env, EnvError, StepInfo};
+use crate::env::{EnvError, ResetNoise, StepInfo};
 
-task_args! {
+mujoco_task_args! {
     /// `InvertedDoublePendulum-v5`'s keyword arguments.
-    pub struct InvertedDoublePendulumArgs {
-        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
-        xml_file: String = "inverted_double_pendulum.xml".into(),
-        /// Physics steps per environment step.
-        frame_skip: NonZeroUsize = skip(5),
+    pub struct InvertedDoublePendulumArgs(xml_file = "inverted_double_pendulum.xml", frame_skip = 5) {
         /// Reward for each step not terminated.
         healthy_reward: f64 = 10.0,
         /// Reset noise: qpos + U(±s), qvel + s·N(0, 1).
@@ -33,23 +25,16 @@ pub struct InvertedDoublePendulum {
     args: InvertedDoublePendulumArgs,
 }
 
-impl TaskDef for InvertedDoublePendulum {
+impl MujocoTask for InvertedDoublePendulum {
     const ID: &'static str = "InvertedDoublePendulum-v5";
     const MAX_EPISODE_STEPS: usize = 1000;
     const SUMMARY: &'static str = "cart with two poles, keep the tip up";
     type Args = InvertedDoublePendulumArgs;
 
-    fn make(id: String, args: InvertedDoublePendulumArgs) -> Result<Box<dyn Env>, EnvError> {
-        let (xml, skip) = (args.xml_file.clone(), args.frame_skip.get());
-        Ok(Box::new(MujocoEnv::load(id, &xml, skip, Self::MAX_EPISODE_STEPS, |sim| {
-            require_len(Self::ID, &xml, "qvel values (cart, two hinges)", sim.init_qvel.len(), 3)?;
-            require_len(Self::ID, &xml, "site (the tip)", sim.site_xpos().len(), 1)?;
-            Ok(InvertedDoublePendulum { args })
-        })?))
-    }
-
-    fn xml_file(args: &InvertedDoublePendulumArgs) -> Option<&str> {
-        Some(&args.xml_file)
+    fn build(model: &Model<'_>, args: InvertedDoublePendulumArgs) -> Result<Self, EnvError> {
+        model.require_qvel("cart, two hinges", 3)?;
+        model.require("site (the tip)", model.sim.site_xpos().len(), 1)?;
+        Ok(InvertedDoublePendulum { args })
     }
 }
 
@@ -59,9 +44,7 @@ impl Task for InvertedDoublePendulum {
     }
 
     fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
-        let s = self.args.reset_noise_scale;
-        let qpos = add_uniform(&sim.init_qpos, s, rng);
-        (qpos, add_normal(&sim.init_qvel, s, rng))
+        noisy_reset(sim, self.args.reset_noise_scale, QvelNoise::Normal, rng)
     }
 
     fn observe(&self, sim: &Sim) -> Vec<f64> {

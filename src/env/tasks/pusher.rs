@@ -1,22 +1,15 @@
 //! `Pusher-v5`: a seven-joint arm pushing a cylinder to a goal.
 
-use std::num::NonZeroUsize;
-
-use crate::env::ResetNoise;
-use crate::env::args::{skip, task_args};
+use super::{arm_qvel, draw_point};
+use crate::env::args::mujoco_task_args;
 use crate::env::mujoco::Sim;
-use crate::env::mujoco_env::{MujocoEnv, Task, require_body, require_len, uniform};
+use crate::env::mujoco_env::{Model, MujocoTask, Task};
 use crate::env::numpy::{norm, sum_of_squares};
-use crate::env::registry::TaskDef;
-use crate::env::{Env, EnvError, StepInfo};
+use crate::env::{EnvError, ResetNoise, StepInfo};
 
-task_args! {
+mujoco_task_args! {
     /// `Pusher-v5`'s keyword arguments.
-    pub struct PusherArgs {
-        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
-        xml_file: String = "pusher_v5.xml".into(),
-        /// Physics steps per environment step.
-        frame_skip: NonZeroUsize = skip(5),
+    pub struct PusherArgs(xml_file = "pusher_v5.xml", frame_skip = 5) {
         /// Weight of the arm tip's distance to the object in the reward.
         reward_near_weight: f64 = 0.5,
         /// Weight of the object's distance to the goal in the reward.
@@ -36,27 +29,20 @@ pub struct Pusher {
     args: PusherArgs,
 }
 
-impl TaskDef for Pusher {
+impl MujocoTask for Pusher {
     const ID: &'static str = "Pusher-v5";
     const MAX_EPISODE_STEPS: usize = 100;
     const SUMMARY: &'static str = "seven-joint arm, push a cylinder to a goal";
     type Args = PusherArgs;
 
-    fn make(id: String, args: PusherArgs) -> Result<Box<dyn Env>, EnvError> {
-        let (xml, skip) = (args.xml_file.clone(), args.frame_skip.get());
-        Ok(Box::new(MujocoEnv::load(id, &xml, skip, Self::MAX_EPISODE_STEPS, |sim| {
-            require_len(Self::ID, &xml, "qpos values (7 joints, object and goal x, y)", sim.init_qpos.len(), 11)?;
-            require_len(Self::ID, &xml, "qvel values", sim.init_qvel.len(), 11)?;
-            let mut bodies = [0; 3];
-            for (b, name) in bodies.iter_mut().zip(["tips_arm", "object", "goal"]) {
-                *b = require_body(sim, Self::ID, &xml, name)?;
-            }
-            Ok(Pusher { bodies, args })
-        })?))
-    }
-
-    fn xml_file(args: &PusherArgs) -> Option<&str> {
-        Some(&args.xml_file)
+    fn build(model: &Model<'_>, args: PusherArgs) -> Result<Self, EnvError> {
+        model.require_qpos("7 joints, object and goal x, y", 11)?;
+        model.require("qvel values", model.sim.init_qvel.len(), 11)?;
+        let mut bodies = [0; 3];
+        for (b, name) in bodies.iter_mut().zip(["tips_arm", "object", "goal"]) {
+            *b = model.body(name)?;
+        }
+        Ok(Pusher { bodies, args })
     }
 }
 
@@ -67,19 +53,11 @@ fn minus(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 impl Task for Pusher {
     fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
         let mut qpos = sim.init_qpos.clone();
-        let cylinder = loop {
-            let c = [uniform(rng, -0.3, 0.0), uniform(rng, -0.2, 0.2)];
-            if norm(&c) > 0.17 {
-                break c;
-            }
-        };
+        let cylinder = draw_point(rng, (-0.3, 0.0), (-0.2, 0.2), |r| r > 0.17);
         let n = qpos.len();
         qpos[n - 4..n - 2].copy_from_slice(&cylinder);
         qpos[n - 2..].fill(0.0);
-        let mut qvel: Vec<f64> = sim.init_qvel.iter().map(|&v| v + uniform(rng, -0.005, 0.005)).collect();
-        let m = qvel.len();
-        qvel[m - 4..].fill(0.0);
-        (qpos, qvel)
+        (qpos, arm_qvel(sim, 4, rng))
     }
 
     fn observe(&self, sim: &Sim) -> Vec<f64> {

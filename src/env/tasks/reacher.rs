@@ -1,22 +1,15 @@
 //! `Reacher-v5`: a two-link arm reaching for a random target in the plane.
 
-use std::num::NonZeroUsize;
-
-use crate::env::ResetNoise;
-use crate::env::args::{skip, task_args};
+use super::{arm_qvel, draw_point};
+use crate::env::args::mujoco_task_args;
 use crate::env::mujoco::Sim;
-use crate::env::mujoco_env::{MujocoEnv, Task, require_body, require_len, uniform};
+use crate::env::mujoco_env::{Model, MujocoTask, Task, uniform};
 use crate::env::numpy::{norm, sum_of_squares};
-use crate::env::registry::TaskDef;
-use crate::env::{Env, EnvError, StepInfo};
+use crate::env::{EnvError, ResetNoise, StepInfo};
 
-task_args! {
+mujoco_task_args! {
     /// `Reacher-v5`'s keyword arguments.
-    pub struct ReacherArgs {
-        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
-        xml_file: String = "reacher.xml".into(),
-        /// Physics steps per environment step.
-        frame_skip: NonZeroUsize = skip(2),
+    pub struct ReacherArgs(xml_file = "reacher.xml", frame_skip = 2) {
         /// Weight of the fingertip's distance to the target in the reward.
         reward_dist_weight: f64 = 1.0,
         /// Weight of the squared action in the reward.
@@ -34,24 +27,15 @@ pub struct Reacher {
     args: ReacherArgs,
 }
 
-impl TaskDef for Reacher {
+impl MujocoTask for Reacher {
     const ID: &'static str = "Reacher-v5";
     const MAX_EPISODE_STEPS: usize = 50;
     const SUMMARY: &'static str = "two-link arm, reach a random target";
     type Args = ReacherArgs;
 
-    fn make(id: String, args: ReacherArgs) -> Result<Box<dyn Env>, EnvError> {
-        let (xml, skip) = (args.xml_file.clone(), args.frame_skip.get());
-        Ok(Box::new(MujocoEnv::load(id, &xml, skip, Self::MAX_EPISODE_STEPS, |sim| {
-            require_len(Self::ID, &xml, "qpos values (two joints, target x and y)", sim.init_qpos.len(), 4)?;
-            let fingertip = require_body(sim, Self::ID, &xml, "fingertip")?;
-            let target = require_body(sim, Self::ID, &xml, "target")?;
-            Ok(Reacher { fingertip, target, args })
-        })?))
-    }
-
-    fn xml_file(args: &ReacherArgs) -> Option<&str> {
-        Some(&args.xml_file)
+    fn build(model: &Model<'_>, args: ReacherArgs) -> Result<Self, EnvError> {
+        model.require_qpos("two joints, target x and y", 4)?;
+        Ok(Reacher { fingertip: model.body("fingertip")?, target: model.body("target")?, args })
     }
 }
 
@@ -65,18 +49,10 @@ impl Reacher {
 impl Task for Reacher {
     fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
         let mut qpos: Vec<f64> = sim.init_qpos.iter().map(|&q| uniform(rng, -0.1, 0.1) + q).collect();
-        let goal = loop {
-            let goal = [uniform(rng, -0.2, 0.2), uniform(rng, -0.2, 0.2)];
-            if norm(&goal) < 0.2 {
-                break goal;
-            }
-        };
+        let goal = draw_point(rng, (-0.2, 0.2), (-0.2, 0.2), |r| r < 0.2);
         let n = qpos.len();
         qpos[n - 2..].copy_from_slice(&goal);
-        let mut qvel: Vec<f64> = sim.init_qvel.iter().map(|&v| v + uniform(rng, -0.005, 0.005)).collect();
-        let m = qvel.len();
-        qvel[m - 2..].fill(0.0);
-        (qpos, qvel)
+        (qpos, arm_qvel(sim, 2, rng))
     }
 
     fn observe(&self, sim: &Sim) -> Vec<f64> {

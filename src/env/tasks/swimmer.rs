@@ -1,23 +1,15 @@
 //! `Swimmer-v5`: a three-link swimmer in a viscous fluid, rewarded for
 //! swimming forward; it never terminates.
 
-use std::num::NonZeroUsize;
-
-use crate::env::ResetNoise;
-use crate::env::args::{skip, task_args};
+use super::{forward_minus_ctrl, planar_info, velocity};
+use crate::env::args::mujoco_task_args;
 use crate::env::mujoco::Sim;
-use crate::env::mujoco_env::{MujocoEnv, Task, add_uniform, require_len};
-use crate::env::numpy::{norm, sum_of_squares};
-use crate::env::registry::TaskDef;
-use crate::env::{Env, EnvError, StepInfo};
+use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, noisy_reset};
+use crate::env::{EnvError, ResetNoise, StepInfo};
 
-task_args! {
+mujoco_task_args! {
     /// `Swimmer-v5`'s keyword arguments.
-    pub struct SwimmerArgs {
-        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
-        xml_file: String = "swimmer.xml".into(),
-        /// Physics steps per environment step.
-        frame_skip: NonZeroUsize = skip(4),
+    pub struct SwimmerArgs(xml_file = "swimmer.xml", frame_skip = 4) {
         /// Weight of the forward velocity in the reward.
         forward_reward_weight: f64 = 1.0,
         /// Weight of the squared action in the cost.
@@ -35,40 +27,25 @@ pub struct Swimmer {
     args: SwimmerArgs,
 }
 
-impl TaskDef for Swimmer {
+impl MujocoTask for Swimmer {
     const ID: &'static str = "Swimmer-v5";
     const MAX_EPISODE_STEPS: usize = 1000;
     const SUMMARY: &'static str = "three-link swimmer, swim forward";
     type Args = SwimmerArgs;
 
-    fn make(id: String, args: SwimmerArgs) -> Result<Box<dyn Env>, EnvError> {
-        let (xml, skip) = (args.xml_file.clone(), args.frame_skip.get());
-        Ok(Box::new(MujocoEnv::load(id, &xml, skip, Self::MAX_EPISODE_STEPS, |sim| {
-            require_len(Self::ID, &xml, "qpos values (x, y)", sim.init_qpos.len(), 2)?;
-            Ok(Swimmer { args })
-        })?))
-    }
-
-    fn xml_file(args: &SwimmerArgs) -> Option<&str> {
-        Some(&args.xml_file)
+    fn build(model: &Model<'_>, args: SwimmerArgs) -> Result<Self, EnvError> {
+        model.require_qpos("x, y", 2)?;
+        Ok(Swimmer { args })
     }
 }
 
 impl Task for Swimmer {
     fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
-        let s = self.args.reset_noise_scale;
-        let qpos = add_uniform(&sim.init_qpos, s, rng);
-        (qpos, add_uniform(&sim.init_qvel, s, rng))
+        noisy_reset(sim, self.args.reset_noise_scale, QvelNoise::Uniform, rng)
     }
 
     fn reset_info(&self, sim: &Sim) -> StepInfo {
-        let qpos = sim.qpos();
-        StepInfo {
-            x_position: Some(qpos[0]),
-            y_position: Some(qpos[1]),
-            distance_from_origin: Some(norm(&qpos[..2])),
-            ..StepInfo::default()
-        }
+        planar_info(sim.qpos(), None)
     }
 
     fn observe(&self, sim: &Sim) -> Vec<f64> {
@@ -80,22 +57,10 @@ impl Task for Swimmer {
     }
 
     fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
-        let after = self.before(sim);
-        let x_velocity = (after[0] - before[0]) / dt;
-        let y_velocity = (after[1] - before[1]) / dt;
-        let forward_reward = self.args.forward_reward_weight * x_velocity;
-        let ctrl_cost = self.args.ctrl_cost_weight * sum_of_squares(action);
-        let reward = forward_reward - ctrl_cost;
-        let info = StepInfo {
-            reward_forward: Some(forward_reward),
-            reward_ctrl: Some(-ctrl_cost),
-            x_position: Some(after[0]),
-            y_position: Some(after[1]),
-            distance_from_origin: Some(norm(&after)),
-            x_velocity: Some(x_velocity),
-            y_velocity: Some(y_velocity),
-            ..StepInfo::default()
-        };
+        let v = velocity(before, self.before(sim), dt);
+        let a = &self.args;
+        let (reward, info) =
+            forward_minus_ctrl([a.forward_reward_weight, a.ctrl_cost_weight], v[0], action, planar_info(sim.qpos(), Some(v)));
         (reward, info, false)
     }
 }

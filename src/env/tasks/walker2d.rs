@@ -1,24 +1,16 @@
 //! `Walker2d-v5`: a planar biped rewarded for walking forward and for
 //! staying healthy (both feet with friction 0.9 in `walker2d_v5.xml`;
-//! `xml_file=walker2d.xml` is v4's model).
+//! `xml_file=walker2d.xml` is v4's model). The rules it shares with Hopper
+//! are in [`super::runner`].
 
-use std::num::NonZeroUsize;
+use super::runner::{Health, Runner, rules_of};
+use crate::env::EnvError;
+use crate::env::args::{Range, mujoco_task_args, range};
+use crate::env::mujoco_env::{Model, MujocoTask};
 
-use super::hopper::runner_outcome;
-use crate::env::ResetNoise;
-use crate::env::args::{Range, range, skip, task_args};
-use crate::env::mujoco::Sim;
-use crate::env::mujoco_env::{MujocoEnv, Task, add_uniform, require_len};
-use crate::env::registry::TaskDef;
-use crate::env::{Env, EnvError, StepInfo};
-
-task_args! {
+mujoco_task_args! {
     /// `Walker2d-v5`'s keyword arguments.
-    pub struct Walker2dArgs {
-        /// The MJCF model: a Gymnasium asset name, or a path (`./`, `/`, `~`).
-        xml_file: String = "walker2d_v5.xml".into(),
-        /// Physics steps per environment step.
-        frame_skip: NonZeroUsize = skip(4),
+    pub struct Walker2dArgs(xml_file = "walker2d_v5.xml", frame_skip = 4) {
         /// Weight of the forward velocity in the reward (negative: walk backward).
         forward_reward_weight: f64 = 1.0,
         /// Weight of the squared action in the cost.
@@ -38,64 +30,19 @@ task_args! {
     }
 }
 
-/// The task: observation `qpos[1:] ++ clip(qvel, ±10)`.
-pub struct Walker2d {
-    args: Walker2dArgs,
-}
+/// The task: observation `qpos[1:] ++ clip(qvel, ±10)`; healthy while the
+/// height and the angle are inside their ranges (no state range).
+pub type Walker2d = Runner<Walker2dArgs>;
 
-impl TaskDef for Walker2d {
+impl MujocoTask for Walker2d {
     const ID: &'static str = "Walker2d-v5";
     const MAX_EPISODE_STEPS: usize = 1000;
     const SUMMARY: &'static str = "planar biped, walk forward";
     type Args = Walker2dArgs;
 
-    fn make(id: String, args: Walker2dArgs) -> Result<Box<dyn Env>, EnvError> {
-        let (xml, skip) = (args.xml_file.clone(), args.frame_skip.get());
-        Ok(Box::new(MujocoEnv::load(id, &xml, skip, Self::MAX_EPISODE_STEPS, |sim| {
-            require_len(Self::ID, &xml, "qpos values (x, z, angle)", sim.init_qpos.len(), 3)?;
-            Ok(Walker2d { args })
-        })?))
-    }
-
-    fn xml_file(args: &Walker2dArgs) -> Option<&str> {
-        Some(&args.xml_file)
-    }
-}
-
-impl Task for Walker2d {
-    fn reset_state(&self, sim: &Sim, rng: &mut dyn ResetNoise) -> (Vec<f64>, Vec<f64>) {
-        let s = self.args.reset_noise_scale;
-        let qpos = add_uniform(&sim.init_qpos, s, rng);
-        (qpos, add_uniform(&sim.init_qvel, s, rng))
-    }
-
-    fn reset_info(&self, sim: &Sim) -> StepInfo {
-        super::hopper::runner_reset_info(sim)
-    }
-
-    fn observe(&self, sim: &Sim) -> Vec<f64> {
-        super::positions_and_velocities(sim, self.args.exclude_current_positions_from_observation, 1, Some(10.0))
-    }
-
-    fn before(&self, sim: &Sim) -> [f64; 2] {
-        [sim.qpos()[0], 0.0]
-    }
-
-    fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
-        let a = &self.args;
-        let (z, angle) = (sim.qpos()[1], sim.qpos()[2]);
-        let healthy = a.healthy_z_range.low < z
-            && z < a.healthy_z_range.high
-            && a.healthy_angle_range.low < angle
-            && angle < a.healthy_angle_range.high;
-        runner_outcome(
-            sim,
-            before,
-            action,
-            dt,
-            healthy,
-            [a.forward_reward_weight, a.healthy_reward, a.ctrl_cost_weight],
-            a.terminate_when_unhealthy,
-        )
+    fn build(model: &Model<'_>, args: Walker2dArgs) -> Result<Self, EnvError> {
+        model.require_qpos("x, z, angle", 3)?;
+        let health = Health { state: None, z: args.healthy_z_range, angle: args.healthy_angle_range };
+        Ok(Runner::new(rules_of!(args), health))
     }
 }
