@@ -3,18 +3,18 @@
 //! bodies' inertias, velocities, actuator and contact forces (the parts it
 //! shares with HumanoidStandup are in [`super::humanoid_body`]).
 
-use super::humanoid_body::{BodyObservation, HUMANOID_DERIVED, body_observation_of, require_free_body, with_tendons};
+use super::humanoid_body::{BodyArgs, BodyObservation, HUMANOID_DERIVED, humanoid_task_args, require_free_body, with_tendons};
 use super::{planar_info, velocity};
 use crate::env::ResetNoise;
-use crate::env::args::{Range, mujoco_task_args, range};
+use crate::env::args::{Range, range};
 use crate::env::mujoco::{Derived, Sim};
 use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, gate, noisy_reset};
 use crate::env::numpy::{clip, pairwise_sum, sum_of_squares};
 use crate::env::{EnvError, StepInfo};
 
-mujoco_task_args! {
+humanoid_task_args! {
     /// `Humanoid-v5`'s keyword arguments.
-    pub struct HumanoidArgs(xml_file = "humanoid.xml", frame_skip = 5) {
+    pub struct HumanoidArgs(xml_file = "humanoid.xml") {
         /// Weight of the centre of mass's forward velocity in the reward.
         forward_reward_weight: f64 = 1.25,
         /// Weight of the squared controls in the cost.
@@ -29,18 +29,6 @@ mujoco_task_args! {
         terminate_when_unhealthy: bool = true,
         /// Healthy while the torso's height is inside (strictly).
         healthy_z_range: Range = range(1.0, 2.0),
-        /// Reset noise: qpos + U(±s), qvel + U(±s).
-        reset_noise_scale: f64 = 1e-2,
-        /// Leave the root's x and y out of the observation.
-        exclude_current_positions_from_observation: bool = true,
-        /// Append `cinert[1:]`.
-        include_cinert_in_observation: bool = true,
-        /// Append `cvel[1:]`.
-        include_cvel_in_observation: bool = true,
-        /// Append `qfrc_actuator[6:]`.
-        include_qfrc_actuator_in_observation: bool = true,
-        /// Append `cfrc_ext[1:]`.
-        include_cfrc_ext_in_observation: bool = true,
     }
 }
 
@@ -59,7 +47,7 @@ impl MujocoTask for Humanoid {
 
     fn build(model: &Model<'_>, args: HumanoidArgs) -> Result<Self, EnvError> {
         require_free_body(model)?;
-        Ok(Humanoid { obs: body_observation_of!(args), args })
+        Ok(Humanoid { obs: args.body_observation(), args })
     }
 }
 

@@ -22,20 +22,55 @@ pub struct BodyObservation {
     pub cfrc_ext: bool,
 }
 
-/// [`BodyObservation`] from an argument struct with the humanoids' field
-/// names.
-macro_rules! body_observation_of {
-    ($args:expr) => {
-        $crate::env::tasks::humanoid_body::BodyObservation {
-            exclude_positions: $args.exclude_current_positions_from_observation,
-            cinert: $args.include_cinert_in_observation,
-            cvel: $args.include_cvel_in_observation,
-            qfrc_actuator: $args.include_qfrc_actuator_in_observation,
-            cfrc_ext: $args.include_cfrc_ext_in_observation,
+/// What [`humanoid_task_args!`] adds to a humanoid's arguments.
+pub trait BodyArgs {
+    /// The observation switches.
+    fn body_observation(&self) -> BodyObservation;
+    /// `reset_noise_scale`: qpos + U(±s), qvel + U(±s).
+    fn reset_noise_scale(&self) -> f64;
+}
+
+/// [`mujoco_task_args!`](crate::env::args::mujoco_task_args) for a humanoid:
+/// the task's own arguments, then the reset noise and the observation
+/// switches both humanoids take (Gymnasium's order), and [`BodyArgs`].
+macro_rules! humanoid_task_args {
+    ($(#[$meta:meta])* pub struct $name:ident (xml_file = $xml:literal) { $($fields:tt)* }) => {
+        $crate::env::args::mujoco_task_args! {
+            $(#[$meta])*
+            pub struct $name(xml_file = $xml, frame_skip = 5) {
+                $($fields)*
+                /// Reset noise: qpos + U(±s), qvel + U(±s).
+                reset_noise_scale: f64 = 1e-2,
+                /// Leave the root's x and y out of the observation.
+                exclude_current_positions_from_observation: bool = true,
+                /// Append `cinert[1:]`.
+                include_cinert_in_observation: bool = true,
+                /// Append `cvel[1:]`.
+                include_cvel_in_observation: bool = true,
+                /// Append `qfrc_actuator[6:]`.
+                include_qfrc_actuator_in_observation: bool = true,
+                /// Append `cfrc_ext[1:]`.
+                include_cfrc_ext_in_observation: bool = true,
+            }
+        }
+
+        impl $crate::env::tasks::humanoid_body::BodyArgs for $name {
+            fn body_observation(&self) -> $crate::env::tasks::humanoid_body::BodyObservation {
+                $crate::env::tasks::humanoid_body::BodyObservation {
+                    exclude_positions: self.exclude_current_positions_from_observation,
+                    cinert: self.include_cinert_in_observation,
+                    cvel: self.include_cvel_in_observation,
+                    qfrc_actuator: self.include_qfrc_actuator_in_observation,
+                    cfrc_ext: self.include_cfrc_ext_in_observation,
+                }
+            }
+            fn reset_noise_scale(&self) -> f64 {
+                self.reset_noise_scale
+            }
         }
     };
 }
-pub(crate) use body_observation_of;
+pub(crate) use humanoid_task_args;
 
 impl BodyObservation {
     /// `qpos[2:] ++ qvel ++ cinert[1:] ++ cvel[1:] ++ qfrc_actuator[6:] ++

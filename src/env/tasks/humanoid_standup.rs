@@ -2,17 +2,17 @@
 //! for raising its torso; it never terminates (the parts it shares with
 //! Humanoid are in [`super::humanoid_body`]).
 
-use super::humanoid_body::{BodyObservation, HUMANOID_DERIVED, body_observation_of, require_free_body, with_tendons};
+use super::humanoid_body::{BodyArgs, BodyObservation, HUMANOID_DERIVED, humanoid_task_args, require_free_body, with_tendons};
 use crate::env::ResetNoise;
-use crate::env::args::{Range, mujoco_task_args, range};
+use crate::env::args::{Range, range};
 use crate::env::mujoco::{Derived, Sim};
 use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, noisy_reset};
 use crate::env::numpy::{clip, sum_of_squares};
 use crate::env::{EnvError, StepInfo};
 
-mujoco_task_args! {
+humanoid_task_args! {
     /// `HumanoidStandup-v5`'s keyword arguments.
-    pub struct HumanoidStandupArgs(xml_file = "humanoidstandup.xml", frame_skip = 5) {
+    pub struct HumanoidStandupArgs(xml_file = "humanoidstandup.xml") {
         /// Accepted as Gymnasium 1.4.0 accepts it; its reward does not use it.
         uph_cost_weight: f64 = 1.0,
         /// Weight of the squared controls in the cost.
@@ -21,18 +21,6 @@ mujoco_task_args! {
         impact_cost_weight: f64 = 0.5e-6,
         /// The impact cost is clipped to this range.
         impact_cost_range: Range = range(f64::NEG_INFINITY, 10.0),
-        /// Reset noise: qpos + U(±s), qvel + U(±s).
-        reset_noise_scale: f64 = 1e-2,
-        /// Leave the root's x and y out of the observation.
-        exclude_current_positions_from_observation: bool = true,
-        /// Append `cinert[1:]`.
-        include_cinert_in_observation: bool = true,
-        /// Append `cvel[1:]`.
-        include_cvel_in_observation: bool = true,
-        /// Append `qfrc_actuator[6:]`.
-        include_qfrc_actuator_in_observation: bool = true,
-        /// Append `cfrc_ext[1:]`.
-        include_cfrc_ext_in_observation: bool = true,
     }
 }
 
@@ -51,7 +39,7 @@ impl MujocoTask for HumanoidStandup {
 
     fn build(model: &Model<'_>, args: HumanoidStandupArgs) -> Result<Self, EnvError> {
         require_free_body(model)?;
-        Ok(HumanoidStandup { obs: body_observation_of!(args), args })
+        Ok(HumanoidStandup { obs: args.body_observation(), args })
     }
 }
 
