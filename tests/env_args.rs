@@ -163,3 +163,72 @@ fn every_task_lists_its_arguments_with_defaults() {
     let z = hopper.iter().find(|a| a.name == "healthy_z_range").unwrap();
     assert_eq!((z.ty, z.default.as_str()), ("tuple[float, float]", "(0.7,inf)"));
 }
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+#[test]
+fn the_users_model_file_is_part_of_every_identity_that_records_its_id() {
+    use mgail::data::dataset::{Arrays, Dataset, DatasetMeta};
+    use mgail::rl::expert::{self, ExpertConfig};
+    let dir = temp_dir("identity");
+    let path = dir.join("swimmer.xml");
+    std::fs::write(&path, asset("swimmer.xml")).unwrap();
+    let id = format!("Swimmer-v5:xml_file={}", path.display());
+    let sha = sha256_hex(asset("swimmer.xml").as_bytes());
+    assert_eq!(env::xml_file_sha256(&id).unwrap().as_deref(), Some(sha.as_str()));
+    assert_eq!(env::identity_files(&id).unwrap()["xml_file"]["sha256"], sha.as_str());
+    // Ids without `xml_file` keep the identities they had.
+    for plain in ["Swimmer-v5", "Walker2d-v5:forward_reward_weight=-1.0", "Pendulum-v1"] {
+        assert_eq!(env::xml_file_sha256(plain).unwrap(), None, "{plain}");
+        assert!(env::identity_files(plain).unwrap().is_empty(), "{plain}");
+        assert_eq!(DatasetMeta::new(plain, "test", 0, serde_json::json!({})).model_sha256, None, "{plain}");
+    }
+
+    // A run's identity: run.json holds the hash.
+    let out = dir.join("expert");
+    let config = ExpertConfig {
+        iterations: 1,
+        samples_per_iteration: 200,
+        workers: 1,
+        update_threads: 1,
+        eval_episodes: 1,
+        ..ExpertConfig::paper(&id)
+    };
+    expert::run(&config, &out, &mut |_| {}).unwrap();
+    assert!(std::fs::read_to_string(out.join("run.json")).unwrap().contains(&sha));
+
+    // A dataset's metadata records it; data made with another file's
+    // content are refused by name.
+    let meta = DatasetMeta::new(&id, "test", 0, serde_json::json!({}));
+    assert_eq!(meta.model_sha256.as_deref(), Some(sha.as_str()));
+    let arrays = || Arrays {
+        obs_dim: 8,
+        act_dim: 2,
+        observations: vec![0.0; 8],
+        actions: vec![0.0; 2],
+        rewards: vec![0.0],
+        next_observations: vec![0.0; 8],
+        terminated: vec![false],
+        truncated: vec![true],
+        episode_id: vec![0],
+    };
+    Dataset::new(meta.clone(), arrays()).unwrap();
+
+    // The same id, another model content.
+    std::fs::write(&path, asset("swimmer.xml") + "<!-- edited -->\n").unwrap();
+    assert_ne!(env::xml_file_sha256(&id).unwrap().as_deref(), Some(sha.as_str()));
+    let err = Dataset::new(meta, arrays()).err().expect("accepted data of another model file").to_string();
+    assert!(err.contains("metadata.model_sha256") && err.contains(&sha), "{err}");
+    let err = expert::run(&ExpertConfig { iterations: 2, ..config }, &out, &mut |_| {}).err().expect("resumed with another model file");
+    assert!(err.to_string().contains("run.json") && err.to_string().contains("other data"), "{err}");
+
+    // Its folder name is one plain path component.
+    for name in [env::folder_name(&id), env::file_name(&id)] {
+        assert!(!name.contains('/') && !name.contains(':') && !name.contains('='), "{name}");
+    }
+    assert_eq!(env::folder_name("Hopper-v5"), "Hopper-v5");
+    std::fs::remove_dir_all(dir).unwrap();
+}

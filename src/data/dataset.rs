@@ -30,6 +30,11 @@ pub struct DatasetMeta {
     /// How the transitions were produced (free-form JSON: collection
     /// settings, sub-trajectory positions, the parent dataset...).
     pub sampling: serde_json::Value,
+    /// SHA-256 of the model file when `env_id` names one with `xml_file`
+    /// ([`crate::env::xml_file_sha256`]); absent otherwise, and in files
+    /// written before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_sha256: Option<String>,
 }
 
 impl DatasetMeta {
@@ -48,6 +53,10 @@ impl DatasetMeta {
             policy_returns: None,
             seed,
             sampling,
+            // The environment was made from this file moments ago (the data
+            // are being made in it), so the file reads; an id that does not
+            // parse has no model to record.
+            model_sha256: crate::env::xml_file_sha256(env_id).ok().flatten(),
         }
     }
 }
@@ -144,6 +153,14 @@ impl Dataset {
                 "observations",
                 format!("widths {} (observation) and {} (action) must lie in 1..={MAX_WIDTH}", a.obs_dim, a.act_dim),
             ));
+        }
+        if let (Some(recorded), Ok(Some(now))) = (&meta.model_sha256, crate::env::xml_file_sha256(&meta.env_id)) {
+            if *recorded != now {
+                return Err(bad(
+                    "metadata.model_sha256",
+                    format!("the data were made with a model file of SHA-256 {recorded}; the `xml_file` of {} now has {now}", meta.env_id),
+                ));
+            }
         }
         if let Ok(env) = crate::env::make(&meta.env_id) {
             let spec = env.spec();

@@ -142,6 +142,8 @@ pub fn import(dir: &Path) -> Result<Dataset, DataError> {
         DatasetMeta {
             env_version: "unknown (imported from Minari)".into(),
             mujoco_version: "unknown".into(),
+            // Minari does not record the model file's content.
+            model_sha256: None,
             ..DatasetMeta::new(&env_id, "imported", 0, sampling)
         }
     });

@@ -360,6 +360,14 @@ pub fn file_name(id: &str) -> String {
     format!("{}_{}_{:08x}", task.to_lowercase(), readable, fnv1a(id) as u32)
 }
 
+/// The folder named after environment `id` (a grid's data folder): the id
+/// itself if it has no arguments (`Hopper-v5`, as data folders have always
+/// been named), else [`file_name`], so that an id with a path
+/// (`xml_file=./my.xml`), `:` or `=` still names one plain folder.
+pub fn folder_name(id: &str) -> String {
+    if id.contains(':') { file_name(id) } else { id.to_owned() }
+}
+
 /// 64-bit FNV-1a: a fixed, platform-independent hash for names.
 fn fnv1a(text: &str) -> u64 {
     text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))

@@ -37,13 +37,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::rng::SeededRng;
 
-pub use id::file_name;
+pub use id::{file_name, folder_name};
 pub use mujoco::{Derived, MUJOCO_VERSION, Sim, check_mujoco_version};
 pub use mujoco_env::{MujocoEnv, Task};
 pub use noise::ResetNoise;
 pub use registry::{
     ANT_NO_CONTACT_OBS, Registration, TASKS, TaskDef, VARIANTS, WALKER_BACKWARD, WALKER_SLOW_BACKWARD, canonical_id, env_ids,
-    from_gymnasium_call, gymnasium_call, make, model_hash, observation_prefix, task,
+    from_gymnasium_call, gymnasium_call, identity_files, make, model_hash, observation_prefix, task, xml_file_sha256,
 };
 
 /// What a learner needs to know about an environment.

@@ -172,6 +172,35 @@ pub fn model_hash(id: &str) -> Result<Option<String>, EnvError> {
     }
 }
 
+/// SHA-256 (hex) of the model file if `id` names one with `xml_file=...`
+/// (the user's own model, whose content the id does not pin), else `None`:
+/// the ids without it use Gymnasium's bundled assets, which the pinned
+/// versions fix, so that the identities of existing runs stay as they were.
+///
+/// # Errors
+/// Those of [`model_hash`] (e.g. the file cannot be read).
+pub fn xml_file_sha256(id: &str) -> Result<Option<String>, EnvError> {
+    if !id::parse(id)?.args.contains_key("xml_file") {
+        return Ok(None);
+    }
+    model_hash(id)
+}
+
+/// What a run's identity records of environment `id` beside its config:
+/// `{"xml_file": {"sha256": ...}}` when the id names its own model file
+/// (see [`xml_file_sha256`]), else nothing. A run whose model file has
+/// changed is then another run, as one whose data has changed is.
+///
+/// # Errors
+/// Those of [`xml_file_sha256`].
+pub fn identity_files(id: &str) -> Result<serde_json::Map<String, serde_json::Value>, EnvError> {
+    let mut files = serde_json::Map::new();
+    if let Some(sha256) = xml_file_sha256(id)? {
+        files.insert("xml_file".into(), serde_json::json!({ "sha256": sha256 }));
+    }
+    Ok(files)
+}
+
 /// The Gymnasium call that makes our environment `id`: Gymnasium's id and
 /// the keyword arguments as a JSON object (empty for the defaults; tuples
 /// as arrays). An id that does not parse is passed on with no arguments.

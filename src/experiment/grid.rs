@@ -179,8 +179,9 @@ impl Grid {
             return Err("axis `non_expert` is empty, but methods other than GAIL need a non-expert set".into());
         }
         for env in &self.envs {
-            // An env name names the task's data folder and prefixes its cell ids.
-            crate::io::check_component("environment", env)?;
+            // An env names the task's data folder and prefixes its cell ids
+            // through `env::folder_name` and `env::file_name`, which make
+            // any id (`xml_file=./my.xml` too) one plain path component.
             crate::env::canonical_id(env).map_err(|e| format!("envs: {e}"))?;
         }
         if let Some(env) = self.data.keys().find(|e| !self.envs.contains(e)) {
@@ -255,6 +256,7 @@ impl Grid {
             scenarios.iter().flat_map(|s| s.n.iter().flat_map(move |&n| s.k.iter().map(move |&k| (s, n, k)))).collect();
         let mut cells = Vec::new();
         for env in &self.envs {
+            let model = crate::env::xml_file_sha256(env).map_err(|e| format!("envs: {e}"))?;
             for (set_index, &ne) in sets.iter().enumerate() {
                 for &(s, n, k) in &blocks {
                     // GAIL trains on the expert set alone: with any non-expert
@@ -271,7 +273,7 @@ impl Grid {
                             c.eval_every = s.eval_every;
                             c.method = method.clone();
                             c.validate_for(1).map_err(|e| format!("{env} {}: {e}", method.method))?;
-                            let id = cell_id(env, ne, n, &c, &data[env]);
+                            let id = cell_id(env, ne, n, &c, &data[env], model.as_deref());
                             cells.push(Cell { id, env_id: env.clone(), non_expert: ne, n, config: c });
                         }
                     }
@@ -286,14 +288,20 @@ impl Grid {
     }
 }
 
-/// `hopper-v5_ne50_n1000_k1000_mgail_l0.5_s0_<hash>`; the hash covers the
-/// cell's resolved run config, its data build and data choice, so any
+/// `hopper-v5_ne50_n1000_k1000_mgail_l0.5_s0_<hash>` (the env as
+/// [`crate::env::file_name`] writes it); the hash covers the cell's
+/// resolved run config, its data build and data choice, and the SHA-256 of
+/// the env's own model file (`model`, when its id has `xml_file`), so any
 /// change to what the cell computes changes its id.
-fn cell_id(env: &str, ne: f64, n: usize, c: &GailConfig, data: &DataBuildConfig) -> String {
-    let identity = serde_json::json!({ "config": c, "data": data, "non_expert": ne, "n": n });
+fn cell_id(env: &str, ne: f64, n: usize, c: &GailConfig, data: &DataBuildConfig, model: Option<&str>) -> String {
+    let mut identity = serde_json::json!({ "config": c, "data": data, "non_expert": ne, "n": n });
+    if let Some(sha256) = model {
+        identity["model_sha256"] = sha256.into();
+    }
     let digest = Sha256::digest(serde_json::to_vec(&identity).expect("serialises"));
     let hash: String = digest.iter().take(4).map(|b| format!("{b:02x}")).collect();
-    let mut id = format!("{}_ne{}_n{n}_k{}_{}", env.to_lowercase(), (ne * 100.0).round(), c.samples_per_iteration, c.method.method.slug());
+    let mut id =
+        format!("{}_ne{}_n{n}_k{}_{}", crate::env::file_name(env), (ne * 100.0).round(), c.samples_per_iteration, c.method.method.slug());
     if c.method.method != Method::Gail {
         id.push_str(&format!("_l{}", c.method.lambda));
     }
@@ -570,5 +578,32 @@ mod tests {
         g.methods[2].omegas = vec![2.0];
         assert!(g.plan().unwrap_err().contains("method.omega"));
         assert!(toml::from_str::<Grid>("name = 1").is_err());
+    }
+
+    #[test]
+    fn an_env_with_its_own_model_file_names_plain_folders_and_its_content_is_in_the_cell_ids() {
+        let dir = std::env::temp_dir().join(format!("mgail-grid-xml-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let assets = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".deps/gymnasium-1.4.0/assets");
+        let xml = std::fs::read_to_string(assets.join("swimmer.xml")).unwrap();
+        let path = dir.join("swimmer.xml");
+        std::fs::write(&path, &xml).unwrap();
+        let env = format!("Swimmer-v5:xml_file={}", path.display());
+        let mut g = grid();
+        g.envs = vec![env.clone()];
+        let plan = g.plan().unwrap();
+        let layout = crate::experiment::layout::GridDir::new(&dir);
+        assert_eq!(layout.data(&env).parent(), Some(dir.join("data").as_path()));
+        for c in &plan.cells {
+            crate::io::check_component("cell id", &c.id).unwrap();
+            assert!(!c.id.contains(':') && !c.id.contains('=') && c.id.starts_with("swimmer-v5_xml_file-"), "{}", c.id);
+        }
+        // Another content of the same file: other cells.
+        std::fs::write(&path, xml + "<!-- edited -->\n").unwrap();
+        let edited = g.plan().unwrap();
+        assert!(plan.cells.iter().zip(&edited.cells).all(|(a, b)| a.id != b.id));
+        // Ids without arguments keep their names.
+        assert!(grid().plan().unwrap().cells.iter().all(|c| c.id.starts_with("hopper-v5_ne")));
+        std::fs::remove_dir_all(dir).unwrap();
     }
 }

@@ -47,7 +47,7 @@ impl GridDir {
 
     /// The data build of task `env`.
     pub fn data(&self, env: &str) -> PathBuf {
-        self.root.join("data").join(env)
+        self.root.join("data").join(crate::env::folder_name(env))
     }
 
     /// Task `env`'s full expert trajectories (held-out expert data).

@@ -126,10 +126,10 @@ pub fn load_plan(dir: &Path) -> Result<Plan, RunnerError> {
     }
     // Ids and env names become folder names under the grid: an edited plan
     // must not write outside it.
-    let names = plan.cells.iter().map(|c| ("cell id", c.id.as_str())).chain(plan.data.keys().map(|e| ("environment", e.as_str())));
-    let names = names.chain(plan.cells.iter().map(|c| ("environment", c.env_id.as_str())));
+    let folders = plan.data.keys().chain(plan.cells.iter().map(|c| &c.env_id)).map(|e| ("environment", crate::env::folder_name(e)));
+    let names = plan.cells.iter().map(|c| ("cell id", c.id.clone())).chain(folders);
     for (what, name) in names {
-        crate::io::check_component(what, name).map_err(|message| RunnerError::Plan { path: path.clone(), message })?;
+        crate::io::check_component(what, &name).map_err(|message| RunnerError::Plan { path: path.clone(), message })?;
     }
     Ok(plan)
 }

@@ -251,7 +251,8 @@ pub fn run(config: &GailConfig, data: &RunFiles<'_>, out: &Path, observer: &mut 
         }
     }
     // What must not change across a resume: the config (but the iteration
-    // count) and the data's content.
+    // count), the data's content and the user's model file.
+    files.extend(crate::env::identity_files(&config.env_id)?);
     let identity = Identity {
         config: serde_json::to_value(GailConfig { iterations: 0, ..config.clone() }).expect("serialises"),
         files: files.clone(),

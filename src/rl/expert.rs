@@ -422,7 +422,7 @@ pub fn run(config: &ExpertConfig, out: &Path, observer: &mut dyn FnMut(&Progress
     let mut trainer = ExpertTrainer::new(config.clone())?;
     let identity = Identity {
         config: serde_json::to_value(ExpertConfig { iterations: 0, ..config.clone() }).expect("config serialises"),
-        files: Default::default(),
+        files: env::identity_files(&config.env_id)?,
     };
     let schedule = Schedule {
         iterations: config.iterations,

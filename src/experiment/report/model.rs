@@ -205,7 +205,7 @@ impl Row {
     /// The file name of the row's figure.
     pub fn figure_name(&self) -> String {
         let k = &self.key;
-        format!("curves-{}-ne{}-n{}-k{}.svg", k.env_id.to_lowercase(), k.non_expert_pct, k.n, k.k)
+        format!("curves-{}-ne{}-n{}-k{}.svg", crate::env::file_name(&k.env_id), k.non_expert_pct, k.n, k.k)
     }
 
     /// The title of the row's figure.

@@ -41,6 +41,7 @@ pub fn run(
     for (j, (p, d)) in non_experts.iter().zip(&ne_data).enumerate() {
         files.insert(format!("non_expert_{}", j + 1), serde_json::json!({ "sha256": sha256(p)?, "transitions": d.len() }));
     }
+    files.extend(crate::env::identity_files(&config.env_id)?);
     let identity = Identity { config: serde_json::to_value(OfflineConfig { iterations: 0, ..config.clone() }).expect("serialises"), files };
     let schedule = Schedule {
         iterations: config.iterations,
