@@ -107,22 +107,28 @@ def main() -> None:
             theirs = gym_bench(env_id, a.steps)
             rows[env_id].append((skip, ours, mj, theirs))
             loads.append(os.getloadavg()[0])
-        print(f"<!-- round {r + 1} of {a.rounds} done, load {loads[-1]:.1f} -->", flush=True)
+        # The table so far after every round: a run cut short still reports.
+        print_table(rows, loads, r + 1, a.steps)
 
-    print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-          f"gymnasium {gym.__version__}; {a.rounds} rounds of {a.steps} steps; 1-min load average "
+
+def print_table(rows: dict[str, list[tuple[int, float, float, float]]], loads: list[float], rounds: int, steps: int) -> None:
+    """The Markdown table of the medians over the rounds so far."""
+    print(f"\n{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+          f"gymnasium {gym.__version__}; {rounds} round(s) of {steps} steps; 1-min load average "
           f"{min(loads):.1f}–{max(loads):.1f} during the run\n")
     print("| task | frame_skip | mgail step (µs) | frame_skip × mj_step (µs) | overhead (%) | overhead (ns) | Gymnasium step (µs) | Gymnasium / mgail |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     med = statistics.median
     for env_id, ms in rows.items():
+        if not ms:
+            continue
         skip = ms[0][0]
         ours, mj, theirs = med(m[1] for m in ms), med(m[2] for m in ms), med(m[3] for m in ms)
         overhead_pct = med((m[1] / m[2] - 1) * 100 for m in ms)
         overhead_ns = med((m[1] - m[2]) * 1000 for m in ms)
         ratio = med(m[3] / m[1] for m in ms)
         name = "Humanoid-v5, no cinert/cvel/qfrc_actuator/cfrc_ext in the observation" if env_id == BARE_HUMANOID else env_id
-        print(f"| {name} | {skip} | {ours:.1f} | {mj:.1f} | {overhead_pct:+.1f} | {overhead_ns:+.0f} | {theirs:.1f} | {ratio:.1f}× |")
+        print(f"| {name} | {skip} | {ours:.1f} | {mj:.1f} | {overhead_pct:+.1f} | {overhead_ns:+.0f} | {theirs:.1f} | {ratio:.1f}× |", flush=True)
 
 
 if __name__ == "__main__":
