@@ -3,7 +3,9 @@
 which times its step against `frame_skip × mj_step` on the same trajectory)
 next to Gymnasium 1.4.0's `env.step`, in the same run.
 
-The machine may be shared: each round measures every task with mgail and
+Times are CPU time of the stepping thread (`CLOCK_THREAD_CPUTIME_ID` on
+both sides), not wall time: on a loaded machine wall time mostly measures
+how long other processes held the core. The machine may be shared: each round measures every task with mgail and
 then with Gymnasium, one after the other, so that a busy neighbour hits a
 pair alike; the table gives the median over rounds of each figure and of
 each round's ratio, and the load average seen during the run.
@@ -62,15 +64,15 @@ def gym_call(env_id: str) -> tuple[str, dict]:
 
 
 def mgail_bench(binary: str, env_id: str, steps: int) -> tuple[int, float, float]:
-    """(frame_skip, µs per env step, µs per frame_skip × mj_step)."""
+    """(frame_skip, CPU µs per env step, CPU µs per frame_skip × mj_step):
+    the last two columns of `mgail env bench`."""
     out = subprocess.run([binary, "env", "bench", "--env", env_id, "--steps", str(steps)], check=True, capture_output=True, text=True)
     row = out.stdout.strip().splitlines()[-1].split()
-    skip, env_rate, mj_rate = int(row[1]), float(row[2]), float(row[3])
-    return skip, 1e6 / env_rate, 1e6 * skip / mj_rate
+    return int(row[1]), float(row[-2]), float(row[-1])
 
 
 def gym_bench(env_id: str, steps: int) -> float:
-    """µs per Gymnasium `env.step` on random actions."""
+    """CPU µs (this thread's) per Gymnasium `env.step` on random actions."""
     base, kwargs = gym_call(env_id)
     env = gym.make(base, **kwargs)
     space = env.action_space
@@ -82,12 +84,12 @@ def gym_bench(env_id: str, steps: int) -> float:
         if term or trunc:
             env.reset()
     env.reset(seed=0)
-    start = time.perf_counter()
+    start = time.thread_time()
     for a in actions:
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()
-    secs = time.perf_counter() - start
+    secs = time.thread_time() - start
     env.close()
     return 1e6 * secs / steps
 

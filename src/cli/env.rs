@@ -92,20 +92,29 @@ fn replay_file(input: &std::path::Path, output: Option<&std::path::Path>) -> Res
 
 fn print_bench(ids: &[String], steps: usize, seed: u64) -> Result<()> {
     let w = ids.iter().map(String::len).max().unwrap_or(3).max(3);
-    println!("{:<w$} {:>6} {:>14} {:>14} {:>18} {:>10}", "env", "skip", "env steps/s", "mj_step/s", "skip×env / mj_step", "overhead");
+    println!(
+        "{:<w$} {:>6} {:>14} {:>14} {:>18} {:>10} {:>12} {:>16}",
+        "env", "skip", "env steps/s", "mj_step/s", "skip×env / mj_step", "overhead", "env CPU µs", "skip×mj CPU µs"
+    );
     for id in ids {
         let r = bench::bench(id, steps, seed)?;
-        match (r.mj_steps_per_sec, r.efficiency()) {
-            (Some(raw), Some(eff)) => println!(
-                "{:<w$} {:>6} {:>14.0} {:>14.0} {:>18.3} {:>9.1}%",
+        let env_cpu_us = 1e6 / r.env_cpu_steps_per_sec;
+        match (r.mj_steps_per_sec, r.efficiency(), r.mj_cpu_steps_per_sec) {
+            (Some(raw), Some(eff), Some(raw_cpu)) => println!(
+                "{:<w$} {:>6} {:>14.0} {:>14.0} {:>18.3} {:>9.1}% {:>12.2} {:>16.2}",
                 r.env_id,
                 r.frame_skip,
                 r.env_steps_per_sec,
                 raw,
                 eff,
-                (1.0 / eff - 1.0) * 100.0
+                (1.0 / eff - 1.0) * 100.0,
+                env_cpu_us,
+                1e6 * r.frame_skip as f64 / raw_cpu
             ),
-            _ => println!("{:<w$} {:>6} {:>14.0} {:>14} {:>18} {:>10}", r.env_id, r.frame_skip, r.env_steps_per_sec, "-", "-", "-"),
+            _ => println!(
+                "{:<w$} {:>6} {:>14.0} {:>14} {:>18} {:>10} {:>12.2} {:>16}",
+                r.env_id, r.frame_skip, r.env_steps_per_sec, "-", "-", "-", env_cpu_us, "-"
+            ),
         }
     }
     Ok(())

@@ -30,12 +30,46 @@ pub struct BenchResult {
     /// Bare `mj_step` calls per second on the same trajectory (`None` for
     /// environments without a physics engine).
     pub mj_steps_per_sec: Option<f64>,
+    /// Environment steps per second of this thread's CPU time: on a shared
+    /// machine, the rate without the time other processes held the core.
+    pub env_cpu_steps_per_sec: f64,
+    /// Bare `mj_step` calls per second of CPU time.
+    pub mj_cpu_steps_per_sec: Option<f64>,
 }
 
 impl BenchResult {
     /// `env rate × frame_skip ÷ mj_step rate`: 1.0 means no overhead.
     pub fn efficiency(&self) -> Option<f64> {
         self.mj_steps_per_sec.map(|raw| self.env_steps_per_sec * self.frame_skip as f64 / raw)
+    }
+}
+
+/// This thread's CPU time in seconds (`CLOCK_THREAD_CPUTIME_ID`).
+fn thread_cpu_secs() -> f64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime only writes the struct we pass, which is plain
+    // data; the clock id is a constant Linux defines.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
+/// Wall and CPU seconds since it was started.
+struct Stopwatch {
+    wall: Instant,
+    cpu: f64,
+}
+
+impl Stopwatch {
+    fn start() -> Self {
+        Self { wall: Instant::now(), cpu: thread_cpu_secs() }
+    }
+
+    /// `[wall, cpu]` seconds elapsed.
+    fn elapsed(&self) -> [f64; 2] {
+        [self.wall.elapsed().as_secs_f64(), thread_cpu_secs() - self.cpu]
     }
 }
 
@@ -60,15 +94,23 @@ pub fn bench(env_id: &str, steps: usize, seed: u64) -> Result<BenchResult, EnvEr
     let mut rng = seeding::derive(seed, 0);
     let actions = random_actions(env.as_ref(), steps, &mut rng);
     env.reset(&mut rng);
-    let start = Instant::now();
+    let start = Stopwatch::start();
     for action in &actions {
         let step = env.step(action)?;
         if step.terminated || step.truncated {
             env.reset(&mut rng);
         }
     }
-    let secs = start.elapsed().as_secs_f64();
-    Ok(BenchResult { env_id: env.spec().id.clone(), steps, frame_skip: 1, env_steps_per_sec: steps as f64 / secs, mj_steps_per_sec: None })
+    let [secs, cpu] = start.elapsed();
+    Ok(BenchResult {
+        env_id: env.spec().id.clone(),
+        steps,
+        frame_skip: 1,
+        env_steps_per_sec: steps as f64 / secs,
+        mj_steps_per_sec: None,
+        env_cpu_steps_per_sec: steps as f64 / cpu,
+        mj_cpu_steps_per_sec: None,
+    })
 }
 
 fn bench_mujoco(mut env: Box<dyn Env>, steps: usize, seed: u64) -> Result<BenchResult, EnvError> {
@@ -81,11 +123,11 @@ fn bench_mujoco(mut env: Box<dyn Env>, steps: usize, seed: u64) -> Result<BenchR
     // starting from the state the environment chunk started from and
     // resetting where it reset: same physics, and frequency drift or a busy
     // neighbour core biases neither side.
-    let (mut env_secs, mut mj_secs) = (0.0, 0.0);
+    let (mut env_secs, mut mj_secs) = ([0.0; 2], [0.0; 2]);
     for chunk in actions.chunks(CHUNK) {
         let start_state = env.save_state();
         let mut resets = Vec::new();
-        let start = Instant::now();
+        let start = Stopwatch::start();
         for (i, action) in chunk.iter().enumerate() {
             let step = env.step(action)?;
             if step.terminated || step.truncated {
@@ -93,12 +135,12 @@ fn bench_mujoco(mut env: Box<dyn Env>, steps: usize, seed: u64) -> Result<BenchR
                 resets.push((i + 1, env.qpos_qvel()));
             }
         }
-        env_secs += start.elapsed().as_secs_f64();
+        add(&mut env_secs, start.elapsed());
 
         // Bare steps read no derived quantity: the integration state is all.
         sim.set_physics(&start_state.physics).map_err(EnvError::Mujoco)?;
         let mut next_reset = resets.iter().peekable();
-        let start = Instant::now();
+        let start = Stopwatch::start();
         for (i, action) in chunk.iter().enumerate() {
             if let Some((_, (qpos, qvel))) = next_reset.next_if(|(at, _)| *at == i) {
                 sim.reset_data();
@@ -109,15 +151,23 @@ fn bench_mujoco(mut env: Box<dyn Env>, steps: usize, seed: u64) -> Result<BenchR
                 sim.raw_step();
             }
         }
-        mj_secs += start.elapsed().as_secs_f64();
+        add(&mut mj_secs, start.elapsed());
     }
+    let mj_steps = (steps * frame_skip) as f64;
     Ok(BenchResult {
         env_id: env.spec().id.clone(),
         steps,
         frame_skip,
-        env_steps_per_sec: steps as f64 / env_secs,
-        mj_steps_per_sec: Some((steps * frame_skip) as f64 / mj_secs),
+        env_steps_per_sec: steps as f64 / env_secs[0],
+        mj_steps_per_sec: Some(mj_steps / mj_secs[0]),
+        env_cpu_steps_per_sec: steps as f64 / env_secs[1],
+        mj_cpu_steps_per_sec: Some(mj_steps / mj_secs[1]),
     })
+}
+
+fn add(total: &mut [f64; 2], secs: [f64; 2]) {
+    total[0] += secs[0];
+    total[1] += secs[1];
 }
 
 /// Environment steps per alternating chunk.
