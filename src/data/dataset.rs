@@ -154,13 +154,13 @@ impl Dataset {
                 format!("widths {} (observation) and {} (action) must lie in 1..={MAX_WIDTH}", a.obs_dim, a.act_dim),
             ));
         }
-        if let (Some(recorded), Ok(Some(now))) = (&meta.model_sha256, crate::env::xml_file_sha256(&meta.env_id)) {
-            if *recorded != now {
-                return Err(bad(
-                    "metadata.model_sha256",
-                    format!("the data were made with a model file of SHA-256 {recorded}; the `xml_file` of {} now has {now}", meta.env_id),
-                ));
-            }
+        if let (Some(recorded), Ok(Some(now))) = (&meta.model_sha256, crate::env::xml_file_sha256(&meta.env_id))
+            && *recorded != now
+        {
+            return Err(bad(
+                "metadata.model_sha256",
+                format!("the data were made with a model file of SHA-256 {recorded}; the `xml_file` of {} now has {now}", meta.env_id),
+            ));
         }
         if let Ok(env) = crate::env::make(&meta.env_id) {
             let spec = env.spec();
