@@ -265,7 +265,8 @@ pub fn run_in(
         }
     }
     // What must not change across a resume: the config (but the iteration
-    // count) and the data's content.
+    // count), the data's content and the user's model file.
+    files.extend(crate::env::identity_files(&config.env_id)?);
     let mut identity = Identity {
         config: serde_json::to_value(GailConfig { iterations: 0, ..config.clone() }).expect("serialises"),
         files: files.clone(),

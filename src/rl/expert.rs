@@ -449,7 +449,11 @@ pub fn run_in(
     let dir = RunDir::create(out)?;
     let identity = Identity {
         config: serde_json::to_value(ExpertConfig { iterations: 0, ..config.clone() }).expect("config serialises"),
-        files: envs.source().map(|s| ("env".to_string(), s)).into_iter().collect(),
+        files: {
+            let mut files = crate::env::identity_files(&config.env_id)?;
+            files.extend(envs.source().map(|s| ("env".to_string(), s)));
+            files
+        },
     };
     let mut trainer = ExpertTrainer::with_envs(config.clone(), envs)?;
     let schedule = Schedule {
