@@ -1,4 +1,4 @@
-//! The offline baselines end to end through `mgail offline`, on Pendulum
+//! The offline baselines end to end through `mgail train --method`, on Pendulum
 //! data made in the test (a TRPO expert, its demonstrations, non-expert
 //! data from one of its early checkpoints): BC clones the expert, DWBC and
 //! ISW-BC pick the expert rows out of an imperfect set, and an interrupted
@@ -85,7 +85,7 @@ fn data() -> &'static Data {
 
 fn offline(method: &str, expert: &Path, non_experts: &[&Path], out: &Path, extra: &[&str]) -> String {
     let mut cmd = mgail();
-    cmd.args(["offline", "--method", method, "--env", "Pendulum-v1", "--expert"]).arg(expert);
+    cmd.args(["train", "--method", method, "--env", "Pendulum-v1", "--expert"]).arg(expert);
     for n in non_experts {
         cmd.arg("--non-expert").arg(n);
     }
@@ -195,7 +195,7 @@ fn an_interrupted_or_extended_run_resumes_to_the_numbers_of_an_uninterrupted_one
     // Killed mid-run, then the same command again.
     let killed = d.dir.join("resume-killed");
     let mut cmd = mgail();
-    cmd.args(["offline", "--method", "dwbc", "--env", "Pendulum-v1", "--expert"]).arg(&d.expert_100).arg("--non-expert").arg(&d.non_expert);
+    cmd.args(["train", "--method", "dwbc", "--env", "Pendulum-v1", "--expert"]).arg(&d.expert_100).arg("--non-expert").arg(&d.non_expert);
     cmd.args(with_config(args("12"))).arg("--out").arg(&killed);
     let mut child = cmd.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
@@ -211,9 +211,28 @@ fn an_interrupted_or_extended_run_resumes_to_the_numbers_of_an_uninterrupted_one
 
     // Another config in the same directory is refused, naming run.json.
     let mut cmd = mgail();
-    cmd.args(["offline", "--method", "dwbc", "--env", "Pendulum-v1", "--expert"]).arg(&d.expert_100).arg("--non-expert").arg(&d.non_expert);
+    cmd.args(["train", "--method", "dwbc", "--env", "Pendulum-v1", "--expert"]).arg(&d.expert_100).arg("--non-expert").arg(&d.non_expert);
     let out = cmd.args(["--iterations", "12", "--seed", "4"]).arg("--out").arg(&killed).output().unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("run.json") && err.contains("another config"), "{err}");
+}
+
+/// `mgail train` takes either kind of method; a flag of the other kind is
+/// an error that names it, before any data is read.
+#[test]
+fn a_flag_of_the_other_kind_is_an_error() {
+    for (method, flag, value) in
+        [("bc", "--lambda", "0.1"), ("dwbc", "--samples-per-iteration", "100"), ("gail", "--steps-per-iteration", "10")]
+    {
+        let out = mgail()
+            .args(["train", "--method", method, "--env", "Pendulum-v1", "--expert", "absent.npz", "--out", "absent-run", flag, value])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(&format!("{flag} does not apply")), "{method} {flag}: {err}");
+    }
+    let out = mgail().args(["train", "--method", "bc-al", "--env", "Pendulum-v1", "--expert", "a.npz", "--out", "b"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("bc-all") && err.contains("m-gail"), "{err}");
 }

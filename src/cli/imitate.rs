@@ -1,4 +1,5 @@
-//! `mgail train` (the GAIL family) and `mgail summarize`.
+//! `mgail train` (the GAIL family and the offline baselines), `mgail
+//! summarize` and `mgail plot`.
 
 use std::path::PathBuf;
 
@@ -10,70 +11,136 @@ use mgail::eval::stats::permutation_p;
 use mgail::eval::stats::robust::{iqm, iqm_ci};
 use mgail::eval::stats::verdict::{Claim, verdict};
 use mgail::eval::{final_return, mean_se, total_return};
+use mgail::il::offline::{self, OfflineConfig};
 use mgail::il::run::{self, RunSummary};
-use mgail::il::{GailConfig, Method};
+use mgail::il::{AnyConfig, AnyMethod, GailConfig, Method};
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// The method.
+    /// The method: the GAIL family (online, in the TRPO loop) or an offline
+    /// baseline (gradient steps on the datasets alone).
     #[arg(long, value_enum)]
-    method: Method,
-    /// Environment id.
+    method: AnyMethod,
+    /// Environment id (offline methods only evaluate on it).
     #[arg(long)]
     env: String,
-    /// Expert demonstrations (.npz).
+    /// Expert demonstrations D_E (.npz).
     #[arg(long)]
     expert: PathBuf,
-    /// Non-expert sets (.npz), one class each; GAIL only logs them.
+    /// Non-expert sets D_N (.npz), one class each; GAIL only logs them, BC
+    /// ignores them.
     #[arg(long = "non-expert")]
     non_expert: Vec<PathBuf>,
-    /// λ of every non-expert set (default: the paper's for the method).
+    /// GAIL family: λ of every non-expert set (default: the paper's for the
+    /// method).
     #[arg(long = "lambda")]
     lambda: Option<f64>,
-    /// ω of MM-GAIL (default 0.01).
+    /// GAIL family: ω of MM-GAIL (default 0.01).
     #[arg(long)]
     omega: Option<f64>,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Iterations (default 1000).
+    /// Iterations: TRPO steps (default 1000), or offline blocks of
+    /// `--steps-per-iteration` gradient steps (default 100).
     #[arg(long)]
     iterations: Option<u64>,
-    /// Agent transitions per iteration K (default 1000).
+    /// GAIL family: agent transitions per iteration K (default 1000).
     #[arg(long)]
     samples_per_iteration: Option<usize>,
-    /// Evaluate every this many iterations (default 10).
+    /// Offline methods: gradient steps per iteration (default 1000).
+    #[arg(long)]
+    steps_per_iteration: Option<u64>,
+    /// Evaluate every this many iterations (default 10; offline 5).
     #[arg(long)]
     eval_every: Option<u64>,
     /// Episodes of a dedicated evaluation of the last policy at the end
     /// (seeds of their own; 0: none, the config's default).
     #[arg(long)]
     final_eval_episodes: Option<usize>,
-    /// The expert trajectories the demonstrations were cut from (a data
-    /// build's expert-trajectories.npz): log the discriminator's
-    /// expert-vs-agent accuracy and log-loss on held-out data at every
-    /// evaluation (sets log_heldout).
+    /// GAIL family: the expert trajectories the demonstrations were cut
+    /// from (a data build's expert-trajectories.npz): log the
+    /// discriminator's expert-vs-agent accuracy and log-loss on held-out
+    /// data at every evaluation (sets log_heldout).
     #[arg(long)]
     heldout_expert: Option<PathBuf>,
-    /// Step the environment on actions clipped to the action box (training
-    /// and evaluation; the learner keeps the raw samples), as SB3 does.
+    /// GAIL family: step the environment on actions clipped to the action
+    /// box (training and evaluation; the learner keeps the raw samples), as
+    /// SB3 does.
     #[arg(long)]
     clip_actions: bool,
-    /// TOML file with a GailConfig (missing fields: the paper's values).
+    /// TOML file with a GailConfig or, for an offline method, an
+    /// OfflineConfig (missing fields: the method's paper settings).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Run directory.
+    /// Run directory (rerunning the same command resumes).
     #[arg(long)]
     out: PathBuf,
 }
 
-pub fn train(args: TrainArgs) -> Result<()> {
-    let mut config = super::train::overlay(GailConfig::paper(&args.env, args.method), args.config.as_deref())?;
-    config.env_id.clone_from(&args.env);
-    config.seed = args.seed;
-    config.method.method = args.method;
+/// The flags that apply to one kind of method only, with whether each was
+/// given: naming one for the other kind is an error, not a silent no-op.
+fn kind_flags(args: &TrainArgs) -> [(&'static str, bool, bool); 6] {
+    // (flag, given, applies to the GAIL family (else: to offline methods))
+    [
+        ("--lambda", args.lambda.is_some(), true),
+        ("--omega", args.omega.is_some(), true),
+        ("--samples-per-iteration", args.samples_per_iteration.is_some(), true),
+        ("--heldout-expert", args.heldout_expert.is_some(), true),
+        ("--clip-actions", args.clip_actions, true),
+        ("--steps-per-iteration", args.steps_per_iteration.is_some(), false),
+    ]
+}
+
+/// The run's config: the method's paper settings, the `--config` file over
+/// them, the flags over both; checked once.
+fn resolve(args: &TrainArgs) -> Result<AnyConfig> {
+    let file = args.config.as_deref();
+    let mut config = match args.method {
+        AnyMethod::Gail(m) => AnyConfig::Gail(super::train::overlay(GailConfig::paper(&args.env, m), file)?),
+        AnyMethod::Offline(m) => AnyConfig::Offline(super::train::overlay(OfflineConfig::paper(&args.env, m), file)?),
+    };
+    let common = config.common();
+    common.env_id.clone_from(&args.env);
+    *common.seed = args.seed;
+    for (field, flag) in [(common.iterations, args.iterations), (common.eval_every, args.eval_every)] {
+        if let Some(v) = flag {
+            *field = v;
+        }
+    }
+    if let Some(e) = args.final_eval_episodes {
+        *common.final_eval_episodes = e;
+    }
+    let gail = matches!(args.method, AnyMethod::Gail(_));
+    if let Some((flag, ..)) = kind_flags(args).into_iter().find(|&(_, given, for_gail)| given && for_gail != gail) {
+        let kind = if gail { "the GAIL family" } else { "offline methods" };
+        bail!("{flag} does not apply to {kind} (--method {})", args.method.name());
+    }
+    match &mut config {
+        AnyConfig::Gail(c) => gail_flags(c, args),
+        AnyConfig::Offline(c) => {
+            c.method = match args.method {
+                AnyMethod::Offline(m) => m,
+                AnyMethod::Gail(_) => unreachable!("an offline config is made for an offline method"),
+            };
+            if let Some(n) = args.steps_per_iteration {
+                c.steps_per_iteration = n;
+            }
+            if !args.method.uses_non_experts() && !args.non_expert.is_empty() {
+                eprintln!("mgail: note: bc fits D_E only; the non-expert sets are recorded but not used");
+            }
+        }
+    }
+    super::train::checked(config, file, |c| c.validate_for(args.non_expert.len()))
+}
+
+/// The GAIL family's own flags.
+fn gail_flags(config: &mut GailConfig, args: &TrainArgs) {
+    if let AnyMethod::Gail(m) = args.method {
+        config.method.method = m;
+    }
     if let Some(l) = args.lambda {
-        if args.method == Method::Gail {
+        if config.method.method == Method::Gail {
             eprintln!("mgail: warning: --lambda has no effect on GAIL");
         }
         config.method.lambda = l;
@@ -83,17 +150,8 @@ pub fn train(args: TrainArgs) -> Result<()> {
     if let Some(o) = args.omega {
         config.method.omega = o;
     }
-    if let Some(n) = args.iterations {
-        config.iterations = n;
-    }
     if let Some(k) = args.samples_per_iteration {
         config.samples_per_iteration = k;
-    }
-    if let Some(e) = args.eval_every {
-        config.eval_every = e;
-    }
-    if let Some(e) = args.final_eval_episodes {
-        config.final_eval_episodes = e;
     }
     if args.heldout_expert.is_some() {
         config.log_heldout = true;
@@ -101,17 +159,31 @@ pub fn train(args: TrainArgs) -> Result<()> {
     if args.clip_actions {
         config.clip_actions = true;
     }
-    let config = super::train::checked(config, args.config.as_deref(), |c| c.validate_for(args.non_expert.len()))?;
-    let bar = super::progress::Bar::iterations(config.iterations);
+}
+
+pub fn train(args: TrainArgs) -> Result<()> {
+    let config = resolve(&args)?;
+    let bar = super::progress::Bar::iterations(config.iterations());
     let mut last_eval = f64::NAN;
-    let files = run::RunFiles { heldout_expert: args.heldout_expert.as_deref(), ..run::RunFiles::new(&args.expert, &args.non_expert) };
-    let summary = run::run(&config, &files, &args.out, &mut |p| {
-        bar.set_position(p.iteration);
-        if let Some(e) = p.eval_return {
+    let mut show = |iteration: u64, eval: Option<f64>, message: String| {
+        bar.set_position(iteration);
+        if let Some(e) = eval {
             last_eval = e;
         }
-        bar.message(format!("eval {last_eval:.1} | reward {:.3} | disc loss {:.3}", p.step.mean_reward, p.step.disc_loss));
-    })?;
+        bar.message(format!("eval {last_eval:.1} | {message}"));
+    };
+    let summary = match &config {
+        AnyConfig::Gail(c) => {
+            let files =
+                run::RunFiles { heldout_expert: args.heldout_expert.as_deref(), ..run::RunFiles::new(&args.expert, &args.non_expert) };
+            run::run(c, &files, &args.out, &mut |p| {
+                show(p.iteration, p.eval_return, format!("reward {:.3} | disc loss {:.3}", p.step.mean_reward, p.step.disc_loss))
+            })?
+        }
+        AnyConfig::Offline(c) => offline::run::run(c, &args.expert, &args.non_expert, &args.out, &mut |p| {
+            show(p.iteration, p.eval_return, format!("policy loss {:.3} | nll {:.3}", p.step.policy_loss, p.step.nll))
+        })?,
+    };
     bar.finish();
     print_summary(&args.out, &summary);
     Ok(())
@@ -150,15 +222,14 @@ pub struct SummarizeArgs {
 type Curve = Vec<(u64, f64)>;
 
 /// The learning curve, the iterations done and the run's config.
-fn read_run(dir: &std::path::Path) -> Result<(Curve, u64, GailConfig)> {
+fn read_run(dir: &std::path::Path) -> Result<(Curve, u64, AnyConfig)> {
     let path = dir.join("progress.csv");
     let curve = run::read_curve(&path).with_context(|| format!("reading {}", path.display()))?;
     let text = std::fs::read_to_string(&path)?;
     let done = mgail::io::last_iteration(&text).unwrap_or(0);
     let config_path = dir.join("config.toml");
-    let config: GailConfig =
-        toml::from_str(&std::fs::read_to_string(&config_path).with_context(|| format!("reading {}", config_path.display()))?)
-            .with_context(|| format!("{}", config_path.display()))?;
+    let text = std::fs::read_to_string(&config_path).with_context(|| format!("reading {}", config_path.display()))?;
+    let config = AnyConfig::from_run_toml(&text).with_context(|| format!("{}", config_path.display()))?;
     if curve.is_empty() {
         bail!("{}: no evaluation yet", path.display());
     }
@@ -235,17 +306,17 @@ fn summarize_group(runs: &[PathBuf], print: bool, group: &str) -> Result<(Vec<f6
         let (curve, done, config) = read_run(dir)?;
         let t = total_return(&curve).context("empty curve")?;
         // The final window follows the run's planned length, not how far it got.
-        let f = final_return(&curve, config.iterations).context("empty curve")?;
-        let status = if done < config.iterations { format!("  (incomplete: {done} of {})", config.iterations) } else { String::new() };
+        let f = final_return(&curve, config.iterations()).context("empty curve")?;
+        let status = if done < config.iterations() { format!("  (incomplete: {done} of {})", config.iterations()) } else { String::new() };
         if print {
             println!("{:<40} iterations {done:>6}  total {t:>9.1}  final {:>9.1}{status}", dir.display(), f.value);
         }
         rules.insert(f.rule.to_string());
-        kinds.insert(format!(
-            "{} {:?} λ={} K={} iterations={}",
-            config.env_id, config.method.method, config.method.lambda, config.samples_per_iteration, config.iterations
-        ));
-        tasks.insert(format!("{} K={} iterations={}", config.env_id, config.samples_per_iteration, config.iterations));
+        let (per_iteration, unit) = config.x_per_iteration();
+        let budget = format!("{} {per_iteration} {unit} per iteration, iterations={}", config.env_id(), config.iterations());
+        let lambda = config.gail().map_or(String::new(), |c| format!(" λ={}", c.method.lambda));
+        kinds.insert(format!("{}{lambda} {budget}", config.method().name()));
+        tasks.insert(budget);
         totals.push(t);
         finals.push(f.value);
     }
@@ -292,21 +363,31 @@ fn group_runs(spec: &str) -> Result<(String, Vec<PathBuf>)> {
 
 pub fn plot(args: PlotArgs) -> Result<()> {
     let mut series = Vec::new();
+    let mut x_unit = None;
     for spec in &args.groups {
         let (label, runs) = group_runs(spec)?;
         // Evaluation returns of the group's runs at each number of samples.
         let mut at: std::collections::BTreeMap<u64, Vec<f64>> = std::collections::BTreeMap::new();
         for dir in &runs {
             let (curve, _, config) = read_run(dir)?;
+            let (per_iteration, unit) = config.x_per_iteration();
+            if *x_unit.get_or_insert(unit) != unit {
+                bail!(
+                    "{}: a run over {unit}, in a figure over {}; plot the online and the offline methods apart",
+                    dir.display(),
+                    x_unit.unwrap_or(unit)
+                );
+            }
             for (it, r) in curve {
-                at.entry(it * config.samples_per_iteration as u64).or_default().push(r);
+                at.entry(it * per_iteration).or_default().push(r);
             }
         }
         let values: Vec<(f64, Vec<f64>)> = at.into_iter().map(|(x, v)| (x as f64, v)).collect();
         println!("{label}: {} runs", runs.len());
         series.push(mgail::plot::Series::mean_se(format!("{label} ({})", runs.len()), &values));
     }
-    mgail::plot::line_chart(&args.out, &args.title, "agent samples", "evaluation return", &series, &[]).map_err(anyhow::Error::msg)?;
+    mgail::plot::line_chart(&args.out, &args.title, x_unit.unwrap_or("agent samples"), "evaluation return", &series, &[])
+        .map_err(anyhow::Error::msg)?;
     println!("{} (and .png)", args.out.display());
     Ok(())
 }

@@ -4,7 +4,6 @@ mod data;
 mod demo;
 mod env;
 mod imitate;
-mod offline;
 mod progress;
 mod train;
 
@@ -40,11 +39,10 @@ enum Command {
         #[arg(long)]
         out: std::path::PathBuf,
     },
-    /// Imitation with the GAIL family (GAIL, U-, V-, M-, MM-GAIL).
+    /// Imitation from D_E and the sets D_N: the GAIL family (GAIL, U-, V-,
+    /// M-, MM-GAIL) or an offline baseline (BC, BC-all, DWBC, ISW-BC,
+    /// DemoDICE: gradient steps on the datasets, no environment steps).
     Train(imitate::TrainArgs),
-    /// Offline baselines from the same data (BC, BC-all, DWBC, ISW-BC,
-    /// DemoDICE): gradient steps on the datasets, no environment steps.
-    Offline(offline::OfflineArgs),
     /// Total and final return of imitation runs, with mean ± SE.
     Summarize(imitate::SummarizeArgs),
     /// Learning curves of groups of imitation runs (mean ± SE over each
@@ -283,7 +281,6 @@ pub fn run() -> Result<()> {
             Ok(())
         }
         Command::Train(args) => imitate::train(args),
-        Command::Offline(args) => offline::run(args),
         Command::Summarize(args) => imitate::summarize(args),
         Command::Plot(args) => imitate::plot(args),
         Command::Policy(cmd) => train::policy(cmd),

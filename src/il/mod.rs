@@ -3,6 +3,7 @@
 //! the adversarial training loop of Algorithm 1, which learns the policy
 //! with [`crate::rl`]'s TRPO learner from the discriminator's rewards only.
 
+pub mod any;
 pub mod classes;
 pub mod discriminator;
 pub mod method;
@@ -10,6 +11,7 @@ pub mod offline;
 pub mod run;
 pub mod trainer;
 
+pub use any::{AnyConfig, AnyMethod};
 pub use classes::Class;
 pub use discriminator::{Discriminator, DiscriminatorConfig, Inputs, Minibatch};
 pub use method::{Method, MethodConfig};

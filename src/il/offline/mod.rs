@@ -76,6 +76,18 @@ impl OfflineMethod {
         }
     }
 
+    /// The part of a grid cell's id that names the method (`iswbc`):
+    /// fixed, since cell ids contain it.
+    pub fn slug(self) -> &'static str {
+        match self {
+            OfflineMethod::Bc => "bc",
+            OfflineMethod::BcAll => "bcall",
+            OfflineMethod::Dwbc => "dwbc",
+            OfflineMethod::IswBc => "iswbc",
+            OfflineMethod::Demodice => "demodice",
+        }
+    }
+
     /// Whether the method uses the non-expert sets.
     pub fn uses_non_experts(self) -> bool {
         self != OfflineMethod::Bc
