@@ -310,9 +310,21 @@ fn grid_plan(grid: &std::path::Path, out: &std::path::Path) -> Result<()> {
     mgail::io::write_atomic(&path, serde_json::to_string_pretty(&plan)?.as_bytes())
         .with_context(|| format!("writing {}", path.display()))?;
     let runs: u64 = plan.cells.len() as u64;
-    let samples: u64 = plan.cells.iter().map(|c| c.config.iterations * c.config.samples_per_iteration as u64).sum();
+    // Agent samples of the online cells, gradient steps of the offline ones.
+    let (mut samples, mut steps, mut offline) = (0u64, 0u64, 0usize);
+    for c in &plan.cells {
+        match c.config.x_per_iteration() {
+            (k, _) if !c.config.method().is_offline() => samples += c.config.iterations() * k,
+            (s, _) => (steps, offline) = (steps + c.config.iterations() * s, offline + 1),
+        }
+    }
+    let offline = if offline > 0 {
+        format!(" and {:.1}M gradient steps over the {offline} offline cells", steps as f64 / 1e6)
+    } else {
+        String::new()
+    };
     println!(
-        "{}: {runs} cells over {} environments, {:.1}M agent samples in all; plan in {}",
+        "{}: {runs} cells over {} environments, {:.1}M agent samples in all{offline}; plan in {}",
         g.name,
         plan.data.len(),
         samples as f64 / 1e6,

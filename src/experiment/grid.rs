@@ -2,7 +2,8 @@
 //!
 //! A grid names the axes of an experiment (environments, non-expert sets,
 //! N, K, methods with their λ and ω, seeds) and the shared settings; its
-//! plan is the list of cells (one imitation run each) with ids derived
+//! plan is the list of cells (one imitation run each, of the GAIL family or
+//! an offline baseline) with ids derived
 //! from each cell's resolved config, so that the same cell has the same id
 //! in any grid and a re-planned grid finds its finished cells again. The
 //! data each environment needs is built once and shared by its cells.
@@ -13,15 +14,18 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::data::build::DataBuildConfig;
-use crate::il::{GailConfig, Method, MethodConfig};
+use crate::il::offline::{OfflineConfig, OfflineMethod};
+use crate::il::{AnyConfig, AnyMethod, GailConfig, Method, MethodConfig};
 
 /// One method of a grid with the weights to try.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MethodAxis {
-    /// The method.
-    pub method: Method,
-    /// λ values (ignored by GAIL; default: the paper's for the method).
+    /// The method: of the GAIL family, or an offline baseline (`bc`,
+    /// `bc-all`, `dwbc`, `isw-bc`, `demodice`).
+    pub method: AnyMethod,
+    /// λ values (ignored by GAIL; default: the paper's for the method; not
+    /// for offline methods).
     #[serde(default)]
     pub lambdas: Vec<f64>,
     /// ω values (MM-GAIL only; default 0.01).
@@ -63,10 +67,20 @@ pub struct Grid {
     /// serves all of them.
     #[serde(default)]
     pub scenarios: Vec<Scenario>,
-    /// Settings shared by all runs (its env, seed, method, K, iterations and
-    /// eval_every are set per cell).
+    /// Settings shared by all runs of the GAIL family (its env, seed,
+    /// method, K, iterations and eval_every are set per cell).
     #[serde(default)]
     pub imitation: Option<GailConfig>,
+    /// Changes to the offline methods' runs, over each method's paper
+    /// config (`OfflineConfig::paper`): a table names only the fields it
+    /// changes, e.g. `iterations = 20`. Their env, seed and method are set
+    /// per cell; N comes from the scenarios, whose K, `iterations` and
+    /// `eval_every` do not apply (an offline run's budget is its own:
+    /// 100 × 1000 gradient steps by default). Reports show an offline cell
+    /// in the row of every K of its N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "Option<OfflineConfig>")]
+    pub offline: Option<toml::Table>,
     /// Changes to an environment's data build, over the paper's build for
     /// that environment: a table names only the fields it changes, e.g.
     /// `[data."Ant-v5".expert]` with `iterations = 1500`. Its
@@ -107,7 +121,7 @@ pub struct Cell {
     /// N.
     pub n: usize,
     /// The run's resolved config.
-    pub config: GailConfig,
+    pub config: AnyConfig,
 }
 
 /// Version of `plan.json`'s layout. Plans written before it was recorded
@@ -175,8 +189,15 @@ impl Grid {
             return Err(format!("axis `{axis}` is empty"));
         }
         self.resolved_scenarios()?;
-        if self.non_expert.is_empty() && self.methods.iter().any(|m| m.method != Method::Gail) {
-            return Err("axis `non_expert` is empty, but methods other than GAIL need a non-expert set".into());
+        if let Some(m) = self.methods.iter().find(|m| self.non_expert.is_empty() && m.method.uses_non_experts()) {
+            return Err(format!("axis `non_expert` is empty, but {} needs a non-expert set", m.method.name()));
+        }
+        if let Some(m) = self.methods.iter().find(|m| m.method.is_offline() && !(m.lambdas.is_empty() && m.omegas.is_empty())) {
+            return Err(format!("methods: {} has no λ or ω (its settings go in the `[offline]` table)", m.method.name()));
+        }
+        if let Some(key) = self.offline.iter().flat_map(|t| ["env_id", "seed", "method"].into_iter().filter(|k| t.contains_key(*k))).next()
+        {
+            return Err(format!("offline.{key} is set by the grid (its axes envs, seeds and methods), not in the `[offline]` table"));
         }
         for env in &self.envs {
             // An env name names the task's data folder and prefixes its cell ids.
@@ -239,15 +260,24 @@ impl Grid {
             data.insert(env.clone(), d);
         }
         let sets: Vec<f64> = if self.non_expert.is_empty() { vec![0.5] } else { self.non_expert.clone() };
-        // Every (method, λ, ω) setting the method axes name.
+        // Every (method, λ, ω) setting the method axes name, and the
+        // offline methods.
         let mut settings = Vec::new();
+        let mut offline = Vec::new();
         for axis in &self.methods {
-            let paper = MethodConfig::paper(axis.method);
-            let lambdas = if axis.method == Method::Gail || axis.lambdas.is_empty() { vec![paper.lambda] } else { axis.lambdas.clone() };
-            let omegas = if axis.method != Method::MmGail || axis.omegas.is_empty() { vec![paper.omega] } else { axis.omegas.clone() };
+            let method = match axis.method {
+                AnyMethod::Gail(m) => m,
+                AnyMethod::Offline(m) => {
+                    offline.push(m);
+                    continue;
+                }
+            };
+            let paper = MethodConfig::paper(method);
+            let lambdas = if method == Method::Gail || axis.lambdas.is_empty() { vec![paper.lambda] } else { axis.lambdas.clone() };
+            let omegas = if method != Method::MmGail || axis.omegas.is_empty() { vec![paper.omega] } else { axis.omegas.clone() };
             for &lambda in &lambdas {
                 for &omega in &omegas {
-                    settings.push(MethodConfig { method: axis.method, lambda, lambdas: None, omega });
+                    settings.push(MethodConfig { method, lambda, lambdas: None, omega });
                 }
             }
         }
@@ -271,8 +301,20 @@ impl Grid {
                             c.eval_every = s.eval_every;
                             c.method = method.clone();
                             c.validate_for(1).map_err(|e| format!("{env} {}: {e}", method.method))?;
-                            let id = cell_id(env, ne, n, &c, &data[env]);
-                            cells.push(Cell { id, env_id: env.clone(), non_expert: ne, n, config: c });
+                            let config = AnyConfig::Gail(c);
+                            let id = cell_id(env, ne, n, &config, &data[env]);
+                            cells.push(Cell { id, env_id: env.clone(), non_expert: ne, n, config });
+                        }
+                    }
+                }
+                // An offline run reads no K: one cell per N. BC, which does
+                // not read D_N, runs with the first set only, as GAIL does.
+                for &n in &demo_sizes {
+                    for &method in offline.iter().filter(|m| set_index == 0 || m.uses_non_experts()) {
+                        for &seed in &self.seeds {
+                            let config = self.offline_config(env, method, seed)?;
+                            let id = cell_id(env, ne, n, &config, &data[env]);
+                            cells.push(Cell { id, env_id: env.clone(), non_expert: ne, n, config });
                         }
                     }
                 }
@@ -286,14 +328,39 @@ impl Grid {
     }
 }
 
-/// `hopper-v5_ne50_n1000_k1000_mgail_l0.5_s0_<hash>`; the hash covers the
-/// cell's resolved run config, its data build and data choice, so any
-/// change to what the cell computes changes its id.
-fn cell_id(env: &str, ne: f64, n: usize, c: &GailConfig, data: &DataBuildConfig) -> String {
-    let identity = serde_json::json!({ "config": c, "data": data, "non_expert": ne, "n": n });
+impl Grid {
+    /// The resolved config of an offline cell: `method`'s paper config with
+    /// the `[offline]` table's changes.
+    fn offline_config(&self, env: &str, method: OfflineMethod, seed: u64) -> Result<AnyConfig, String> {
+        let paper = OfflineConfig::paper(env, method);
+        let mut c = match &self.offline {
+            Some(changes) => crate::config::overlay(&paper, changes.clone()).map_err(|e| format!("offline: {e}"))?,
+            None => paper,
+        };
+        c.env_id = env.to_owned();
+        c.seed = seed;
+        c.method = method;
+        let config = AnyConfig::Offline(c);
+        config.validate_for(1).map_err(|e| format!("{env} {}: offline: {e}", method.name()))?;
+        Ok(config)
+    }
+}
+
+/// `hopper-v5_ne50_n1000_k1000_mgail_l0.5_s0_<hash>` (an offline cell:
+/// `hopper-v5_ne50_n1000_dwbc_s0_<hash>`, no K); the hash covers the
+/// cell's resolved run config (a GAIL family's as it serialised before
+/// offline cells existed), its data build and data choice, so any change
+/// to what the cell computes changes its id.
+fn cell_id(env: &str, ne: f64, n: usize, config: &AnyConfig, data: &DataBuildConfig) -> String {
+    let identity = serde_json::json!({ "config": config, "data": data, "non_expert": ne, "n": n });
     let digest = Sha256::digest(serde_json::to_vec(&identity).expect("serialises"));
     let hash: String = digest.iter().take(4).map(|b| format!("{b:02x}")).collect();
-    let mut id = format!("{}_ne{}_n{n}_k{}_{}", env.to_lowercase(), (ne * 100.0).round(), c.samples_per_iteration, c.method.method.slug());
+    let prefix = format!("{}_ne{}_n{n}", env.to_lowercase(), (ne * 100.0).round());
+    let c = match config {
+        AnyConfig::Gail(c) => c,
+        AnyConfig::Offline(c) => return format!("{prefix}_{}_s{}_{hash}", c.method.slug(), c.seed),
+    };
+    let mut id = format!("{prefix}_k{}_{}", c.samples_per_iteration, c.method.method.slug());
     if c.method.method != Method::Gail {
         id.push_str(&format!("_l{}", c.method.lambda));
     }
@@ -501,8 +568,8 @@ mod tests {
         )
         .unwrap();
         let cells = g.plan().unwrap().cells;
-        let gail: Vec<f64> = cells.iter().filter(|c| c.config.method.method == Method::Gail).map(|c| c.non_expert).collect();
-        let mgail: Vec<f64> = cells.iter().filter(|c| c.config.method.method == Method::MGail).map(|c| c.non_expert).collect();
+        let gail: Vec<f64> = cells.iter().filter(|c| c.config.method() == AnyMethod::Gail(Method::Gail)).map(|c| c.non_expert).collect();
+        let mgail: Vec<f64> = cells.iter().filter(|c| c.config.method() == AnyMethod::Gail(Method::MGail)).map(|c| c.non_expert).collect();
         assert_eq!(gail, [0.7, 0.7], "GAIL once per seed, with the first set");
         assert_eq!(mgail, [0.7, 0.7, 0.5, 0.5]);
     }
@@ -530,7 +597,7 @@ mod tests {
         let g: Grid = toml::from_str(text).unwrap();
         let p = g.plan().unwrap();
         let got: Vec<(usize, usize, u64, u64)> =
-            p.cells.iter().map(|c| (c.n, c.config.samples_per_iteration, c.config.iterations, c.config.eval_every)).collect();
+            p.cells.iter().map(|c| (c.n, c.config.x_per_iteration().0 as usize, c.config.iterations(), c.config.eval_every())).collect();
         assert_eq!(got, vec![(100, 1000, 100, 10), (300, 1000, 100, 10), (1000, 2000, 50, 5)]);
         assert_eq!(p.data["Hopper-v5"].demo_sizes, vec![100, 300, 1000]);
         // A cell of a scenario is the cell of the equivalent one-scenario grid.

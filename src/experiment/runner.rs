@@ -21,6 +21,8 @@ use serde::Serialize;
 use super::grid::{Cell, Plan};
 use super::layout::GridDir;
 use crate::data::build::{self, BuildError};
+use crate::il::AnyConfig;
+use crate::il::offline::{self, OfflineError};
 use crate::il::run::{self, RunError};
 use crate::run::{Appender, Fixed};
 
@@ -34,6 +36,8 @@ pub enum RunnerError {
     Build(#[from] BuildError),
     #[error(transparent)]
     Run(#[from] RunError),
+    #[error(transparent)]
+    Offline(#[from] OfflineError),
     #[error("{path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
 }
@@ -44,6 +48,7 @@ impl RunnerError {
         match self {
             RunnerError::Build(e) => e.is_locked(),
             RunnerError::Run(RunError::Run(crate::run::RunError::Locked(_))) => true,
+            RunnerError::Offline(OfflineError::Run(crate::run::RunError::Locked(_))) => true,
             _ => false,
         }
     }
@@ -109,7 +114,7 @@ const MATCH: glob::MatchOptions =
 /// others at none.
 pub fn schedule<'a>(cells: impl IntoIterator<Item = &'a Cell>) -> Vec<&'a Cell> {
     let mut cells: Vec<&Cell> = cells.into_iter().collect();
-    cells.sort_by_key(|c| c.config.seed);
+    cells.sort_by_key(|c| c.config.seed());
     cells
 }
 
@@ -151,10 +156,13 @@ pub fn run_cell(dir: &Path, id: &str) -> Result<(), RunnerError> {
     let files = run::RunFiles { heldout_expert: Some(&trajectories), ..run::RunFiles::new(&expert, &non_experts) };
     let cdir = grid.cell(id);
     let start = std::time::Instant::now();
-    let result = run::run(&cell.config, &files, &cdir, &mut |_| {});
-    if let Err(e @ RunError::Run(crate::run::RunError::Locked(_))) = result {
+    let result: Result<_, RunnerError> = match &cell.config {
+        AnyConfig::Gail(c) => run::run(c, &files, &cdir, &mut |_| {}).map(drop).map_err(Into::into),
+        AnyConfig::Offline(c) => offline::run::run(c, &expert, &non_experts, &cdir, &mut |_| {}).map(drop).map_err(Into::into),
+    };
+    if result.as_ref().is_err_and(RunnerError::is_locked) {
         // Another process's cell: nothing of this attempt is recorded.
-        return Err(e.into());
+        return result;
     }
     let usage = cdir.join("usage.csv");
     let row = UsageRow { cpu_secs: Fixed(process_cpu_secs()), wall_secs: Fixed(start.elapsed().as_secs_f64()), ok: result.is_ok() };
@@ -689,10 +697,10 @@ mod tests {
         let order = schedule(hopper.iter().copied());
         assert_eq!(order.len(), hopper.len());
         // The first 18 are every configuration of the task at seed 0.
-        assert!(order[..18].iter().all(|c| c.config.seed == 0));
-        assert!(order.windows(2).all(|w| w[0].config.seed <= w[1].config.seed));
+        assert!(order[..18].iter().all(|c| c.config.seed() == 0));
+        assert!(order.windows(2).all(|w| w[0].config.seed() <= w[1].config.seed()));
         for seed in 0..5 {
-            let of_seed = |cells: &[&Cell]| cells.iter().filter(|c| c.config.seed == seed).map(|c| c.id.clone()).collect::<Vec<_>>();
+            let of_seed = |cells: &[&Cell]| cells.iter().filter(|c| c.config.seed() == seed).map(|c| c.id.clone()).collect::<Vec<_>>();
             assert_eq!(of_seed(&order), of_seed(&hopper));
         }
     }

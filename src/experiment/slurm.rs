@@ -455,15 +455,15 @@ mod tests {
         assert_eq!(sorted, all);
         let cell = |id: &str| plan.cells.iter().find(|c| c.id == id).unwrap();
         let keys: Vec<(usize, u64)> =
-            ids.iter().map(|id| (plan.grid.envs.iter().position(|e| *e == cell(id).env_id).unwrap(), cell(id).config.seed)).collect();
+            ids.iter().map(|id| (plan.grid.envs.iter().position(|e| *e == cell(id).env_id).unwrap(), cell(id).config.seed())).collect();
         assert!(keys.windows(2).all(|w| w[0] <= w[1]), "not task by task, seed by seed");
         // A selection: only seed 0, and the data job is told so.
         let only = SlurmOptions { only: vec!["*_s0_*".into()], ..SlurmOptions::default() };
         let s = write_slurm(&dir, Path::new("/bin/mgail"), &only).unwrap();
         let ids = ids_of(&[std::fs::read_to_string(&s.arrays[0]).unwrap()]);
         assert_eq!(s.arrays.len(), 1);
-        assert_eq!(ids.len(), plan.cells.iter().filter(|c| c.config.seed == 0).count());
-        assert!(ids.iter().all(|id| cell(id).config.seed == 0));
+        assert_eq!(ids.len(), plan.cells.iter().filter(|c| c.config.seed() == 0).count());
+        assert!(ids.iter().all(|id| cell(id).config.seed() == 0));
         assert!(
             std::fs::read_to_string(&s.data).unwrap().contains(" grid data ")
                 && std::fs::read_to_string(&s.data).unwrap().contains(" --only '*_s0_*'\n")

@@ -14,7 +14,6 @@ use crate::eval::stats::bootstrap::DRAWS;
 use crate::eval::stats::compare::{CompareConfig, Comparison, compare};
 use crate::eval::stats::robust::aggregate;
 use crate::eval::stats::verdict::{Claim, Verdict, verdict};
-use crate::il::Method;
 
 /// Seed of the aggregate intervals (and the next two).
 const AGGREGATE_SEED: u64 = 29;
@@ -126,8 +125,8 @@ pub(super) fn add(model: &mut ReportModel) {
         let mut found: Vec<(usize, usize, Comparison)> = Vec::new();
         for (ri, row) in model.rows.iter().enumerate() {
             let span = model.references.get(&row.key.env_id).map(Reference::span);
-            let Some(gail) = row.cells.iter().find(|c| c.col.method == Method::Gail) else { continue };
-            for (ci, cell) in row.cells.iter().enumerate().filter(|(_, c)| c.col.method != Method::Gail) {
+            let Some(gail) = row.cells.iter().find(|c| c.col.is_gail()) else { continue };
+            for (ci, cell) in row.cells.iter().enumerate().filter(|(_, c)| !c.col.is_gail()) {
                 if let Some(c) = compare(cell.runs.values(metric), gail.runs.values(metric), span, &config) {
                     found.push((ri, ci, c));
                 }
@@ -150,11 +149,11 @@ pub(super) fn add(model: &mut ReportModel) {
 /// runs of both it and GAIL, on normalised scores.
 fn aggregates(model: &ReportModel, metric: Metric) -> Vec<AggregateRow> {
     let mut out = Vec::new();
-    for col in model.cols.iter().filter(|c| c.method != Method::Gail) {
+    for col in model.cols.iter().filter(|c| !c.is_gail()) {
         let mut tasks = Vec::new();
         for row in &model.rows {
             let Some(r) = model.references.get(&row.key.env_id) else { continue };
-            let gail = row.cells.iter().find(|c| c.col.method == Method::Gail).map(|c| c.runs.values(metric));
+            let gail = row.cells.iter().find(|c| c.col.is_gail()).map(|c| c.runs.values(metric));
             let (Some(x), Some(y)) = (row.cell(col).map(|c| c.runs.values(metric)), gail) else { continue };
             if !x.is_empty() && !y.is_empty() {
                 let norm = |v: &[f64]| v.iter().map(|&s| r.normalise(s)).collect::<Vec<f64>>();

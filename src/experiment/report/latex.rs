@@ -22,13 +22,16 @@ pub fn render(model: &ReportModel) -> String {
 }
 
 fn means_table(tex: &mut String, model: &ReportModel, metric: Metric) {
-    let cols = &model.cols;
+    let cols = model.cols_of(metric);
+    if cols.is_empty() {
+        return;
+    }
     let _ = writeln!(
         tex,
         "% {}\n\\begin{{tabular}}{{llrr{}}}\n\\hline\ntask & $D_N$ & $N$ & $K$ & {} \\\\\n\\hline",
         metric.title(),
         "r".repeat(cols.len()),
-        cols.iter().map(tex_label).collect::<Vec<_>>().join(" & ")
+        cols.iter().map(|c| tex_label(c)).collect::<Vec<_>>().join(" & ")
     );
     for row in &model.rows {
         let cells: Vec<String> = cols

@@ -13,36 +13,49 @@ use crate::eval::stats::{bootstrap_ci, permutation_p};
 use crate::eval::{final_return, mean_se, total_return};
 use crate::experiment::grid::{self, Plan};
 use crate::experiment::runner;
-use crate::il::Method;
 use crate::il::run::read_curve;
+use crate::il::{AnyConfig, AnyMethod, Method};
 
-fn row_key(plan: &Plan, c: &grid::Cell) -> RowKey {
+fn row_key(plan: &Plan, c: &grid::Cell, k: usize) -> RowKey {
     let env_rank = plan.grid.envs.iter().position(|e| *e == c.env_id).unwrap_or(usize::MAX);
-    RowKey {
-        env_rank,
-        env_id: c.env_id.clone(),
-        non_expert_pct: (c.non_expert * 100.0).round() as u32,
-        n: c.n,
-        k: c.config.samples_per_iteration,
-    }
+    RowKey { env_rank, env_id: c.env_id.clone(), non_expert_pct: (c.non_expert * 100.0).round() as u32, n: c.n, k }
 }
 
 fn col_key(c: &grid::Cell) -> ColKey {
-    let m = &c.config.method;
+    let AnyConfig::Gail(config) = &c.config else { return ColKey { method: c.config.method(), lambda: 0.0, omega: 0.0 } };
+    let m = &config.method;
     let lambda = if m.method == Method::Gail { 0.0 } else { m.lambda };
     let omega = if m.method == Method::MmGail { m.omega } else { 0.0 };
-    ColKey { method: m.method, lambda, omega }
+    ColKey { method: AnyMethod::Gail(m.method), lambda, omega }
+}
+
+/// The K values of a cell's rows: its own K for the GAIL family; for an
+/// offline cell (which has no K) every K its N is planned with, so that it
+/// sits beside the online methods of the same data (0 if there is none).
+fn row_ks(plan: &Plan, c: &grid::Cell) -> Vec<usize> {
+    match &c.config {
+        AnyConfig::Gail(g) => vec![g.samples_per_iteration],
+        AnyConfig::Offline(_) => {
+            let scenarios = plan.grid.resolved_scenarios().unwrap_or_default();
+            let ks: Vec<usize> = scenarios.iter().filter(|s| s.n.contains(&c.n)).flat_map(|s| s.k.iter().copied()).collect();
+            if ks.is_empty() { vec![0] } else { ks }
+        }
+    }
 }
 
 /// Every cell with the table row it goes in, and whether that is its own
-/// row (`false`: a GAIL cell shown in another non-expert set's row). GAIL
-/// does not learn from the non-expert set, so a plan runs it with the
-/// first set only, and its cells go in the rows of every set of the task
-/// that has no GAIL cell of its own with the same config (plans made
-/// before that ran GAIL with every set; their cells stay in their rows).
+/// row (`false`: a cell shown in another row too). An offline cell goes in
+/// the row of every K of its N (its own: the first). GAIL and BC do not
+/// learn from the non-expert set, so a plan runs them with the first set
+/// only, and their cells go in the rows of every set of the task that has
+/// no cell of its own with the same config (plans made before that ran
+/// GAIL with every set; their cells stay in their rows).
 pub(super) fn placements(plan: &Plan) -> Vec<(&grid::Cell, RowKey, bool)> {
-    let mut out: Vec<(&grid::Cell, RowKey, bool)> = plan.cells.iter().map(|c| (c, row_key(plan, c), true)).collect();
-    let gail: Vec<&grid::Cell> = plan.cells.iter().filter(|c| c.config.method.method == Method::Gail).collect();
+    let mut out: Vec<(&grid::Cell, RowKey, bool)> = Vec::new();
+    for c in &plan.cells {
+        out.extend(row_ks(plan, c).into_iter().enumerate().map(|(i, k)| (c, row_key(plan, c, k), i == 0)));
+    }
+    let gail: Vec<&grid::Cell> = plan.cells.iter().filter(|c| !c.config.method().uses_non_experts()).collect();
     for cell in &gail {
         let sets = plan.data.get(&cell.env_id).map(|d| d.non_expert_fractions.clone()).unwrap_or_default();
         let has = |ne: f64| gail.iter().any(|g| g.env_id == cell.env_id && g.n == cell.n && g.non_expert == ne && g.config == cell.config);
@@ -52,9 +65,11 @@ pub(super) fn placements(plan: &Plan) -> Vec<(&grid::Cell, RowKey, bool)> {
         }
         for &ne in &sets {
             if !has(ne) {
-                let mut rk = row_key(plan, cell);
-                rk.non_expert_pct = (ne * 100.0).round() as u32;
-                out.push((cell, rk, false));
+                for k in row_ks(plan, cell) {
+                    let mut rk = row_key(plan, cell, k);
+                    rk.non_expert_pct = (ne * 100.0).round() as u32;
+                    out.push((cell, rk, false));
+                }
             }
         }
     }
@@ -140,8 +155,13 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
         };
         let empty = || ReportError::EmptyCurve { path: path.clone() };
         let entry = &mut row.iter_mut().find(|(c, _)| *c == ck).expect("inserted").1;
-        entry.total.push(total_return(&curve).ok_or_else(empty)?);
-        let fin = final_return(&curve, cell.config.iterations).ok_or_else(empty)?;
+        if ck.has(super::Metric::Total) {
+            entry.total.push(total_return(&curve).ok_or_else(empty)?);
+        }
+        if let AnyConfig::Offline(c) = &cell.config {
+            entry.gradient_steps = Some(c.steps_per_iteration);
+        }
+        let fin = final_return(&curve, cell.config.iterations()).ok_or_else(empty)?;
         entry.final_.push(fin.value);
         let extras = super::extras::read(&cdir, fin.after_iteration);
         entry.final_eval.extend(extras.final_eval);
@@ -190,8 +210,8 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
 /// reference M-GAIL (λ = 0.5 when the row has it, else its first M-GAIL
 /// column).
 fn row_with_stats(key: RowKey, entries: Vec<(ColKey, Entry)>) -> Row {
-    let gail = entries.iter().find(|(k, _)| k.method == Method::Gail).map(|(_, e)| e);
-    let mgails: Vec<&(ColKey, Entry)> = entries.iter().filter(|(k, _)| k.method == Method::MGail).collect();
+    let gail = entries.iter().find(|(k, _)| k.is_gail()).map(|(_, e)| e);
+    let mgails: Vec<&(ColKey, Entry)> = entries.iter().filter(|(k, _)| k.method == AnyMethod::Gail(Method::MGail)).collect();
     let mgail = mgails.iter().find(|(k, _)| k.lambda == 0.5).or(mgails.first()).copied();
     let stats = |col: &ColKey, e: &Entry, metric: Metric| -> Option<CellStats> {
         let v = e.values(metric);
@@ -200,7 +220,7 @@ fn row_with_stats(key: RowKey, entries: Vec<(ColKey, Entry)>) -> Row {
         }
         let (mean, se) = mean_se(v);
         let p_gail = match gail {
-            Some(g) if col.method != Method::Gail => permutation_p(v, g.values(metric), 11),
+            Some(g) if !col.is_gail() => permutation_p(v, g.values(metric), 11),
             _ => None,
         };
         let p_mgail = match mgail {

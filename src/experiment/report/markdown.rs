@@ -41,6 +41,9 @@ pub fn render(model: &ReportModel, figures: bool) -> String {
         for row in model.rows.iter().filter(|r| r.has_curves()) {
             let _ = writeln!(md, "![{}]({})\n", row.figure_title(), row.figure_name());
         }
+        for row in model.rows.iter().filter(|r| r.has_offline_curves()) {
+            let _ = writeln!(md, "![{} (over gradient steps)]({})\n", row.offline_figure_title(), row.offline_figure_name());
+        }
     }
     compute(&mut md, model);
     if !model.missing.is_empty() {
@@ -87,7 +90,10 @@ pub(super) fn mean_se_text(row: &Row, col: &super::model::ColKey, metric: Metric
 }
 
 fn means_table(md: &mut String, model: &ReportModel, metric: Metric) {
-    let cols = &model.cols;
+    let cols = model.cols_of(metric);
+    if cols.is_empty() {
+        return;
+    }
     let _ = writeln!(md, "## {} (mean (SE) over seeds; bold: best two of the row)\n", metric.title());
     let _ = writeln!(md, "| task | D_N | N | K | {} |", cols.iter().map(|c| c.label()).collect::<Vec<_>>().join(" | "));
     let _ = writeln!(md, "|---|---|---|---|{}", "---|".repeat(cols.len()));

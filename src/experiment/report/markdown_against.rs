@@ -6,7 +6,6 @@ use std::fmt::Write as _;
 use super::against::RandomSource;
 use super::model::{Metric, ReportModel};
 use crate::eval::stats::verdict::RULE;
-use crate::il::Method;
 
 /// `[lo, hi]` with `digits` decimals, or `–`.
 pub(super) fn interval(ci: Option<(f64, f64)>, digits: usize) -> String {
@@ -66,7 +65,7 @@ fn figures_table(md: &mut String, model: &ReportModel, metric: Metric) {
         let c = &a.comparison;
         let k = &row.key;
         let s = cell.stats(metric).expect("a compared cell has runs");
-        let gail = row.cells.iter().find(|c| c.col.method == Method::Gail).and_then(|c| c.stats(metric));
+        let gail = row.cells.iter().find(|c| c.col.is_gail()).and_then(|c| c.stats(metric));
         let _ = writeln!(
             md,
             "| {} | {} % | {} | {} | {} | {} vs {} | {:.1} | {} | {} | {} | {} | {:.1} {} | {} | {:.2} {} | {} | {} |",

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::eval::stats::robust::Aggregate;
-use crate::il::Method;
+use crate::il::{AnyMethod, Method};
 
 use super::against::{Against, Reference};
 
@@ -31,7 +31,7 @@ pub struct RowKey {
 #[derive(Debug, Clone, PartialEq, PartialOrd, Serialize)]
 pub struct ColKey {
     /// Method.
-    pub method: Method,
+    pub method: AnyMethod,
     /// λ (0 for GAIL).
     pub lambda: f64,
     /// ω (MM-GAIL only, else 0).
@@ -41,13 +41,26 @@ pub struct ColKey {
 impl ColKey {
     /// The column's heading, e.g. `M-GAIL λ=0.5`.
     pub fn label(&self) -> String {
-        match self.method {
+        let AnyMethod::Gail(method) = self.method else { return self.method.label().into() };
+        match method {
             Method::Gail => "GAIL".into(),
             Method::UGail => format!("U-GAIL λ={}", self.lambda),
             Method::VGail => format!("V-GAIL λ={}", self.lambda),
             Method::MGail => format!("M-GAIL λ={}", self.lambda),
             Method::MmGail => format!("MM-GAIL λ={} ω={}", self.lambda, self.omega),
         }
+    }
+
+    /// Whether the column is GAIL's, the reference of every test.
+    pub fn is_gail(&self) -> bool {
+        self.method == AnyMethod::Gail(Method::Gail)
+    }
+
+    /// Whether `metric` is a number of this column: total return is an
+    /// area over iterations, and an offline run's iterations are blocks of
+    /// gradient steps, so only the online methods have one.
+    pub fn has(&self, metric: Metric) -> bool {
+        metric == Metric::Final || !self.method.is_offline()
     }
 }
 
@@ -88,6 +101,10 @@ pub struct Entry {
     /// Evaluation returns of the seeds at each iteration.
     #[serde(skip)]
     pub curve: BTreeMap<u64, Vec<f64>>,
+    /// Gradient steps per iteration of an offline column's runs (their
+    /// curves' x axis); `None` for the online methods (x: iteration × K).
+    #[serde(skip)]
+    pub gradient_steps: Option<u64>,
     /// Wall seconds of the finished runs.
     pub wall_secs: Vec<f64>,
     /// CPU seconds per run, of the runs that recorded them.
@@ -197,9 +214,15 @@ impl Row {
         best
     }
 
-    /// Whether any cell has an evaluation curve to draw.
+    /// Whether any online cell has an evaluation curve to draw.
     pub fn has_curves(&self) -> bool {
-        self.cells.iter().any(|c| !c.runs.curve.is_empty())
+        self.cells.iter().any(|c| !c.col.method.is_offline() && !c.runs.curve.is_empty())
+    }
+
+    /// Whether any offline cell has an evaluation curve to draw (over
+    /// gradient steps, in a figure of its own).
+    pub fn has_offline_curves(&self) -> bool {
+        self.cells.iter().any(|c| c.col.method.is_offline() && !c.runs.curve.is_empty())
     }
 
     /// The file name of the row's figure.
@@ -212,6 +235,18 @@ impl Row {
     pub fn figure_title(&self) -> String {
         let k = &self.key;
         format!("{}: D_N {} %, N = {}, K = {}", k.env_id, k.non_expert_pct, k.n, k.k)
+    }
+
+    /// The file name of the figure of the row's offline methods.
+    pub fn offline_figure_name(&self) -> String {
+        let k = &self.key;
+        format!("curves-{}-ne{}-n{}-offline.svg", k.env_id.to_lowercase(), k.non_expert_pct, k.n)
+    }
+
+    /// Its title.
+    pub fn offline_figure_title(&self) -> String {
+        let k = &self.key;
+        format!("{}: D_N {} %, N = {}, offline methods", k.env_id, k.non_expert_pct, k.n)
     }
 }
 
@@ -250,7 +285,8 @@ pub struct ReportModel {
     pub with_usage: usize,
     /// Whether GAIL's runs of one non-expert set fill other sets' rows.
     pub shared_gail: bool,
-    /// Columns in table order.
+    /// Columns in table order (the online methods', then the offline
+    /// ones').
     pub cols: Vec<ColKey>,
     /// Rows in table order.
     pub rows: Vec<Row>,
@@ -272,6 +308,11 @@ pub struct ReportModel {
 }
 
 impl ReportModel {
+    /// The columns that have `metric` (see [`ColKey::has`]).
+    pub fn cols_of(&self, metric: Metric) -> Vec<&ColKey> {
+        self.cols.iter().filter(|c| c.has(metric)).collect()
+    }
+
     /// The aggregates of `metric`.
     pub fn aggregates(&self, metric: Metric) -> &[AggregateRow] {
         &self.aggregates[metric.index()]

@@ -1,7 +1,7 @@
 //! Unit tests of the report over small synthetic grids.
 
 use super::*;
-use crate::il::Method;
+use crate::il::{AnyMethod, Method};
 
 /// Writes a finished cell whose evaluations are all `value`.
 fn finished(dir: &Path, id: &str, value: f64) {
@@ -49,7 +49,7 @@ fn gail_cells_fill_every_sets_row_once() {
     let mg = &m.rows[1].cells[1];
     assert_eq!(mg.stats(Metric::Total).unwrap().p_gail, Some(1.0), "1 run against 1: the only split");
     assert_eq!(m.rows[1].cells[0].stats(Metric::Total).unwrap().p_gail, None, "GAIL against itself");
-    assert_eq!(m.rows[1].leader(Metric::Total).map(|(c, v)| (c.method, v)), Some((Method::MGail, 300.0)));
+    assert_eq!(m.rows[1].leader(Metric::Total).map(|(c, v)| (c.method, v)), Some((AnyMethod::Gail(Method::MGail), 300.0)));
 
     // The renderers over it.
     let r = report(&dir, &plan, &dir.join("out")).unwrap();
@@ -63,7 +63,7 @@ fn gail_cells_fill_every_sets_row_once() {
 
     // An older plan with a GAIL cell of the second set: it stays there.
     let old = grid("[0.7]").plan().unwrap();
-    let gail70 = old.cells.iter().find(|c| c.config.method.method == Method::Gail).unwrap().clone();
+    let gail70 = old.cells.iter().find(|c| c.config.method() == AnyMethod::Gail(Method::Gail)).unwrap().clone();
     finished(&dir, &gail70.id, 150.0);
     plan.cells.insert(1, gail70);
     let m = load(&dir, &plan).unwrap();
@@ -129,7 +129,7 @@ fn comparisons_with_gail_in_the_model() {
     // GAIL's seeds end at 100..104, M-GAIL's at 200..204; all start at 10.
     let (mut gi, mut mi) = (0.0, 0.0);
     for c in &plan.cells {
-        let v = if c.config.method.method == Method::Gail {
+        let v = if c.config.method() == AnyMethod::Gail(Method::Gail) {
             gi += 1.0;
             99.0 + gi
         } else {
