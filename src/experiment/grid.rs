@@ -500,6 +500,8 @@ mod tests {
         // + GAIL once) × 5 seeds.
         let expected = [
             ("ablation-lambda", (2 * 4 + 1) * 5),
+            // The reproduction's three tasks, and as many offline cells.
+            ("baselines", 2 * 3 * 2 * (2 * 4 + 1) * 5),
             ("laptop", 6),
             ("paper-budget-halfcheetah", (2 * 4 + 1) * 5),
             ("paper-large", 4 * 2 * (2 * 10 + 1) * 5),
@@ -546,6 +548,100 @@ mod tests {
         assert!(committed.len() >= 235, "{}", committed.len());
         let orphans: Vec<&String> = committed.iter().filter(|id| !planned.contains(*id)).collect();
         assert!(orphans.is_empty(), "committed cells the plan no longer has: {orphans:?}");
+    }
+
+    /// The online cells of grids/baselines.toml are the reproduction's
+    /// (same ids), so that its report tests the offline methods against the
+    /// committed GAIL-family runs of the same data.
+    #[test]
+    fn the_baselines_grid_shares_the_reproductions_online_cells() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let plan = |name: &str| {
+            let g: Grid = toml::from_str(&std::fs::read_to_string(root.join(format!("grids/{name}.toml"))).unwrap()).unwrap();
+            g.plan().unwrap()
+        };
+        let (baselines, reproduction) = (plan("baselines"), plan("reproduction"));
+        let online: std::collections::BTreeSet<&str> =
+            baselines.cells.iter().filter(|c| !c.config.method().is_offline()).map(|c| c.id.as_str()).collect();
+        let shared: std::collections::BTreeSet<&str> =
+            reproduction.cells.iter().filter(|c| c.env_id != "Ant-v5").map(|c| c.id.as_str()).collect();
+        assert_eq!(online, shared);
+        for (env, build) in &baselines.data {
+            assert_eq!(build, &reproduction.data[env], "{env}: the reproduction's data build");
+        }
+    }
+
+    fn with_offline(extra: &str) -> Result<Plan, String> {
+        let text = format!(
+            r#"
+            name = "o"
+            envs = ["Hopper-v5"]
+            non_expert = [0.5, 0.7]
+            seeds = [0, 1]
+            [[scenarios]]
+            n = [100]
+            k = [1000, 2000]
+            iterations = 10
+            eval_every = 5
+            [[methods]]
+            method = "gail"
+            [[methods]]
+            method = "bc"
+            [[methods]]
+            method = "dwbc"
+            {extra}
+        "#
+        );
+        toml::from_str::<Grid>(&text).map_err(|e| e.to_string())?.plan()
+    }
+
+    #[test]
+    fn offline_cells_have_no_k_and_their_own_budget() {
+        let p = with_offline("").unwrap();
+        let ids: Vec<&str> = p.cells.iter().map(|c| c.id.as_str()).collect();
+        // GAIL: 2 K × 2 seeds with the first set; BC once per N and seed
+        // (first set), DWBC per set: no K in them.
+        assert_eq!(p.cells.len(), 4 + 2 + 2 * 2, "{ids:?}");
+        let bc: Vec<&Cell> = p.cells.iter().filter(|c| c.config.method() == AnyMethod::Offline(OfflineMethod::Bc)).collect();
+        assert_eq!(bc.iter().map(|c| c.non_expert).collect::<Vec<_>>(), [0.5, 0.5]);
+        assert!(bc[0].id.starts_with("hopper-v5_ne50_n100_bc_s0_"), "{}", bc[0].id);
+        let dwbc: Vec<&Cell> = p.cells.iter().filter(|c| c.config.method() == AnyMethod::Offline(OfflineMethod::Dwbc)).collect();
+        assert_eq!(dwbc.iter().map(|c| c.non_expert).collect::<Vec<_>>(), [0.5, 0.5, 0.7, 0.7]);
+        // The scenario's iterations are the online cells'; DWBC keeps its
+        // paper learning rate.
+        let AnyConfig::Offline(c) = &dwbc[0].config else { panic!("offline") };
+        assert_eq!((c.iterations, c.eval_every, c.policy_adam.lr), (100, 5, 1e-4));
+        // The online cells' ids do not depend on the offline methods.
+        let plain = {
+            let mut g = p.grid.clone();
+            g.methods.retain(|m| !m.method.is_offline());
+            g.plan().unwrap()
+        };
+        let online: Vec<&str> = p.cells.iter().filter(|c| !c.config.method().is_offline()).map(|c| c.id.as_str()).collect();
+        assert_eq!(online, plain.cells.iter().map(|c| c.id.as_str()).collect::<Vec<_>>());
+        // An [offline] table changes every offline cell over its method's
+        // paper config, and so their ids.
+        let q = with_offline("[offline]\niterations = 3\n").unwrap();
+        let AnyConfig::Offline(c) = &q.cells.iter().find(|c| c.id.contains("_dwbc_")).unwrap().config else { panic!("offline") };
+        assert_eq!((c.iterations, c.policy_adam.lr), (3, 1e-4));
+        assert!(q.cells.iter().filter(|c| c.config.method().is_offline()).all(|c| !ids.contains(&c.id.as_str())));
+        // A plan with offline cells survives its JSON round trip.
+        let back: Plan = serde_json::from_str(&serde_json::to_string(&q).unwrap()).unwrap();
+        assert_eq!(back, q);
+    }
+
+    #[test]
+    fn bad_offline_settings_are_errors() {
+        let e = with_offline("[offline]\nseed = 3\n").unwrap_err();
+        assert!(e.contains("offline.seed is set by the grid"), "{e}");
+        let e = with_offline("[offline]\nminibach = 3\n").unwrap_err();
+        assert!(e.contains("offline") && e.contains("minibach"), "{e}");
+        let e = with_offline("[offline]\nminibatch = 0\n").unwrap_err();
+        assert!(e.contains("offline") && e.contains("minibatch"), "{e}");
+        let e = with_offline("[[methods]]\nmethod = \"isw-bc\"\nlambdas = [0.1]\n").unwrap_err();
+        assert!(e.contains("isw-bc has no λ"), "{e}");
+        let e = with_offline("[[methods]]\nmethod = \"iswbc\"\n").unwrap_err();
+        assert!(e.contains("unknown method `iswbc`"), "{e}");
     }
 
     #[test]
