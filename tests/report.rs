@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 
 use mgail::eval::stats::{benjamini_hochberg, permutation_p};
 use mgail::experiment::report::{self, Metric, RandomSource};
-use mgail::il::Method;
 
 fn grid_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/results/ablation-lambda")
@@ -30,7 +29,7 @@ fn model_of_a_committed_grid() {
         let mut ps = Vec::new();
         let mut qs = Vec::new();
         for (row, cell, a) in m.comparisons(metric) {
-            let gail = row.cells.iter().find(|c| c.col.method == Method::Gail).unwrap();
+            let gail = row.cells.iter().find(|c| c.col.is_gail()).unwrap();
             let (x, y) = (cell.runs.values(metric), gail.runs.values(metric));
             assert_eq!(a.comparison.p, permutation_p(x, y, 11));
             // The same p as the older column of the report.
@@ -43,7 +42,7 @@ fn model_of_a_committed_grid() {
         }
         assert!(ps.len() >= 8, "{} comparisons", ps.len());
         assert_eq!(qs, benjamini_hochberg(&ps));
-        assert_eq!(m.aggregates(metric).len(), m.cols.iter().filter(|c| c.method != Method::Gail).count());
+        assert_eq!(m.aggregates(metric).len(), m.cols.iter().filter(|c| !c.is_gail()).count());
     }
 }
 
