@@ -48,7 +48,7 @@ pub fn markdown() -> String {
         ),
         section::<crate::il::offline::OfflineConfig>(
             "Offline baseline run",
-            "`mgail offline --config FILE` (defaults: BC's; `OfflineConfig::paper(env, method)` in the code gives each method's learning rates)",
+            "`mgail train --method bc|bc-all|dwbc|isw-bc|demodice --config FILE` and a grid's `[offline]` table (defaults: BC's; `OfflineConfig::paper(env, method)` in the code gives each method's learning rates)",
             Some(crate::il::offline::OfflineConfig::default()),
         ),
         section::<DataBuildConfig>(

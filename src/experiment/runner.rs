@@ -492,7 +492,9 @@ pub struct GridStatus {
     pub pending: usize,
     /// Estimated seconds left with `jobs` parallel cells (None before any
     /// cell is done): each task's cells left times the median time of its
-    /// finished cells, or of all finished cells for a task with none yet. A
+    /// finished cells of the same kind (online or offline), or of that
+    /// kind's in every task, or of all finished cells, for a task with none
+    /// yet. A
     /// cell's time is its CPU seconds where `usage.csv` has them (a cell
     /// keeps about one core busy; its wall time runs long whenever the
     /// machine was shared; attempts killed from outside are not counted),
@@ -572,36 +574,39 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
         plan.grid.envs.iter().map(|env| plan.data.get(env).map_or(DataState::NotStarted, |config| data_state(dir, env, config))).collect();
     let mut s = GridStatus { done: 0, running: 0, failed: Vec::new(), pending: 0, eta_secs: None, per_env: Vec::new(), data };
     let mut walls: Vec<(usize, f64)> = Vec::new();
-    let mut left = vec![0usize; plan.grid.envs.len()];
+    // Cells left and finished cells' times per group: task × kind (online
+    // or offline, whose cells take minutes where the others take hours).
+    let mut left = vec![0usize; 2 * plan.grid.envs.len()];
     for env in &plan.grid.envs {
         s.per_env.push((env.clone(), 0, 0, 0, 0));
     }
     for c in &plan.cells {
         let e = plan.grid.envs.iter().position(|x| *x == c.env_id).unwrap_or(0);
         let row = &mut s.per_env[e];
+        let g = 2 * e + usize::from(c.config.method().is_offline());
         match cell_status(dir, &c.id) {
             CellStatus::Done => {
                 s.done += 1;
                 row.1 += 1;
                 let cpu = cell_usage(&GridDir::new(dir).cell(&c.id)).map(|(cpu, _)| cpu);
                 if let Some(t) = cpu.or_else(|| cell_wall_secs(dir, &c.id)) {
-                    walls.push((e, t));
+                    walls.push((g, t));
                 }
             }
             CellStatus::Running => {
                 s.running += 1;
                 row.2 += 1;
-                left[e] += 1;
+                left[g] += 1;
             }
             CellStatus::Failed => {
                 s.failed.push(c.id.clone());
                 row.3 += 1;
-                left[e] += 1;
+                left[g] += 1;
             }
             CellStatus::Pending => {
                 s.pending += 1;
                 row.4 += 1;
-                left[e] += 1;
+                left[g] += 1;
             }
         }
     }
@@ -611,9 +616,17 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
         let total: f64 = left
             .iter()
             .enumerate()
-            .map(|(e, &n)| {
-                let own: Vec<f64> = walls.iter().filter(|w| w.0 == e).map(|w| w.1).collect();
-                n as f64 * if own.is_empty() { all } else { median(own) }
+            .map(|(g, &n)| {
+                let own: Vec<f64> = walls.iter().filter(|w| w.0 == g).map(|w| w.1).collect();
+                let kind: Vec<f64> = walls.iter().filter(|w| w.0 % 2 == g % 2).map(|w| w.1).collect();
+                n as f64
+                    * if !own.is_empty() {
+                        median(own)
+                    } else if !kind.is_empty() {
+                        median(kind)
+                    } else {
+                        all
+                    }
             })
             .sum();
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
