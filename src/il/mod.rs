@@ -1,7 +1,9 @@
 //! Imitation: the discriminator of the GAIL family, the methods as
 //! configurations of one softmax over (expert, non-expert sets, agent), and
 //! the adversarial training loop of Algorithm 1, which learns the policy
-//! with [`crate::rl`]'s TRPO learner from the discriminator's rewards only.
+//! with [`crate::rl`]'s TRPO learner from the discriminator's rewards only;
+//! the offline baselines on the same data ([`offline`]); and [`any`], a
+//! method or run config of either kind, for the command line and grids.
 
 pub mod any;
 pub mod classes;
