@@ -556,6 +556,8 @@ fn a_grid_with_an_offline_method_plans_runs_and_reports() {
     let progress = grid.cell(&cell.id).join("progress.csv");
     assert_eq!(common::without_timings(&progress), common::without_timings(&direct.join("progress.csv")));
     assert_eq!(common::column(&progress, "iteration").last(), Some(&Some(4.0)));
+    let data: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(grid.cell(&cell.id).join("data.json")).unwrap()).unwrap();
+    assert!(data.pointer("/files/non_expert_1/sha256").is_some_and(|h| h.is_string()), "{data}");
 
     let report = root.join("report");
     ok(common::mgail().arg("report").arg(&dir).arg("--out").arg(&report));

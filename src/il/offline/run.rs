@@ -1,5 +1,7 @@
 //! An offline run from its data files: the trainer driven by
-//! [`crate::run::drive`] in its run directory, then `summary.json` (total
+//! [`crate::run::drive`] in its run directory (plus `data.json`, the data
+//! files with their SHA-256 and paths, as the GAIL family writes it), then
+//! `summary.json` (total
 //! and final return over the curve, the dedicated final evaluation when the
 //! config asks for one), as the GAIL family's runs write it.
 
@@ -37,10 +39,15 @@ pub fn run(
     let ne_data = non_experts.iter().map(|p| npz::load(p)).collect::<Result<Vec<_>, _>>()?;
     let mut trainer = OfflineTrainer::new(config.clone(), &expert_data, &ne_data)?;
     let mut files = serde_json::Map::new();
+    let mut paths = serde_json::Map::new();
     files.insert("expert".into(), serde_json::json!({ "sha256": sha256(expert)?, "transitions": expert_data.len() }));
+    paths.insert("expert".into(), expert.display().to_string().into());
     for (j, (p, d)) in non_experts.iter().zip(&ne_data).enumerate() {
         files.insert(format!("non_expert_{}", j + 1), serde_json::json!({ "sha256": sha256(p)?, "transitions": d.len() }));
+        paths.insert(format!("non_expert_{}", j + 1), p.display().to_string().into());
     }
+    // As the GAIL family's runs: a grid checks its rebuilt data against it.
+    dir.write_json("data.json", &serde_json::json!({ "files": files, "paths": paths }))?;
     let identity = Identity { config: serde_json::to_value(OfflineConfig { iterations: 0, ..config.clone() }).expect("serialises"), files };
     let schedule = Schedule {
         iterations: config.iterations,
