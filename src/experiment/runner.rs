@@ -21,6 +21,8 @@ use serde::Serialize;
 use super::grid::{Cell, Plan};
 use super::layout::GridDir;
 use crate::data::build::{self, BuildError};
+use crate::il::AnyConfig;
+use crate::il::offline::{self, OfflineError};
 use crate::il::run::{self, RunError};
 use crate::run::{Appender, Fixed};
 
@@ -34,6 +36,8 @@ pub enum RunnerError {
     Build(#[from] BuildError),
     #[error(transparent)]
     Run(#[from] RunError),
+    #[error(transparent)]
+    Offline(#[from] OfflineError),
     #[error("{path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
 }
@@ -44,6 +48,7 @@ impl RunnerError {
         match self {
             RunnerError::Build(e) => e.is_locked(),
             RunnerError::Run(RunError::Run(crate::run::RunError::Locked(_))) => true,
+            RunnerError::Offline(OfflineError::Run(crate::run::RunError::Locked(_))) => true,
             _ => false,
         }
     }
@@ -109,7 +114,7 @@ const MATCH: glob::MatchOptions =
 /// others at none.
 pub fn schedule<'a>(cells: impl IntoIterator<Item = &'a Cell>) -> Vec<&'a Cell> {
     let mut cells: Vec<&Cell> = cells.into_iter().collect();
-    cells.sort_by_key(|c| c.config.seed);
+    cells.sort_by_key(|c| c.config.seed());
     cells
 }
 
@@ -151,10 +156,13 @@ pub fn run_cell(dir: &Path, id: &str) -> Result<(), RunnerError> {
     let files = run::RunFiles { heldout_expert: Some(&trajectories), ..run::RunFiles::new(&expert, &non_experts) };
     let cdir = grid.cell(id);
     let start = std::time::Instant::now();
-    let result = run::run(&cell.config, &files, &cdir, &mut |_| {});
-    if let Err(e @ RunError::Run(crate::run::RunError::Locked(_))) = result {
+    let result: Result<_, RunnerError> = match &cell.config {
+        AnyConfig::Gail(c) => run::run(c, &files, &cdir, &mut |_| {}).map(drop).map_err(Into::into),
+        AnyConfig::Offline(c) => offline::run::run(c, &expert, &non_experts, &cdir, &mut |_| {}).map(drop).map_err(Into::into),
+    };
+    if result.as_ref().is_err_and(RunnerError::is_locked) {
         // Another process's cell: nothing of this attempt is recorded.
-        return Err(e.into());
+        return result;
     }
     let usage = cdir.join("usage.csv");
     let row = UsageRow { cpu_secs: Fixed(process_cpu_secs()), wall_secs: Fixed(start.elapsed().as_secs_f64()), ok: result.is_ok() };
@@ -480,7 +488,9 @@ pub struct GridStatus {
     pub pending: usize,
     /// Estimated seconds left with `jobs` parallel cells (None before any
     /// cell is done): each task's cells left times the median time of its
-    /// finished cells, or of all finished cells for a task with none yet. A
+    /// finished cells of the same kind (online or offline), or of that
+    /// kind's in every task, or of all finished cells, for a task with none
+    /// yet. A
     /// cell's time is its CPU seconds where `usage.csv` has them (a cell
     /// keeps about one core busy; its wall time runs long whenever the
     /// machine was shared; attempts killed from outside are not counted),
@@ -560,36 +570,39 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
         plan.grid.envs.iter().map(|env| plan.data.get(env).map_or(DataState::NotStarted, |config| data_state(dir, env, config))).collect();
     let mut s = GridStatus { done: 0, running: 0, failed: Vec::new(), pending: 0, eta_secs: None, per_env: Vec::new(), data };
     let mut walls: Vec<(usize, f64)> = Vec::new();
-    let mut left = vec![0usize; plan.grid.envs.len()];
+    // Cells left and finished cells' times per group: task × kind (online
+    // or offline, whose cells take minutes where the others take hours).
+    let mut left = vec![0usize; 2 * plan.grid.envs.len()];
     for env in &plan.grid.envs {
         s.per_env.push((env.clone(), 0, 0, 0, 0));
     }
     for c in &plan.cells {
         let e = plan.grid.envs.iter().position(|x| *x == c.env_id).unwrap_or(0);
         let row = &mut s.per_env[e];
+        let g = 2 * e + usize::from(c.config.method().is_offline());
         match cell_status(dir, &c.id) {
             CellStatus::Done => {
                 s.done += 1;
                 row.1 += 1;
                 let cpu = cell_usage(&GridDir::new(dir).cell(&c.id)).map(|(cpu, _)| cpu);
                 if let Some(t) = cpu.or_else(|| cell_wall_secs(dir, &c.id)) {
-                    walls.push((e, t));
+                    walls.push((g, t));
                 }
             }
             CellStatus::Running => {
                 s.running += 1;
                 row.2 += 1;
-                left[e] += 1;
+                left[g] += 1;
             }
             CellStatus::Failed => {
                 s.failed.push(c.id.clone());
                 row.3 += 1;
-                left[e] += 1;
+                left[g] += 1;
             }
             CellStatus::Pending => {
                 s.pending += 1;
                 row.4 += 1;
-                left[e] += 1;
+                left[g] += 1;
             }
         }
     }
@@ -599,9 +612,17 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
         let total: f64 = left
             .iter()
             .enumerate()
-            .map(|(e, &n)| {
-                let own: Vec<f64> = walls.iter().filter(|w| w.0 == e).map(|w| w.1).collect();
-                n as f64 * if own.is_empty() { all } else { median(own) }
+            .map(|(g, &n)| {
+                let own: Vec<f64> = walls.iter().filter(|w| w.0 == g).map(|w| w.1).collect();
+                let kind: Vec<f64> = walls.iter().filter(|w| w.0 % 2 == g % 2).map(|w| w.1).collect();
+                n as f64
+                    * if !own.is_empty() {
+                        median(own)
+                    } else if !kind.is_empty() {
+                        median(kind)
+                    } else {
+                        all
+                    }
             })
             .sum();
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -685,10 +706,10 @@ mod tests {
         let order = schedule(hopper.iter().copied());
         assert_eq!(order.len(), hopper.len());
         // The first 18 are every configuration of the task at seed 0.
-        assert!(order[..18].iter().all(|c| c.config.seed == 0));
-        assert!(order.windows(2).all(|w| w[0].config.seed <= w[1].config.seed));
+        assert!(order[..18].iter().all(|c| c.config.seed() == 0));
+        assert!(order.windows(2).all(|w| w[0].config.seed() <= w[1].config.seed()));
         for seed in 0..5 {
-            let of_seed = |cells: &[&Cell]| cells.iter().filter(|c| c.config.seed == seed).map(|c| c.id.clone()).collect::<Vec<_>>();
+            let of_seed = |cells: &[&Cell]| cells.iter().filter(|c| c.config.seed() == seed).map(|c| c.id.clone()).collect::<Vec<_>>();
             assert_eq!(of_seed(&order), of_seed(&hopper));
         }
     }
