@@ -16,7 +16,7 @@ fn main() -> ExitCode {
     match cli::run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("mgail: error: {err:#}");
+            eprintln!("mgail: error: {}", cli::error_message(&err));
             ExitCode::FAILURE
         }
     }

@@ -12,6 +12,26 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use mgail::experiment::layout::GridDir;
 
+/// The message of `err` and its causes, joined by `: ` as anyhow's `{:#}`
+/// joins them, leaving out a cause whose text the message before already
+/// holds: the library's errors write their source into their own message
+/// (`{path}: {source}`, so that they read whole without anyhow), and the
+/// chain would repeat it (an OS error printed twice).
+pub fn error_message(err: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if text.is_empty() || out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
 /// Imitation learning from a few expert and many non-expert demonstrations.
 #[derive(Debug, Parser)]
 #[command(name = "mgail", version, about)]
@@ -382,4 +402,27 @@ fn grid_status(dir: &std::path::Path, jobs: usize) -> Result<()> {
         println!("failed: {id} (log: {})", GridDir::new(dir).cell_log(id).display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::error_message;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("{path}: {source}")]
+    struct Io {
+        path: String,
+        source: std::io::Error,
+    }
+
+    #[test]
+    fn each_cause_is_printed_once() {
+        let os = || std::io::Error::from_raw_os_error(2);
+        let err = anyhow::Error::new(Io { path: "a.npz".into(), source: os() }).context("reading the expert data");
+        let os_text = os().to_string();
+        assert_eq!(error_message(&err), format!("reading the expert data: a.npz: {os_text}"));
+        // A context that does not repeat its cause keeps it.
+        let err = anyhow::Error::new(os()).context("a.npz");
+        assert_eq!(error_message(&err), format!("a.npz: {os_text}"));
+    }
 }

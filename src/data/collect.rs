@@ -51,10 +51,13 @@ pub fn collect(policy: &GaussianPolicy, env_id: &str, budget: Budget, stochastic
     while !done(&a, episode) {
         let mut r = rng::derive(base, episode as u64);
         let mut obs = env.reset(&mut r);
+        let mut steps = 0;
         loop {
             let o32: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
             let action: Vec<f64> = policy.act(&o32, 1, stochastic, &mut r, &mut tape).into_iter().map(f64::from).collect();
             let step = env.step(&action)?;
+            steps += 1;
+            crate::env::check_step(&spec.id, steps, &step)?;
             a.observations.extend_from_slice(&obs);
             a.actions.extend_from_slice(&action);
             a.rewards.push(step.reward);

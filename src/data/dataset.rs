@@ -244,6 +244,33 @@ impl Dataset {
         self.rewards.is_empty()
     }
 
+    /// Checks that this dataset, read from `path`, is of the run's
+    /// environment `env_id` (whose spec is `spec`, so that an unknown id
+    /// has been reported as such before): the id its metadata records and
+    /// its observation and action widths.
+    ///
+    /// # Errors
+    /// [`DataError::InFile`] naming `path`, the field and both values.
+    pub fn check_env(&self, path: &std::path::Path, env_id: &str, spec: &crate::env::EnvSpec) -> Result<(), DataError> {
+        let error = |field: &str, message: String| DataError::InFile { path: path.to_owned(), field: field.into(), message };
+        if self.meta.env_id != env_id {
+            return Err(error("env_id", format!("the data is of {}, the run of {env_id}", self.meta.env_id)));
+        }
+        if (self.obs_dim, self.act_dim) != (spec.obs_dim, spec.action_dim()) {
+            return Err(error(
+                "observations",
+                format!(
+                    "{} observation and {} action components, {env_id} has {} and {}",
+                    self.obs_dim,
+                    self.act_dim,
+                    spec.obs_dim,
+                    spec.action_dim()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Observation width.
     pub fn obs_dim(&self) -> usize {
         self.obs_dim

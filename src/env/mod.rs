@@ -22,6 +22,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod check;
 pub mod id;
 pub mod model;
 mod mujoco;
@@ -37,6 +38,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::rng::SeededRng;
 
+pub use check::{Instability, MUJOCO_MAX_VALUE, Quantity, StepProblem, check_mujoco_state, check_step};
 pub use id::file_name;
 pub use mujoco::{Derived, MUJOCO_VERSION, Sim, check_mujoco_version};
 pub use mujoco_env::{MujocoEnv, Task};
@@ -144,6 +146,10 @@ pub struct Step {
     pub terminated: bool,
     /// The time limit was reached: the episode was cut, not ended.
     pub truncated: bool,
+    /// MuJoCo found a diverged state during the step and changed the
+    /// simulation to go on (Gymnasium continues silently; mgail's loops
+    /// refuse the step through [`check_step`]). Always `None` without MuJoCo.
+    pub unstable: Option<Instability>,
 }
 
 /// Everything that determines an environment's future given the same
@@ -252,6 +258,13 @@ pub enum EnvError {
     StateLength { env: String, field: &'static str, expected: usize, got: usize },
     #[error("{env}: {field}[{index}] is not finite ({value})")]
     NonFiniteState { env: String, field: &'static str, index: usize, value: f64 },
+    #[error("{env}: step {step} of the episode: {problem}")]
+    BadStep { env: String, step: usize, problem: StepProblem },
+    #[error(
+        "{env}: {field}[{index}] = {} is beyond MuJoCo's bound of ±{MUJOCO_MAX_VALUE:e} on state values (MuJoCo would reset the simulation at the next step)",
+        id::float_repr(*value)
+    )]
+    StateBeyondMujocoMax { env: String, field: &'static str, index: usize, value: f64 },
     #[error("{env}: cannot restore state: {reason}")]
     StateMismatch { env: String, reason: String },
     #[error("MuJoCo: {0}")]

@@ -5,10 +5,11 @@ use std::collections::BTreeSet;
 use std::ffi::CStr;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use mujoco_rs::mujoco_c::{_mjtObjBase, mj_versionString, mjtState};
+use mujoco_rs::mujoco_c::{_mjtObjBase, mj_versionString, mjtState, mjtWarning};
 use mujoco_rs::prelude::{MjData, MjLogMessage, MjModel, MjtLogLevel};
 
 use super::EnvError;
+use super::check::{Instability, Quantity};
 use super::model::ModelSource;
 
 /// The MuJoCo version mgail is pinned to (and the bindings are made for).
@@ -160,14 +161,55 @@ impl Sim {
     /// Gymnasium's `do_simulation`: `ctrl ← action` (length `nu`),
     /// `frame_skip` calls of `mj_step`, then, if `contact_forces`,
     /// `mj_rnePostConstraint` (which fills `cfrc_ext`).
-    pub fn step(&mut self, ctrl: &[f64], contact_forces: bool) {
+    ///
+    /// Returns the first of MuJoCo's bad-value checks (positions,
+    /// velocities, controls, accelerations) that fired during these
+    /// physics steps, if any (see [`Sim::take_instability`]).
+    pub fn step(&mut self, ctrl: &[f64], contact_forces: bool) -> Option<Instability> {
         self.data.ctrl_mut().copy_from_slice(ctrl);
+        // A count left from before (`mj_forward` checks controls too) is
+        // not this step's.
+        self.take_instability();
+        let mut unstable = None;
         for _ in 0..self.frame_skip {
             self.data.step();
+            unstable = unstable.or(self.take_instability());
         }
         if contact_forces {
             self.data.rne_post_constraint();
         }
+        unstable
+    }
+
+    /// MuJoCo's bad-value warnings in the order `mj_step` checks them.
+    const BAD_VALUE_WARNINGS: [(mjtWarning, Quantity); 4] = [
+        (mjtWarning::mjWARN_BADQPOS, Quantity::Qpos),
+        (mjtWarning::mjWARN_BADQVEL, Quantity::Qvel),
+        (mjtWarning::mjWARN_BADCTRL, Quantity::Ctrl),
+        (mjtWarning::mjWARN_BADQACC, Quantity::Qacc),
+    ];
+
+    /// The first bad-value warning MuJoCo has counted in `mjData.warning`
+    /// since the last call, whose counts it then clears. Counts are the
+    /// only reliable sign: after a reset MuJoCo clears them and counts
+    /// the warning again, so a second reset would leave a count of 1 as
+    /// the first did; cleared after each, every one shows. The counts
+    /// are diagnostics that no physics step reads: no number changes.
+    fn take_instability(&mut self) -> Option<Instability> {
+        let warnings = self.data.warning();
+        let found = Self::BAD_VALUE_WARNINGS.iter().find_map(|&(w, quantity)| {
+            let stat = &warnings[w as usize];
+            (stat.number != 0).then(|| Instability { quantity, index: usize::try_from(stat.lastinfo).unwrap_or(0) })
+        });
+        if found.is_some() {
+            // SAFETY: only the warning counters are written, plain
+            // integers that MuJoCo reads for nothing but its messages.
+            let data = unsafe { self.data.ffi_mut() };
+            for (w, _) in Self::BAD_VALUE_WARNINGS {
+                data.warning[w as usize].number = 0;
+            }
+        }
+        found
     }
 
     /// Writes `ctrl` (length `nu`), for benchmarks.

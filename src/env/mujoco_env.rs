@@ -111,7 +111,7 @@ impl<T: Task> Env for MujocoEnv<T> {
     fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
         check_action(&self.spec, action)?;
         let before = self.task.before(&self.sim);
-        self.sim.step(action, self.task.contact_forces());
+        let unstable = self.sim.step(action, self.task.contact_forces());
         self.elapsed_steps += 1;
         let (reward, info, terminated) = self.task.outcome(&self.sim, before, action, self.spec.dt);
         Ok(Step {
@@ -120,6 +120,7 @@ impl<T: Task> Env for MujocoEnv<T> {
             info,
             terminated,
             truncated: self.elapsed_steps >= self.spec.max_episode_steps,
+            unstable,
         })
     }
 

@@ -118,6 +118,7 @@ impl Env for Pendulum {
             info: StepInfo::default(),
             terminated: false,
             truncated: self.elapsed_steps >= self.spec.max_episode_steps,
+            unstable: None,
         })
     }
 

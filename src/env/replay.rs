@@ -7,10 +7,16 @@
 //! `set_state`), and every action is applied in order, also after
 //! termination. Output: `{"env_id", "obs0", "steps": [{"obs", "reward",
 //! "terminated", "truncated", "info", "qpos", "qvel"}, ...]}`.
+//!
+//! Every value written is finite and continues the given trajectory: a
+//! MuJoCo state beyond MuJoCo's bound (±1e10, from which it would reset),
+//! a step whose reward or observation is not finite, and a step at which
+//! MuJoCo reset a diverged simulation are errors naming the field
+//! (`qvel0`, `actions[12]`) and the step.
 
 use serde::{Deserialize, Serialize};
 
-use super::{EnvError, StepInfo, make};
+use super::{EnvError, StepInfo, check_mujoco_state, check_step, make};
 use crate::rng;
 
 /// What to replay.
@@ -97,16 +103,24 @@ pub fn replay(input: &ReplayInput) -> Result<ReplayOutput, ReplayError> {
     // The reset's draws are overwritten by qpos0/qvel0 (the rest of the
     // state it leaves is the same for any draw), so the seed is immaterial.
     env.reset(&mut rng::from_seed(0));
-    env.set_qpos_qvel(&input.qpos0, &input.qvel0).map_err(|e| match &e {
-        EnvError::StateLength { field, .. } | EnvError::NonFiniteState { field, .. } => {
+    let state_error = |e: EnvError| match &e {
+        EnvError::StateLength { field, .. } | EnvError::NonFiniteState { field, .. } | EnvError::StateBeyondMujocoMax { field, .. } => {
             ReplayError::Env { field: format!("{field}0"), source: e }
         }
         _ => ReplayError::Env { field: "qpos0".into(), source: e },
-    })?;
+    };
+    if env.sim().is_some() {
+        check_mujoco_state(&input.env_id, &input.qpos0, &input.qvel0).map_err(state_error)?;
+    }
+    env.set_qpos_qvel(&input.qpos0, &input.qvel0).map_err(state_error)?;
     let obs0 = env.observation();
     let mut steps = Vec::with_capacity(input.actions.len());
     for (i, action) in input.actions.iter().enumerate() {
-        let step = env.step(action).map_err(env_error(&format!("actions[{i}]")))?;
+        let field = format!("actions[{i}]");
+        let step = env.step(action).map_err(env_error(&field))?;
+        // A replay is a check against a reference: an infinite reward (JSON
+        // has none) or a reset by MuJoCo is an error, not a silent output.
+        check_step(&input.env_id, i + 1, &step).map_err(env_error(&field))?;
         let (qpos, qvel) = env.qpos_qvel();
         steps.push(ReplayStep {
             obs: step.obs,
@@ -149,6 +163,27 @@ mod tests {
         assert!(err.to_string().starts_with("qpos0:"), "{err}");
         let err = replay(&input("Pendulum-v1", vec![0.0], vec![vec![0.0], vec![0.0, 1.0]])).unwrap_err();
         assert!(err.to_string().starts_with("actions[1]:"), "{err}");
+    }
+
+    /// Issue #16 item 10: what Gymnasium passes on silently (an infinite
+    /// reward, which JSON would write as `null`; MuJoCo's reset of a
+    /// diverged state) is an error naming the field and the step.
+    #[test]
+    fn non_finite_outputs_and_mujoco_resets_are_errors_naming_the_step() {
+        let hopper = |qvel2: f64, a0: f64| ReplayInput {
+            env_id: "Hopper-v5".into(),
+            qpos0: vec![0.0, 1.25, 0.0, 0.0, 0.0, 0.0],
+            qvel0: vec![0.0, 0.0, qvel2, 0.0, 0.0, 0.0],
+            actions: vec![vec![0.0; 3], vec![a0, 0.0, 0.0], vec![0.0; 3]],
+        };
+        assert_eq!(replay(&hopper(0.0, 0.0)).unwrap().steps.len(), 3);
+        let err = replay(&hopper(0.0, 1e300)).unwrap_err().to_string();
+        assert_eq!(err, "actions[1]: Hopper-v5: step 2 of the episode: the reward is not finite (-inf)");
+        let err = replay(&hopper(1e300, 0.0)).unwrap_err().to_string();
+        assert!(err.starts_with("qvel0: Hopper-v5: qvel[2] = 1e+300 is beyond MuJoCo's bound"), "{err}");
+        let err = replay(&hopper(1e9, 0.0)).unwrap_err().to_string();
+        assert!(err.starts_with("actions[0]: Hopper-v5: step 1 of the episode: the physics diverged"), "{err}");
+        assert!(err.contains("qacc at DOF") && err.contains("reset the simulation"), "{err}");
     }
 
     #[test]

@@ -221,9 +221,17 @@ pub type Progress<'a> = crate::run::Progress<'a, GailStats>;
 /// `eval_every`; the training numbers are the same either way.)
 pub fn run(config: &GailConfig, data: &RunFiles<'_>, out: &Path, observer: &mut dyn FnMut(&Progress<'_>)) -> Result<RunSummary, RunError> {
     let (expert, non_experts) = (data.expert, data.non_experts);
-    let dir = RunDir::create(out)?;
+    // An unknown environment is reported as such, before any file is read
+    // or made; then each dataset is checked against it, by file name,
+    // before the run directory is made.
+    let spec = crate::env::make(&config.env_id)?.spec().clone();
     let expert_data = npz::load(expert)?;
+    expert_data.check_env(expert, &config.env_id, &spec)?;
     let ne_data = non_experts.iter().map(|p| npz::load(p)).collect::<Result<Vec<_>, _>>()?;
+    for (p, d) in non_experts.iter().zip(&ne_data) {
+        d.check_env(p, &config.env_id, &spec)?;
+    }
+    let dir = RunDir::create(out)?;
     let mut trainer = GailTrainer::new(config.clone(), &expert_data, &ne_data)?;
 
     let mut files = serde_json::Map::new();

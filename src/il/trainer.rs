@@ -236,14 +236,16 @@ impl GailTrainer {
         if config.method.method != Method::Gail && non_experts.is_empty() {
             return Err(GailError::Config(format!("{} needs at least one non-expert set", config.method.method)));
         }
+        // The environment first: an unknown id is reported as such, not as
+        // a dataset of another environment.
+        let workers = (0..config.workers)
+            .map(|i| Worker::new(&config.env_id, config.seed, i).map(|w| w.clipping(config.clip_actions)))
+            .collect::<Result<Vec<_>, _>>()?;
         for d in std::iter::once(expert).chain(non_experts) {
             if d.meta.env_id != config.env_id {
                 return Err(GailError::Config(format!("a dataset is of {}, the run of {}", d.meta.env_id, config.env_id)));
             }
         }
-        let workers = (0..config.workers)
-            .map(|i| Worker::new(&config.env_id, config.seed, i).map(|w| w.clipping(config.clip_actions)))
-            .collect::<Result<Vec<_>, _>>()?;
         let spec = workers[0].spec().clone();
         let learner = Learner::new(spec.obs_dim, spec.action_dim(), &config.learner(), config.seed);
         let disc = Discriminator::new(

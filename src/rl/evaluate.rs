@@ -75,6 +75,7 @@ pub fn evaluate_clipping(
                     super::rollout::clip_into(&mut a, &spec.action_low, &spec.action_high);
                 }
                 let step = env.step(&a)?;
+                crate::env::check_step(&env.spec().id, len + 1, &step)?;
                 ret += step.reward;
                 len += 1;
                 if step.terminated || step.truncated {

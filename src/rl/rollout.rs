@@ -116,6 +116,9 @@ impl Worker {
                 clip_into(&mut action64, &spec.action_low, &spec.action_high);
             }
             let step = self.env.step(&action64)?;
+            // No NaN, infinity or MuJoCo reset reaches a batch (and from it
+            // the policy, the logs and the checkpoints).
+            env::check_step(&self.env.spec().id, self.episode_length + 1, &step)?;
             batch.obs.extend_from_slice(&obs32);
             batch.actions.extend_from_slice(&action);
             batch.rewards.push(step.reward);

@@ -32,9 +32,16 @@ pub fn run(
     out: &Path,
     observer: &mut dyn FnMut(&Progress<'_, OfflineStats>),
 ) -> Result<OfflineSummary, OfflineError> {
-    let dir = RunDir::create(out)?;
+    // As the GAIL family's runs: the environment first, then each dataset
+    // against it, by file name, before the run directory is made.
+    let spec = crate::env::make(&config.env_id)?.spec().clone();
     let expert_data = npz::load(expert)?;
+    expert_data.check_env(expert, &config.env_id, &spec)?;
     let ne_data = non_experts.iter().map(|p| npz::load(p)).collect::<Result<Vec<_>, _>>()?;
+    for (p, d) in non_experts.iter().zip(&ne_data) {
+        d.check_env(p, &config.env_id, &spec)?;
+    }
+    let dir = RunDir::create(out)?;
     let mut trainer = OfflineTrainer::new(config.clone(), &expert_data, &ne_data)?;
     let mut files = serde_json::Map::new();
     files.insert("expert".into(), serde_json::json!({ "sha256": sha256(expert)?, "transitions": expert_data.len() }));
