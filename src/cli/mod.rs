@@ -135,7 +135,8 @@ enum GridCommand {
         jobs: usize,
     },
     /// Writes Slurm job scripts: the data builds, and a job array of the
-    /// cells not done yet (requeueable; a requeued cell resumes).
+    /// cells not done yet (requeueable; a requeued cell resumes). Options
+    /// not given here come from the grid file's `[slurm]` table.
     Slurm {
         /// Grid directory.
         dir: std::path::PathBuf,
@@ -154,24 +155,29 @@ enum GridCommand {
         mem: Option<String>,
         /// Time limit of each job, in one of sbatch's formats: minutes,
         /// minutes:seconds, hours:minutes:seconds, days-hours,
-        /// days-hours:minutes, days-hours:minutes:seconds.
-        #[arg(long, default_value = "24:00:00")]
-        time: String,
-        /// CPUs per task, at least 1 (results do not depend on it).
-        #[arg(long, default_value_t = 2)]
-        cpus_per_task: usize,
+        /// days-hours:minutes, days-hours:minutes:seconds [default: the
+        /// grid file's `[slurm] time`, else 24:00:00].
+        #[arg(long)]
+        time: Option<String>,
+        /// CPUs per task, at least 1 (results do not depend on it)
+        /// [default: the grid file's, else 2].
+        #[arg(long)]
+        cpus_per_task: Option<usize>,
         /// A further #SBATCH directive, one line starting with `--`, e.g.
-        /// `--constraint=avx2` (repeatable).
+        /// `--constraint=avx2` (repeatable; after the grid file's `[slurm]
+        /// sbatch` lines).
         #[arg(long, value_name = "LINE", allow_hyphen_values = true)]
         sbatch_line: Vec<String>,
         /// A shell command run before mgail in every job, e.g. `module load
-        /// gcc` (repeatable; written as given, one line each).
+        /// gcc` (repeatable; written as given, one line each, after the
+        /// grid file's `[slurm] setup` commands).
         #[arg(long, value_name = "CMD")]
         setup_command: Vec<String>,
         /// Most tasks per job array, at least 1 (the cluster's MaxArraySize
-        /// − 1; Slurm's default allows 1000); more cells get several arrays.
-        #[arg(long, default_value_t = 1000)]
-        max_array_size: usize,
+        /// − 1; Slurm's default allows 1000); more cells get several arrays
+        /// [default: the grid file's, else 1000].
+        #[arg(long)]
+        max_array_size: Option<usize>,
         /// Only the cells whose id matches this glob (repeatable; any
         /// match selects), e.g. `'ant-v5_*_n100_*'` or `'*_s[0-2]_*'`.
         #[arg(long, value_name = "GLOB")]

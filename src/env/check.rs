@@ -115,7 +115,7 @@ pub fn check_mujoco_state(env: &str, qpos: &[f64], qvel: &[f64]) -> Result<(), E
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::{Env, make};
+    use crate::env::make;
     use crate::rng;
 
     /// A velocity of 1e9 (below MuJoCo's bound, so not refused on input)
@@ -157,6 +157,6 @@ mod tests {
     fn states_beyond_mujocos_bound_are_named() {
         assert!(check_mujoco_state("H", &[1e10, -1e10], &[0.0]).is_ok());
         let err = check_mujoco_state("H", &[0.0], &[0.0, -1e300]).unwrap_err().to_string();
-        assert!(err.starts_with("H: qvel[1] = -1e300 is beyond"), "{err}");
+        assert!(err.starts_with("H: qvel[1] = -1e+300 is beyond"), "{err}");
     }
 }

@@ -79,6 +79,11 @@ pub struct Grid {
     #[serde(default)]
     #[schemars(with = "BTreeMap<String, DataBuildConfig>")]
     pub data: BTreeMap<String, toml::Table>,
+    /// Cluster settings of `grid slurm` (account, qos, mem, time, extra
+    /// `#SBATCH` lines, setup commands such as `module load`); the command
+    /// line's options replace them (docs/experiments.md).
+    #[serde(default, skip_serializing_if = "super::slurm::GridSlurm::is_unset")]
+    pub slurm: super::slurm::GridSlurm,
 }
 
 /// A block of a grid: N × K at one budget.
@@ -186,6 +191,7 @@ impl Grid {
         if let Some(env) = self.data.keys().find(|e| !self.envs.contains(e)) {
             return Err(format!("data.{env}: not one of the grid's envs"));
         }
+        self.slurm.validate().map_err(|e| e.to_string())?;
         Ok(())
     }
 

@@ -23,15 +23,17 @@ pub struct SlurmOptions {
     pub mem: Option<String>,
     /// `--time` of each cell in one of sbatch's formats: `minutes`,
     /// `minutes:seconds`, `hours:minutes:seconds`, `days-hours`,
-    /// `days-hours:minutes`, `days-hours:minutes:seconds`, e.g. `24:00:00`.
-    pub time: String,
+    /// `days-hours:minutes`, `days-hours:minutes:seconds`, e.g. `24:00:00`
+    /// (`None`: the grid file's, else [`DEFAULT_TIME`]).
+    pub time: Option<String>,
     /// `--cpus-per-task`, at least 1; results do not depend on it (the
-    /// worker count is in each cell's config).
-    pub cpus_per_task: usize,
+    /// worker count is in each cell's config). `None`: the grid file's,
+    /// else [`DEFAULT_CPUS_PER_TASK`].
+    pub cpus_per_task: Option<usize>,
     /// Most tasks in one job array, at least 1; larger grids get several
     /// arrays (Slurm's default `MaxArraySize` of 1001 allows indices up to
-    /// 1000).
-    pub max_array_size: usize,
+    /// 1000). `None`: the grid file's, else [`DEFAULT_MAX_ARRAY_SIZE`].
+    pub max_array_size: Option<usize>,
     /// Glob patterns of the cell ids to run (all cells if empty), as in
     /// [`Selection`]; the data job builds only the selected cells' tasks.
     pub only: Vec<String>,
@@ -45,6 +47,15 @@ pub struct SlurmOptions {
     pub setup_commands: Vec<String>,
 }
 
+/// `--time` when neither the command line nor the grid file gives one.
+pub const DEFAULT_TIME: &str = "24:00:00";
+/// `--cpus-per-task` when neither the command line nor the grid file
+/// gives one.
+pub const DEFAULT_CPUS_PER_TASK: usize = 2;
+/// Most tasks per job array when neither the command line nor the grid
+/// file gives a number.
+pub const DEFAULT_MAX_ARRAY_SIZE: usize = 1000;
+
 impl Default for SlurmOptions {
     fn default() -> Self {
         Self {
@@ -52,12 +63,104 @@ impl Default for SlurmOptions {
             account: None,
             qos: None,
             mem: None,
-            time: "24:00:00".into(),
-            cpus_per_task: 2,
-            max_array_size: 1000,
+            time: None,
+            cpus_per_task: None,
+            max_array_size: None,
             only: Vec::new(),
             sbatch_lines: Vec::new(),
             setup_commands: Vec::new(),
+        }
+    }
+}
+
+/// A grid file's `[slurm]` table: the cluster settings of `grid slurm`
+/// for this grid, e.g.
+///
+/// ```toml
+/// [slurm]
+/// account = "proj-42"
+/// time = "12:00:00"
+/// sbatch = ["--constraint=avx2"]
+/// setup = ["module load gcc/12"]
+/// ```
+///
+/// A value given on the command line replaces the table's; the table's
+/// `sbatch` lines and `setup` commands come first, the command line's
+/// after them. Each value is checked as its option is
+/// ([`SlurmOptions::validate`]), when the grid is planned and again when
+/// the scripts are written, errors naming `slurm.FIELD`.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GridSlurm {
+    /// `--partition`: letters, digits and `_.,-`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub partition: Option<String>,
+    /// `--account`: letters, digits and `_.,-`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub account: Option<String>,
+    /// `--qos`: letters, digits and `_.,-`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub qos: Option<String>,
+    /// `--mem` per node: an integer with an optional unit K, M, G or T.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mem: Option<String>,
+    /// `--time` of each job, in one of sbatch's formats (default 24:00:00).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<String>,
+    /// `--cpus-per-task`, at least 1 (default 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpus_per_task: Option<usize>,
+    /// Most tasks per job array, at least 1 (default 1000).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_array_size: Option<usize>,
+    /// Further `#SBATCH` directives, each one line starting with `--`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sbatch: Vec<String>,
+    /// Shell commands run before mgail in every job (`module load gcc`),
+    /// one line each, without control characters.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub setup: Vec<String>,
+}
+
+impl GridSlurm {
+    /// Whether the table sets nothing (and is left out of `plan.json`, so
+    /// that a grid without one plans as before).
+    pub fn is_unset(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Checks every value as [`SlurmOptions::validate`] checks its
+    /// option; the error names `slurm.FIELD` and the value.
+    pub fn validate(&self) -> Result<(), SlurmError> {
+        self.merged_under(&SlurmOptions::default()).validate().map_err(|e| match e {
+            SlurmError::Invalid { option, value, reason } => {
+                let field = match option.as_str() {
+                    "--sbatch-line" => "sbatch",
+                    "--setup-command" => "setup",
+                    other => other.trim_start_matches("--"),
+                };
+                SlurmError::Invalid { option: format!("[slurm] {}", field.replace('-', "_")), value, reason }
+            }
+            other => other,
+        })
+    }
+
+    /// `cli` over this table: the command line's values where given, this
+    /// table's otherwise; the table's lines and commands, then the
+    /// command line's.
+    pub fn merged_under(&self, cli: &SlurmOptions) -> SlurmOptions {
+        let pick = |cli: &Option<String>, grid: &Option<String>| cli.clone().or_else(|| grid.clone());
+        SlurmOptions {
+            partition: pick(&cli.partition, &self.partition),
+            account: pick(&cli.account, &self.account),
+            qos: pick(&cli.qos, &self.qos),
+            mem: pick(&cli.mem, &self.mem),
+            time: pick(&cli.time, &self.time),
+            cpus_per_task: cli.cpus_per_task.or(self.cpus_per_task),
+            max_array_size: cli.max_array_size.or(self.max_array_size),
+            only: cli.only.clone(),
+            sbatch_lines: self.sbatch.iter().chain(&cli.sbatch_lines).cloned().collect(),
+            setup_commands: self.setup.iter().chain(&cli.setup_commands).cloned().collect(),
         }
     }
 }
@@ -68,8 +171,9 @@ pub enum SlurmError {
     /// An option's value that cannot go into a job script.
     #[error("{option} {value:?}: {reason}")]
     Invalid {
-        /// The option, as on the command line (`--time`).
-        option: &'static str,
+        /// The option, as on the command line (`--time`), or the grid
+        /// file's field (`[slurm] time`).
+        option: String,
         /// The value given.
         value: String,
         /// What is wrong and what is expected.
@@ -88,8 +192,8 @@ pub enum SlurmError {
     },
 }
 
-fn invalid(option: &'static str, value: &str, reason: impl Into<String>) -> SlurmError {
-    SlurmError::Invalid { option, value: value.to_owned(), reason: reason.into() }
+fn invalid(option: &str, value: &str, reason: impl Into<String>) -> SlurmError {
+    SlurmError::Invalid { option: option.to_owned(), value: value.to_owned(), reason: reason.into() }
 }
 
 fn digits(s: &str) -> bool {
@@ -111,10 +215,12 @@ impl SlurmOptions {
     /// Checks every value that goes into a script; the error names the
     /// option and the value.
     pub fn validate(&self) -> Result<(), SlurmError> {
-        if !is_slurm_time(&self.time) {
+        if let Some(time) = &self.time
+            && !is_slurm_time(time)
+        {
             return Err(invalid(
                 "--time",
-                &self.time,
+                time,
                 "expected minutes, minutes:seconds, hours:minutes:seconds, days-hours, days-hours:minutes or days-hours:minutes:seconds",
             ));
         }
@@ -130,10 +236,10 @@ impl SlurmOptions {
         {
             return Err(invalid("--mem", m, "expected an integer with an optional unit K, M, G or T, e.g. 4G"));
         }
-        if self.cpus_per_task == 0 {
+        if self.cpus_per_task == Some(0) {
             return Err(invalid("--cpus-per-task", "0", "must be at least 1"));
         }
-        if self.max_array_size == 0 {
+        if self.max_array_size == Some(0) {
             return Err(invalid("--max-array-size", "0", "must be at least 1"));
         }
         for line in &self.sbatch_lines {
@@ -228,10 +334,17 @@ pub fn submit(scripts: &SlurmScripts) -> Result<Submitted, SlurmError> {
 /// sbatch copies at submission, so a later `grid slurm` cannot change what
 /// a queued array runs. All are requeueable: a requeued cell resumes from
 /// its checkpoint. Array scripts of an earlier call are removed first.
-/// The options are validated before any file is touched.
+/// The options are validated before any file is touched, then put over
+/// the grid file's `[slurm]` table ([`GridSlurm::merged_under`]).
 pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<SlurmScripts, SlurmError> {
     options.validate()?;
     let plan = load_plan(dir)?;
+    // plan.json may have been edited since `grid plan` checked the table.
+    plan.grid.slurm.validate()?;
+    let options = &plan.grid.slurm.merged_under(options);
+    let time = options.time.as_deref().unwrap_or(DEFAULT_TIME);
+    let cpus_per_task = options.cpus_per_task.unwrap_or(DEFAULT_CPUS_PER_TASK);
+    let max_array_size = options.max_array_size.unwrap_or(DEFAULT_MAX_ARRAY_SIZE);
     let dir = std::path::absolute(dir).map_err(|source| RunnerError::Io { path: dir.to_owned(), source })?;
     let slurm = dir.join("slurm");
     let io = |path: &Path| {
@@ -267,7 +380,7 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<Slu
     let header = |job: &str, output: &str, array: Option<usize>| -> Result<String, SlurmError> {
         let mut h = format!(
             "#!/bin/bash\n#SBATCH --job-name=mgail-{name}-{job}\n#SBATCH --cpus-per-task={}\n#SBATCH --time={}\n#SBATCH --requeue\n",
-            options.cpus_per_task, options.time
+            cpus_per_task, time
         );
         if let Some(last) = array {
             h.push_str(&format!("#SBATCH --array=0-{last}\n"));
@@ -294,7 +407,7 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<Slu
     let data_text = format!("{}exec {} grid data {}{only}\n", header("data", "data-%j.out", None)?, q(exe), q(&dir));
     crate::io::write_atomic(&data, data_text.as_bytes()).map_err(io(&data))?;
     let mut arrays = Vec::new();
-    for (i, chunk) in todo.chunks(options.max_array_size).enumerate() {
+    for (i, chunk) in todo.chunks(max_array_size).enumerate() {
         let ids: String = chunk.iter().map(|id| format!("  {}\n", q(Path::new(id)))).collect();
         let text = format!(
             "{}IDS=(\n{ids})\nexec {} grid cell {} \"${{IDS[$SLURM_ARRAY_TASK_ID]}}\"\n",
@@ -320,7 +433,7 @@ mod tests {
     fn every_option_is_validated_and_named() {
         let ok = SlurmOptions::default();
         for time in ["60", "60:30", "24:00:00", "2-12", "2-12:30", "2-12:30:15"] {
-            assert!(SlurmOptions { time: time.into(), ..ok.clone() }.validate().is_ok(), "{time}");
+            assert!(SlurmOptions { time: Some(time.into()), ..ok.clone() }.validate().is_ok(), "{time}");
         }
         let good = SlurmOptions {
             partition: Some("gpu-a100_x.1,cpu".into()),
@@ -334,7 +447,7 @@ mod tests {
         assert!(good.validate().is_ok());
         let attacks = ["1:00:00\ntouch X", "$(touch X)", "`touch X`", "a'b", "a\"b", "a b", ""];
         let cases: Vec<(&str, Box<dyn Fn(&str) -> SlurmOptions>)> = vec![
-            ("--time", Box::new(|v| SlurmOptions { time: v.into(), ..SlurmOptions::default() })),
+            ("--time", Box::new(|v| SlurmOptions { time: Some(v.into()), ..SlurmOptions::default() })),
             ("--partition", Box::new(|v| SlurmOptions { partition: Some(v.into()), ..SlurmOptions::default() })),
             ("--account", Box::new(|v| SlurmOptions { account: Some(v.into()), ..SlurmOptions::default() })),
             ("--qos", Box::new(|v| SlurmOptions { qos: Some(v.into()), ..SlurmOptions::default() })),
@@ -347,7 +460,7 @@ mod tests {
             }
         }
         for time in ["1:2:3:4", "1-", "-1", "1::2", "24h", "1-2-3"] {
-            assert!(SlurmOptions { time: time.into(), ..ok.clone() }.validate().is_err(), "{time}");
+            assert!(SlurmOptions { time: Some(time.into()), ..ok.clone() }.validate().is_err(), "{time}");
         }
         for mem in ["4GB", "G", "-1G", "4 G"] {
             assert!(SlurmOptions { mem: Some(mem.into()), ..ok.clone() }.validate().is_err(), "{mem}");
@@ -360,10 +473,98 @@ mod tests {
         assert!(err.to_string().starts_with("--setup-command"), "{err}");
         let err = SlurmOptions { only: vec!["*\n".into()], ..ok.clone() }.validate().unwrap_err();
         assert!(err.to_string().starts_with("--only"), "{err}");
-        let err = SlurmOptions { cpus_per_task: 0, ..ok.clone() }.validate().unwrap_err();
+        let err = SlurmOptions { cpus_per_task: Some(0), ..ok.clone() }.validate().unwrap_err();
         assert!(err.to_string().starts_with("--cpus-per-task"), "{err}");
-        let err = SlurmOptions { max_array_size: 0, ..ok.clone() }.validate().unwrap_err();
+        let err = SlurmOptions { max_array_size: Some(0), ..ok.clone() }.validate().unwrap_err();
         assert!(err.to_string().starts_with("--max-array-size"), "{err}");
+    }
+
+    /// Issue #16, item 2: a grid file's `[slurm]` table gives the cluster
+    /// settings: each value is checked as its option is (newlines, `$(…)`,
+    /// quotes and backticks refused where they could leave a directive, a
+    /// newline in a setup command), errors naming `[slurm] FIELD`, at plan
+    /// time; the command line's values replace the table's, its lines and
+    /// commands come after the table's, and the scripts parse and run
+    /// exactly the commands given.
+    #[test]
+    fn a_grid_files_slurm_table_is_validated_and_merged() {
+        let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/paper-small.toml")).unwrap();
+        let with = |table: &str| format!("{text}\n[slurm]\n{table}\n");
+        let plan_of = |table: &str| toml::from_str::<crate::experiment::grid::Grid>(&with(table)).map_err(|e| e.to_string())?.plan();
+        for (field, value) in [
+            ("time", "\"1:00:00\\ntouch X\""),
+            ("partition", "\"$(touch X)\""),
+            ("account", "\"`touch X`\""),
+            ("qos", "\"a'b\""),
+            ("mem", "\"4G\\\"\""),
+            ("cpus_per_task", "0"),
+            ("max_array_size", "0"),
+            ("sbatch", "[\"--x=1\\ntouch X\"]"),
+            ("sbatch", "[\"touch X\"]"),
+            ("setup", "[\"module load x\\ntouch X\"]"),
+        ] {
+            let err = plan_of(&format!("{field} = {value}")).expect_err(field);
+            assert!(err.starts_with(&format!("[slurm] {field} ")), "{field} = {value}: {err}");
+        }
+        assert!(plan_of("bogus = 1").unwrap_err().contains("bogus"));
+        // Without a table, plan.json is as before (the field is left out).
+        let plain: crate::experiment::grid::Grid = toml::from_str(&text).unwrap();
+        assert!(!serde_json::to_string(&plain.plan().unwrap()).unwrap().contains("\"slurm\""));
+
+        let plan = plan_of(
+            r#"account = "proj-42"
+time = "12:00:00"
+mem = "4G"
+sbatch = ["--constraint=avx2"]
+setup = ["test -n \"$SETUP_OUT\" && echo \"$(printf grid)\" > \"$SETUP_OUT\"", "export FROM_GRID='a b'"]"#,
+        )
+        .unwrap();
+        let root = std::env::temp_dir().join(format!("mgail-slurm-table-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(&root).unwrap();
+        std::fs::write(root.join("plan.json"), serde_json::to_string(&plan).unwrap()).unwrap();
+        let exe = root.join("stub");
+        std::fs::write(&exe, "#!/bin/sh\nprintf '%s\\n' \"$FROM_GRID\" \"$@\" > \"$STUB_OUT\"\n").unwrap();
+        std::fs::set_permissions(&exe, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+        let cli = SlurmOptions {
+            time: Some("2:00:00".into()),
+            sbatch_lines: vec!["--exclusive".into()],
+            setup_commands: vec!["export FROM_CLI=1".into()],
+            only: vec!["*_s0_*".into()],
+            ..SlurmOptions::default()
+        };
+        let s = write_slurm(&root, &exe, &cli).unwrap();
+        let data = std::fs::read_to_string(&s.data).unwrap();
+        for line in ["#SBATCH --time=2:00:00\n", "#SBATCH --account=proj-42\n", "#SBATCH --mem=4G\n", "#SBATCH --cpus-per-task=2\n"] {
+            assert!(data.contains(line), "{line:?} missing from\n{data}");
+        }
+        let order = |a: &str, b: &str| data.find(a).unwrap() < data.find(b).unwrap();
+        assert!(order("#SBATCH --constraint=avx2\n", "#SBATCH --exclusive\n"), "{data}");
+        assert!(order("\nexport FROM_GRID='a b'\n", "\nexport FROM_CLI=1\n"), "{data}");
+        assert!(!data.contains("12:00:00"), "the command line's --time replaces the table's");
+        let (out, setup) = (root.join("args.txt"), root.join("setup.txt"));
+        for script in [&s.data, &s.arrays[0]] {
+            assert!(std::process::Command::new("bash").arg("-n").arg(script).status().unwrap().success());
+            let status = std::process::Command::new("bash")
+                .arg(script)
+                .env("STUB_OUT", &out)
+                .env("SETUP_OUT", &setup)
+                .env("SLURM_ARRAY_TASK_ID", "0")
+                .current_dir(&root)
+                .status()
+                .unwrap();
+            assert!(status.success());
+            assert_eq!(std::fs::read_to_string(&setup).unwrap(), "grid\n");
+            assert_eq!(std::fs::read_to_string(&out).unwrap().lines().next(), Some("a b"));
+        }
+        // plan.json edited after planning is checked again.
+        let mut bad = plan.clone();
+        bad.grid.slurm.setup.push("x\n`touch X`".into());
+        std::fs::write(root.join("plan.json"), serde_json::to_string(&bad).unwrap()).unwrap();
+        let err = write_slurm(&root, &exe, &SlurmOptions::default()).unwrap_err().to_string();
+        assert!(err.starts_with("[slurm] setup "), "{err}");
+        assert!(!root.join("X").exists());
+        std::fs::remove_dir_all(root).unwrap();
     }
 
     /// A grid directory (and executable, and --only glob) whose path holds
@@ -469,9 +670,9 @@ mod tests {
                 && std::fs::read_to_string(&s.data).unwrap().contains(" --only '*_s0_*'\n")
         );
         // A smaller limit splits further, and stale scripts go.
-        let s = write_slurm(&dir, Path::new("/bin/mgail"), &SlurmOptions { max_array_size: 700, ..SlurmOptions::default() }).unwrap();
+        let s = write_slurm(&dir, Path::new("/bin/mgail"), &SlurmOptions { max_array_size: Some(700), ..SlurmOptions::default() }).unwrap();
         assert_eq!(s.arrays.len(), 2);
-        let s = write_slurm(&dir, Path::new("/bin/mgail"), &SlurmOptions { max_array_size: 500, ..SlurmOptions::default() }).unwrap();
+        let s = write_slurm(&dir, Path::new("/bin/mgail"), &SlurmOptions { max_array_size: Some(500), ..SlurmOptions::default() }).unwrap();
         assert_eq!(s.arrays.len(), 3);
         let left = std::fs::read_dir(dir.join("slurm"))
             .unwrap()
