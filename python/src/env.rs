@@ -292,6 +292,11 @@ impl RawEnv {
         let action = action_vec(action);
         let step = self.env().step(&action).map_err(value_error)?;
         let info = info_dict(py, &step.info)?;
+        // Gymnasium goes on silently after MuJoCo resets a diverged state;
+        // the drop-in goes on too, and says so in the step's info.
+        if let Some(unstable) = step.unstable {
+            info.set_item("mujoco_unstable", unstable.to_string())?;
+        }
         Ok((obs_array(py, step.obs, self.f32_obs), step.reward, step.terminated, step.truncated, info))
     }
 
