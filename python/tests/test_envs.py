@@ -147,6 +147,22 @@ def test_same_numbers_after_set_state(env_id: str) -> None:
             break
 
 
+def test_a_mujoco_reset_goes_on_and_is_marked_in_info() -> None:
+    """As Gymnasium, the step after a diverged state goes on from MuJoCo's
+    reset; unlike it, its info says so (issue #16, item 10)."""
+    env = mgail.make("Hopper-v5")
+    env.reset(seed=0)
+    qpos, qvel = env.unwrapped._raw.qpos_qvel()
+    qvel = np.array(qvel)
+    qvel[2] = 1e9  # below MuJoCo's bound: the accelerations diverge
+    env.unwrapped.set_state(np.array(qpos), qvel)
+    obs, reward, _, _, info = env.step(np.zeros(3))
+    assert np.all(np.isfinite(obs)) and math.isfinite(reward)
+    assert "qacc" in info["mujoco_unstable"] and "reset the simulation" in info["mujoco_unstable"]
+    _, _, _, _, info = env.step(np.zeros(3))
+    assert "mujoco_unstable" not in info
+
+
 def test_spaces_are_gymnasiums() -> None:
     for env_id in ["Hopper-v5", "Ant-v5", "Humanoid-v5", "Reacher-v5"]:
         assert mgail.make(env_id).observation_space == gym.make(env_id).observation_space
