@@ -9,8 +9,9 @@ use super::runner::{CellStatus, RunnerError, Selection, cell_status, load_plan, 
 
 /// Slurm settings of [`write_slurm`]. Every value that goes into a script
 /// is checked by [`SlurmOptions::validate`] (Slurm's own formats, no
-/// control characters); paths and ids are shell-quoted.
-#[derive(Debug, Clone)]
+/// control characters); paths and ids are shell-quoted. The default sets
+/// nothing: the grid file's `[slurm]` table, then the `DEFAULT_*` values.
+#[derive(Debug, Clone, Default)]
 pub struct SlurmOptions {
     /// `--partition`, if any: `[A-Za-z0-9_.,-]+`.
     pub partition: Option<String>,
@@ -55,23 +56,6 @@ pub const DEFAULT_CPUS_PER_TASK: usize = 2;
 /// Most tasks per job array when neither the command line nor the grid
 /// file gives a number.
 pub const DEFAULT_MAX_ARRAY_SIZE: usize = 1000;
-
-impl Default for SlurmOptions {
-    fn default() -> Self {
-        Self {
-            partition: None,
-            account: None,
-            qos: None,
-            mem: None,
-            time: None,
-            cpus_per_task: None,
-            max_array_size: None,
-            only: Vec::new(),
-            sbatch_lines: Vec::new(),
-            setup_commands: Vec::new(),
-        }
-    }
-}
 
 /// A grid file's `[slurm]` table: the cluster settings of `grid slurm`
 /// for this grid, e.g.
