@@ -248,19 +248,22 @@ impl SlurmOptions {
     }
 }
 
-/// `path` as an `#SBATCH --output` value. sbatch reads its directives with
-/// a parser of its own (no shell): `%` starts a filename pattern (`%j`, so
-/// a literal one is `%%`), whitespace ends the value and `#` starts a
-/// comment unless quoted, and a backslash escapes the next character. A
-/// plain path is written as it is; any other is double-quoted with `"` and
-/// `\` escaped. A path with a control character cannot be written into a
+/// `dir/pattern` as an `#SBATCH --output` value, where `pattern` is
+/// mgail's own file name with sbatch's filename patterns (`data-%j.out`).
+/// sbatch reads its directives with a parser of its own (no shell): `%`
+/// starts a filename pattern (`%j`, so a literal one in `dir` is written
+/// `%%`, while the pattern's stay single, so that each job and array task
+/// gets its own log), whitespace ends the value and `#` starts a comment
+/// unless quoted, and a backslash escapes the next character. A plain path
+/// is written as it is; any other is double-quoted with `"` and `\`
+/// escaped. A path with a control character cannot be written into a
 /// one-line directive at all.
-fn sbatch_path(path: &Path) -> Result<String, SlurmError> {
-    let text = path.to_str().ok_or_else(|| invalid("DIR", &path.display().to_string(), "must be valid UTF-8 to go into a job script"))?;
+fn sbatch_path(dir: &Path, pattern: &str) -> Result<String, SlurmError> {
+    let text = dir.to_str().ok_or_else(|| invalid("DIR", &dir.display().to_string(), "must be valid UTF-8 to go into a job script"))?;
     if text.chars().any(char::is_control) {
         return Err(invalid("DIR", text, "must not contain control characters (a newline would end an #SBATCH line)"));
     }
-    let text = text.replace('%', "%%");
+    let text = format!("{}/{pattern}", text.trim_end_matches('/').replace('%', "%%"));
     if text.chars().all(|c| c.is_ascii_alphanumeric() || "/_.,+-=:@%".contains(c)) {
         Ok(text)
     } else {
@@ -379,7 +382,7 @@ pub fn write_slurm(dir: &Path, exe: &Path, options: &SlurmOptions) -> Result<Slu
         for line in &options.sbatch_lines {
             h.push_str(&format!("#SBATCH {line}\n"));
         }
-        h.push_str(&format!("#SBATCH --output={}\nset -euo pipefail\n", sbatch_path(&logs.join(output))?));
+        h.push_str(&format!("#SBATCH --output={}\nset -euo pipefail\n", sbatch_path(&logs, output)?));
         for command in &options.setup_commands {
             h.push_str(command);
             h.push('\n');
@@ -598,6 +601,9 @@ setup = ["test -n \"$SETUP_OUT\" && echo \"$(printf grid)\" > \"$SETUP_OUT\"", "
             // sbatch does not expand it.
             let output = text.lines().find(|l| l.starts_with("#SBATCH --output=")).unwrap();
             assert!(output.starts_with("#SBATCH --output=\"") && output.contains("%%j") && output.contains("\\\"b\\\""), "{output}");
+            // sbatch's own patterns stay single: one log per job and task.
+            let pattern = if task.is_some() { "/cell-%A_%a.out\"" } else { "/data-%j.out\"" };
+            assert!(output.ends_with(pattern), "{output}");
             assert!(text.contains("\nexport SETUP_RAN=1\n"));
         }
         for name in ["pwned", "pwned2", "pwned3", "pwned4"] {
