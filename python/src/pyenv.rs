@@ -332,7 +332,7 @@ impl Env for PyEnv {
             }
             let terminated = self.flag(&item(2), "terminated")?;
             let truncated = self.flag(&item(3), "truncated")?;
-            Ok(Step { obs, reward, info: Default::default(), terminated, truncated })
+            Ok(Step { obs, reward, info: Default::default(), terminated, truncated, unstable: None })
         })?;
         self.elapsed += 1;
         self.obs.clone_from(&step.obs);

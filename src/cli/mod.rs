@@ -13,6 +13,26 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use mgail::experiment::layout::GridDir;
 
+/// The message of `err` and its causes, joined by `: ` as anyhow's `{:#}`
+/// joins them, leaving out a cause whose text the message before already
+/// holds: the library's errors write their source into their own message
+/// (`{path}: {source}`, so that they read whole without anyhow), and the
+/// chain would repeat it (an OS error printed twice).
+pub fn error_message(err: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if text.is_empty() || out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
 /// Imitation learning from a few expert and many non-expert demonstrations.
 #[derive(Debug, Parser)]
 #[command(name = "mgail", version, about)]
@@ -115,7 +135,8 @@ enum GridCommand {
         jobs: usize,
     },
     /// Writes Slurm job scripts: the data builds, and a job array of the
-    /// cells not done yet (requeueable; a requeued cell resumes).
+    /// cells not done yet (requeueable; a requeued cell resumes). Options
+    /// not given here come from the grid file's `[slurm]` table.
     Slurm {
         /// Grid directory.
         dir: std::path::PathBuf,
@@ -134,24 +155,29 @@ enum GridCommand {
         mem: Option<String>,
         /// Time limit of each job, in one of sbatch's formats: minutes,
         /// minutes:seconds, hours:minutes:seconds, days-hours,
-        /// days-hours:minutes, days-hours:minutes:seconds.
-        #[arg(long, default_value = "24:00:00")]
-        time: String,
-        /// CPUs per task, at least 1 (results do not depend on it).
-        #[arg(long, default_value_t = 2)]
-        cpus_per_task: usize,
+        /// days-hours:minutes, days-hours:minutes:seconds [default: the
+        /// grid file's `[slurm] time`, else 24:00:00].
+        #[arg(long)]
+        time: Option<String>,
+        /// CPUs per task, at least 1 (results do not depend on it)
+        /// [default: the grid file's, else 2].
+        #[arg(long)]
+        cpus_per_task: Option<usize>,
         /// A further #SBATCH directive, one line starting with `--`, e.g.
-        /// `--constraint=avx2` (repeatable).
+        /// `--constraint=avx2` (repeatable; after the grid file's `[slurm]
+        /// sbatch` lines).
         #[arg(long, value_name = "LINE", allow_hyphen_values = true)]
         sbatch_line: Vec<String>,
         /// A shell command run before mgail in every job, e.g. `module load
-        /// gcc` (repeatable; written as given, one line each).
+        /// gcc` (repeatable; written as given, one line each, after the
+        /// grid file's `[slurm] setup` commands).
         #[arg(long, value_name = "CMD")]
         setup_command: Vec<String>,
         /// Most tasks per job array, at least 1 (the cluster's MaxArraySize
-        /// − 1; Slurm's default allows 1000); more cells get several arrays.
-        #[arg(long, default_value_t = 1000)]
-        max_array_size: usize,
+        /// − 1; Slurm's default allows 1000); more cells get several arrays
+        /// [default: the grid file's, else 1000].
+        #[arg(long)]
+        max_array_size: Option<usize>,
         /// Only the cells whose id matches this glob (repeatable; any
         /// match selects), e.g. `'ant-v5_*_n100_*'` or `'*_s[0-2]_*'`.
         #[arg(long, value_name = "GLOB")]
@@ -373,4 +399,27 @@ fn grid_status(dir: &std::path::Path, jobs: usize) -> Result<()> {
         println!("failed: {id} (log: {})", GridDir::new(dir).cell_log(id).display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::error_message;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("{path}: {source}")]
+    struct Io {
+        path: String,
+        source: std::io::Error,
+    }
+
+    #[test]
+    fn each_cause_is_printed_once() {
+        let os = || std::io::Error::from_raw_os_error(2);
+        let err = anyhow::Error::new(Io { path: "a.npz".into(), source: os() }).context("reading the expert data");
+        let os_text = os().to_string();
+        assert_eq!(error_message(&err), format!("reading the expert data: a.npz: {os_text}"));
+        // A context that does not repeat its cause keeps it.
+        let err = anyhow::Error::new(os()).context("a.npz");
+        assert_eq!(error_message(&err), format!("a.npz: {os_text}"));
+    }
 }

@@ -250,14 +250,16 @@ impl GailTrainer {
         if config.method.method != Method::Gail && non_experts.is_empty() {
             return Err(GailError::Config(format!("{} needs at least one non-expert set", config.method.method)));
         }
+        // The environment first: an unknown id is reported as such, not as
+        // a dataset of another environment.
+        let workers = (0..config.workers)
+            .map(|i| Ok(Worker::with_env(envs.make()?, config.seed, i).clipping(config.clip_actions)))
+            .collect::<Result<Vec<_>, EnvError>>()?;
         for d in std::iter::once(expert).chain(non_experts) {
             if d.meta.env_id != config.env_id {
                 return Err(GailError::Config(format!("a dataset is of {}, the run of {}", d.meta.env_id, config.env_id)));
             }
         }
-        let workers = (0..config.workers)
-            .map(|i| Ok(Worker::with_env(envs.make()?, config.seed, i).clipping(config.clip_actions)))
-            .collect::<Result<Vec<_>, EnvError>>()?;
         let spec = workers[0].spec().clone();
         for d in std::iter::once(expert).chain(non_experts) {
             if (d.obs_dim(), d.act_dim()) != (spec.obs_dim, spec.action_dim()) {
