@@ -5,17 +5,16 @@ development tool, not part of mgail.
     python3 tools/gail_diagnosis.py discriminator RUN_DIR...
         median discriminator loss and reward of each run's second half,
         from its progress.csv (every row, or the evaluated rows of an export)
-    .deps/reference-venv/bin/python tools/gail_diagnosis.py actions POLICY [--episodes 3]
+    python3 tools/gail_diagnosis.py actions POLICY [--episodes 3]
         a policy checkpoint's deterministic return in Gymnasium's own
         environment, with its actions as given and clipped to the action box,
-        and the mean |action| (the venv is made by tools/gym_reference.py)
+        and the mean |action|; the policy is read by the mgail package, so run
+        it in a venv with `pip install ./python` and Gymnasium
 """
 
 import argparse
 import csv
-import json
 import statistics
-import struct
 from pathlib import Path
 
 
@@ -30,48 +29,20 @@ def discriminator(dirs):
         print(f"{d}: median discriminator loss {loss:.4f}, median reward {reward:.4f} over {len(half)} rows")
 
 
-def load_policy(path):
-    """(env_id, layers, log_std) of an mgail policy file (safetensors)."""
-    import numpy as np
-
-    data = Path(path).read_bytes()
-    n = struct.unpack("<Q", data[:8])[0]
-    header = json.loads(data[8:8 + n])
-    meta = header.pop("__metadata__")
-    start, end = header["params"]["data_offsets"]
-    params = np.frombuffer(data[8 + n + start:8 + n + end], dtype="<f4").astype(np.float64)
-    sizes = json.loads(meta["sizes"])
-    layers, i = [], 0
-    for a, b in zip(sizes[:-1], sizes[1:]):
-        w = params[i:i + a * b].reshape(a, b)  # n_in × n_out, row-major
-        i += a * b
-        layers.append((w, params[i:i + b]))
-        i += b
-    return json.loads(meta["env_id"]), layers, params[i:]
-
-
 def actions(path, episodes):
     import numpy as np
 
+    import mgail
     from gym_reference import make
 
-    env_id, layers, _ = load_policy(path)
-
-    def mean(obs):
-        x = obs
-        for j, (w, b) in enumerate(layers):
-            x = x @ w + b
-            if j < len(layers) - 1:
-                x = np.tanh(x)
-        return x
-
+    policy = mgail.load_policy(path)
     for clip in (False, True):
-        env, returns, sizes = make(env_id), [], []
+        env, returns, sizes = make(policy.env_id), [], []
         for ep in range(episodes):
             obs, _ = env.reset(seed=ep)
             total, done = 0.0, False
             while not done:
-                a = mean(obs)
+                a = policy.act(obs).astype(np.float64)
                 sizes.append(float(np.abs(a).mean()))
                 if clip:
                     a = np.clip(a, env.action_space.low, env.action_space.high)
@@ -80,7 +51,7 @@ def actions(path, episodes):
                 done = term or trunc
             returns.append(float(total))
         label = "clipped" if clip else "as given"
-        print(f"{env_id}, actions {label}: returns {[round(x, 1) for x in returns]}, mean |a| {statistics.mean(sizes):.2f}")
+        print(f"{policy.env_id}, actions {label}: returns {[round(x, 1) for x in returns]}, mean |a| {statistics.mean(sizes):.2f}")
 
 
 def main():
