@@ -163,6 +163,23 @@ pub struct LoopFields {
     pub checkpoint_every: u64,
 }
 
+/// The [`LoopFields`] of a config that has all seven under these names
+/// (the expert's and the GAIL family's).
+macro_rules! loop_fields {
+    ($config:expr) => {
+        $crate::config::LoopFields {
+            iterations: $config.iterations,
+            samples_per_iteration: $config.samples_per_iteration,
+            workers: $config.workers,
+            update_threads: $config.update_threads,
+            eval_every: $config.eval_every,
+            eval_episodes: $config.eval_episodes,
+            checkpoint_every: $config.checkpoint_every,
+        }
+    };
+}
+pub(crate) use loop_fields;
+
 impl Validate for LoopFields {
     fn check(&self, c: &mut Checks) {
         c.count("iterations", self.iterations, 1, MAX_ITERATIONS);

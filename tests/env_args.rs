@@ -1,6 +1,8 @@
 //! Environment ids as data: canonical ids, argument errors, the user's own
 //! model files, model hashes and file names.
 
+mod common;
+
 use mgail::env::{self, EnvError};
 use mgail::rng;
 
@@ -63,10 +65,8 @@ fn argument_errors_name_the_key_and_the_problem() {
     }
 }
 
-fn temp_dir(tag: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("mgail-env-args-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn temp_dir(tag: &str) -> common::TempDir {
+    common::TempDir::new(&format!("env-args-{tag}"))
 }
 
 fn asset(name: &str) -> String {
@@ -88,7 +88,6 @@ fn a_copy_of_the_asset_gives_the_same_numbers_and_hash() {
     }
     assert_eq!(env::model_hash(&id).unwrap(), env::model_hash("Hopper-v5").unwrap());
     assert_eq!(env::model_hash("Pendulum-v1").unwrap(), None);
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -117,7 +116,6 @@ fn sizes_follow_the_users_model() {
     let err = env::make(&format!("Reacher-v5:xml_file={}", path.display())).err().expect("accepted a model without a fingertip");
     assert!(matches!(&err, EnvError::ModelLacks { what, .. } if what.contains("fingertip")), "{err}");
     assert!(err.to_string().contains("reacher.xml"), "{err}");
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -164,11 +162,6 @@ fn every_task_lists_its_arguments_with_defaults() {
     assert_eq!((z.ty, z.default.as_str()), ("tuple[float, float]", "(0.7,inf)"));
 }
 
-fn sha256_hex(bytes: &[u8]) -> String {
-    use sha2::Digest;
-    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
-}
-
 #[test]
 fn the_users_model_file_is_part_of_every_identity_that_records_its_id() {
     use mgail::data::dataset::{Arrays, Dataset, DatasetMeta};
@@ -177,7 +170,7 @@ fn the_users_model_file_is_part_of_every_identity_that_records_its_id() {
     let path = dir.join("swimmer.xml");
     std::fs::write(&path, asset("swimmer.xml")).unwrap();
     let id = format!("Swimmer-v5:xml_file={}", path.display());
-    let sha = sha256_hex(asset("swimmer.xml").as_bytes());
+    let sha = mgail::io::sha256_hex(asset("swimmer.xml").as_bytes());
     assert_eq!(env::xml_file_sha256(&id).unwrap().as_deref(), Some(sha.as_str()));
     assert_eq!(env::identity_files(&id).unwrap()["xml_file"]["sha256"], sha.as_str());
     // Ids without `xml_file` keep the identities they had.
@@ -230,5 +223,4 @@ fn the_users_model_file_is_part_of_every_identity_that_records_its_id() {
         assert!(!name.contains('/') && !name.contains(':') && !name.contains('='), "{name}");
     }
     assert_eq!(env::folder_name("Hopper-v5"), "Hopper-v5");
-    std::fs::remove_dir_all(dir).unwrap();
 }

@@ -3,7 +3,9 @@
 //! the last bit (max |Δ| = 0).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+
+use common::{TempDir, mgail};
 
 use mgail::env::replay::{ReplayOutput, parse_input, replay};
 use serde::Deserialize;
@@ -141,26 +143,21 @@ fn fixtures_cover_the_hard_cases() {
     }
 }
 
-fn mgail() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_mgail"))
-}
-
 #[test]
 fn cli_replay_writes_the_same_numbers() {
     let path = fixtures().into_iter().find(|p| p.to_string_lossy().contains("Hopper")).unwrap();
-    let out = std::env::temp_dir().join(format!("mgail-replay-{}.json", std::process::id()));
+    let tmp = TempDir::new("replay");
+    let out = tmp.join("replay.json");
     let status = mgail().args(["env", "replay"]).arg(&path).arg("--output").arg(&out).status().unwrap();
     assert!(status.success());
     let got: ReplayOutput = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     let fixture: Fixture = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     assert!(compare("cli", &got, &fixture.expected) <= TOLERANCE);
-    std::fs::remove_file(out).unwrap();
 }
 
 #[test]
 fn cli_reports_bad_input_by_file_and_field() {
-    let dir = std::env::temp_dir().join(format!("mgail-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = TempDir::new("bad-replay");
     let cases = [
         ("missing.json", r#"{"env_id": "Hopper-v5", "qpos0": [], "qvel0": []}"#, "actions"),
         (
@@ -185,7 +182,6 @@ fn cli_reports_bad_input_by_file_and_field() {
         assert!(!out.status.success(), "{file}: accepted");
         assert!(stderr.contains(file) && stderr.contains(needle), "{file}: `{stderr}` lacks `{needle}`");
     }
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]

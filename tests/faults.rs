@@ -79,7 +79,7 @@ fn ids_and_env_names_cannot_leave_the_grid() {
     std::fs::write(&grid, text("../../x")).unwrap();
     let out = mgail().args(["grid", "plan"]).arg(&grid).arg("--out").arg(root.join("a/grid")).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("environment `../../x`"), "{err}");
+    assert!(!out.status.success() && err.contains("envs") && err.contains("`../../x`"), "{err}");
     assert!(!root.join("x").exists() && !root.join("a/grid/plan.json").exists());
     std::fs::write(&grid, text("Bogus-v0")).unwrap();
     let out = mgail().args(["grid", "plan"]).arg(&grid).arg("--out").arg(root.join("b")).output().unwrap();

@@ -170,10 +170,10 @@ def test_gail_on_a_python_environment(tmp_path) -> None:
     assert result.discriminator.reward(demos.observations[:3], demos.actions[:3]).shape == (3,)
     assert result.policy.act(np.zeros(2)).shape == (1,)
     # Datasets are matched by id...
-    with pytest.raises(ValueError, match="a dataset is of Corridor-v0, the run of Corridor-v1"):
+    with pytest.raises(ValueError, match=r"expert\.npz: env_id: the data is of Corridor-v0, the run of Corridor-v1"):
         mgail.train("gail", Corridor, tmp_path / "expert.npz", out=tmp_path / "g1", env_id="Corridor-v1", iterations=1)
     # ... and by sizes.
-    with pytest.raises(ValueError, match="observations of 2 values and actions of 1; the environment's have 3 and 1"):
+    with pytest.raises(ValueError, match=r"expert\.npz: observations: 2 observation and 1 action components, Corridor-v0 has 3 and 1"):
         mgail.train("gail", lambda: Corridor(obs_shape=(3,)), tmp_path / "expert.npz", out=tmp_path / "g2",
                     env_id="Corridor-v0", iterations=1)
 

@@ -125,16 +125,7 @@ impl GailConfig {
 impl crate::config::Validate for GailConfig {
     fn check(&self, c: &mut crate::config::Checks) {
         use crate::config::{MAX_EPISODES, MAX_SAMPLES_PER_ITERATION};
-        crate::config::LoopFields {
-            iterations: self.iterations,
-            samples_per_iteration: self.samples_per_iteration,
-            workers: self.workers,
-            update_threads: self.update_threads,
-            eval_every: self.eval_every,
-            eval_episodes: self.eval_episodes,
-            checkpoint_every: self.checkpoint_every,
-        }
-        .check(c);
+        crate::config::loop_fields!(self).check(c);
         c.nest("method", |c| self.method.check(c));
         c.nest("discriminator", |c| self.discriminator.check(c));
         c.count("posterior_rows", self.posterior_rows as u64, 1, MAX_SAMPLES_PER_ITERATION);

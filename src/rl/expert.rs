@@ -107,16 +107,7 @@ impl ExpertConfig {
 
 impl crate::config::Validate for ExpertConfig {
     fn check(&self, c: &mut crate::config::Checks) {
-        crate::config::LoopFields {
-            iterations: self.iterations,
-            samples_per_iteration: self.samples_per_iteration,
-            workers: self.workers,
-            update_threads: self.update_threads,
-            eval_every: self.eval_every,
-            eval_episodes: self.eval_episodes,
-            checkpoint_every: self.checkpoint_every,
-        }
-        .check(c);
+        crate::config::loop_fields!(self).check(c);
         self.learner().check(c);
     }
 }
