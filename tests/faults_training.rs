@@ -130,11 +130,12 @@ fn messages_name_the_environment_the_file_and_the_os_error_once() {
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
-    for command in ["train", "offline"] {
-        let method = if command == "train" { "gail" } else { "bc" };
+    // An online and an offline method (both through `mgail train`).
+    for method in ["gail", "bc"] {
+        let command = format!("train --method {method}");
         let run = |env: &str, expert: &std::path::Path| {
             mgail()
-                .args([command, "--method", method, "--env", env, "--expert"])
+                .args(["train", "--method", method, "--env", env, "--expert"])
                 .arg(expert)
                 .arg("--out")
                 .arg(dir.join("run"))

@@ -78,6 +78,25 @@ fn zip_members(members: &[(&str, Vec<u8>)], method: zip::CompressionMethod, leve
     Ok(zip.finish().map_err(std::io::Error::other)?.into_inner())
 }
 
+/// The datasets of a run: D_E at `expert` and the sets D_N at
+/// `non_experts`, each loaded and checked (by file name) against the run's
+/// environment `env_id` of `spec`.
+pub fn load_run_data(
+    expert: &Path,
+    non_experts: &[std::path::PathBuf],
+    env_id: &str,
+    spec: &crate::env::EnvSpec,
+) -> Result<(Dataset, Vec<Dataset>), DataError> {
+    let load_checked = |path: &Path| {
+        let d = load(path)?;
+        d.check_env(path, env_id, spec)?;
+        Ok(d)
+    };
+    let expert_data = load_checked(expert)?;
+    let ne_data = non_experts.iter().map(|p| load_checked(p)).collect::<Result<Vec<_>, DataError>>()?;
+    Ok((expert_data, ne_data))
+}
+
 /// Reads and validates the dataset at `path`; every error names the file
 /// and the array or field.
 pub fn load(path: &Path) -> Result<Dataset, DataError> {

@@ -238,12 +238,7 @@ pub fn run_in(
     // or made; then each dataset is checked against it, by file name,
     // before the run directory is made.
     let spec = envs.make()?.spec().clone();
-    let expert_data = npz::load(expert)?;
-    expert_data.check_env(expert, &config.env_id, &spec)?;
-    let ne_data = non_experts.iter().map(|p| npz::load(p)).collect::<Result<Vec<_>, _>>()?;
-    for (p, d) in non_experts.iter().zip(&ne_data) {
-        d.check_env(p, &config.env_id, &spec)?;
-    }
+    let (expert_data, ne_data) = npz::load_run_data(expert, non_experts, &config.env_id, &spec)?;
     let dir = RunDir::create(out)?;
     let source = envs.source();
     let mut trainer = GailTrainer::with_envs(config.clone(), envs, &expert_data, &ne_data)?;

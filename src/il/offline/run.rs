@@ -34,12 +34,7 @@ pub fn run(
     // As the GAIL family's runs: the environment first, then each dataset
     // against it, by file name, before the run directory is made.
     let spec = crate::env::make(&config.env_id)?.spec().clone();
-    let expert_data = npz::load(expert)?;
-    expert_data.check_env(expert, &config.env_id, &spec)?;
-    let ne_data = non_experts.iter().map(|p| npz::load(p)).collect::<Result<Vec<_>, _>>()?;
-    for (p, d) in non_experts.iter().zip(&ne_data) {
-        d.check_env(p, &config.env_id, &spec)?;
-    }
+    let (expert_data, ne_data) = npz::load_run_data(expert, non_experts, &config.env_id, &spec)?;
     let dir = RunDir::create(out)?;
     let mut trainer = OfflineTrainer::new(config.clone(), &expert_data, &ne_data)?;
     let mut files = serde_json::Map::new();
