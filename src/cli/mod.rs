@@ -212,7 +212,9 @@ enum ConfigCommand {
     Reference,
 }
 
-/// Parses the command line and runs the command.
+/// Parses the command line and runs the command. (One match arm per
+/// command, each a call into the library: longer than 80 lines because the
+/// dispatch table reads best whole.)
 pub fn run() -> Result<()> {
     mgail::env::check_mujoco_version()?;
     let cli = Cli::parse();

@@ -138,7 +138,8 @@ pub struct Arrays {
 
 impl Dataset {
     /// Validates and wraps the arrays. Errors name the field (the file is
-    /// added by the loader).
+    /// added by the loader). Longer than 80 lines: one check per field and
+    /// invariant, in the order of the fields, which splitting would scatter.
     pub fn new(meta: DatasetMeta, a: Arrays) -> Result<Self, DataError> {
         let n = a.rewards.len();
         let bad = |field: &str, message: String| DataError::Invalid { field: field.to_owned(), message };

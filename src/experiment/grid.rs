@@ -235,59 +235,10 @@ impl Grid {
         }
         let mut data = BTreeMap::new();
         for env in &self.envs {
-            let paper = DataBuildConfig::paper(env);
-            if let Some(changes) = self.data.get(env) {
-                // What the plan sets itself would be overwritten silently.
-                let expert = changes.get("expert").and_then(|e| e.as_table());
-                let set =
-                    ["env_id", "non_expert_fractions"].into_iter().find(|k| changes.contains_key(*k)).map(str::to_owned).or_else(|| {
-                        ["env_id", "seed"].into_iter().find(|k| expert.is_some_and(|e| e.contains_key(*k))).map(|k| format!("expert.{k}"))
-                    });
-                if let Some(field) = set {
-                    return Err(format!(
-                        "data.{env}.{field} is set by the grid (the task, its axes n and non_expert, and expert_seeds), not in a data table"
-                    ));
-                }
-            }
-            let mut d = match self.data.get(env) {
-                Some(changes) => crate::config::overlay(&paper, changes.clone()).map_err(|e| format!("data.{env}: {e}"))?,
-                None => paper,
-            };
-            d.env_id.clone_from(env);
-            d.expert.env_id.clone_from(env);
-            if self.data.get(env).is_some_and(|t| t.contains_key("demo_sizes")) {
-                if let Some(n) = demo_sizes.iter().find(|n| !d.demo_sizes.contains(n)) {
-                    return Err(format!("data.{env}.demo_sizes = {:?} lacks N = {n}, one of the grid's N values", d.demo_sizes));
-                }
-            } else {
-                d.demo_sizes.clone_from(&demo_sizes);
-            }
-            d.non_expert_fractions = if self.non_expert.is_empty() { vec![0.5] } else { self.non_expert.clone() };
-            crate::config::Validate::validate(&d).map_err(|e| format!("data.{env}: {e}"))?;
-            data.insert(env.clone(), d);
+            data.insert(env.clone(), self.data_build(env, &demo_sizes)?);
         }
         let sets: Vec<f64> = if self.non_expert.is_empty() { vec![0.5] } else { self.non_expert.clone() };
-        // Every (method, λ, ω) setting the method axes name, and the
-        // offline methods.
-        let mut settings = Vec::new();
-        let mut offline = Vec::new();
-        for axis in &self.methods {
-            let method = match axis.method {
-                AnyMethod::Gail(m) => m,
-                AnyMethod::Offline(m) => {
-                    offline.push(m);
-                    continue;
-                }
-            };
-            let paper = MethodConfig::paper(method);
-            let lambdas = if method == Method::Gail || axis.lambdas.is_empty() { vec![paper.lambda] } else { axis.lambdas.clone() };
-            let omegas = if method != Method::MmGail || axis.omegas.is_empty() { vec![paper.omega] } else { axis.omegas.clone() };
-            for &lambda in &lambdas {
-                for &omega in &omegas {
-                    settings.push(MethodConfig { method, lambda, lambdas: None, omega });
-                }
-            }
-        }
+        let (settings, offline) = self.method_settings();
         let blocks: Vec<(&Scenario, usize, usize)> =
             scenarios.iter().flat_map(|s| s.n.iter().flat_map(move |&n| s.k.iter().map(move |&k| (s, n, k)))).collect();
         let mut cells = Vec::new();
@@ -337,6 +288,65 @@ impl Grid {
 }
 
 impl Grid {
+    /// The data build of `env`: the paper's, with the grid's `[data.ENV]`
+    /// changes, the grid's N values (`demo_sizes`) and non-expert sets.
+    fn data_build(&self, env: &str, demo_sizes: &[usize]) -> Result<DataBuildConfig, String> {
+        let paper = DataBuildConfig::paper(env);
+        if let Some(changes) = self.data.get(env) {
+            // What the plan sets itself would be overwritten silently.
+            let expert = changes.get("expert").and_then(|e| e.as_table());
+            let set = ["env_id", "non_expert_fractions"].into_iter().find(|k| changes.contains_key(*k)).map(str::to_owned).or_else(|| {
+                ["env_id", "seed"].into_iter().find(|k| expert.is_some_and(|e| e.contains_key(*k))).map(|k| format!("expert.{k}"))
+            });
+            if let Some(field) = set {
+                return Err(format!(
+                    "data.{env}.{field} is set by the grid (the task, its axes n and non_expert, and expert_seeds), not in a data table"
+                ));
+            }
+        }
+        let mut d = match self.data.get(env) {
+            Some(changes) => crate::config::overlay(&paper, changes.clone()).map_err(|e| format!("data.{env}: {e}"))?,
+            None => paper,
+        };
+        d.env_id = env.to_owned();
+        d.expert.env_id = env.to_owned();
+        if self.data.get(env).is_some_and(|t| t.contains_key("demo_sizes")) {
+            if let Some(n) = demo_sizes.iter().find(|n| !d.demo_sizes.contains(n)) {
+                return Err(format!("data.{env}.demo_sizes = {:?} lacks N = {n}, one of the grid's N values", d.demo_sizes));
+            }
+        } else {
+            d.demo_sizes = demo_sizes.to_vec();
+        }
+        d.non_expert_fractions = if self.non_expert.is_empty() { vec![0.5] } else { self.non_expert.clone() };
+        crate::config::Validate::validate(&d).map_err(|e| format!("data.{env}: {e}"))?;
+        Ok(d)
+    }
+
+    /// Every (method, λ, ω) setting the GAIL family's method axes name, and
+    /// the offline methods.
+    fn method_settings(&self) -> (Vec<MethodConfig>, Vec<OfflineMethod>) {
+        let mut settings = Vec::new();
+        let mut offline = Vec::new();
+        for axis in &self.methods {
+            let method = match axis.method {
+                AnyMethod::Gail(m) => m,
+                AnyMethod::Offline(m) => {
+                    offline.push(m);
+                    continue;
+                }
+            };
+            let paper = MethodConfig::paper(method);
+            let lambdas = if method == Method::Gail || axis.lambdas.is_empty() { vec![paper.lambda] } else { axis.lambdas.clone() };
+            let omegas = if method != Method::MmGail || axis.omegas.is_empty() { vec![paper.omega] } else { axis.omegas.clone() };
+            for &lambda in &lambdas {
+                for &omega in &omegas {
+                    settings.push(MethodConfig { method, lambda, lambdas: None, omega });
+                }
+            }
+        }
+        (settings, offline)
+    }
+
     /// The resolved config of an offline cell: `method`'s paper config with
     /// the `[offline]` table's changes.
     fn offline_config(&self, env: &str, method: OfflineMethod, seed: u64) -> Result<AnyConfig, String> {
