@@ -143,7 +143,6 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
             }
             continue;
         }
-        let path = cdir.join("progress.csv");
         let curve = match checked_curve(&cdir) {
             Ok(curve) => curve,
             Err(problem) => {
@@ -153,33 +152,8 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
                 continue;
             }
         };
-        let empty = || ReportError::EmptyCurve { path: path.clone() };
         let entry = &mut row.iter_mut().find(|(c, _)| *c == ck).expect("inserted").1;
-        if ck.has(super::Metric::Total) {
-            entry.total.push(total_return(&curve).ok_or_else(empty)?);
-        }
-        if let AnyConfig::Offline(c) = &cell.config {
-            entry.gradient_steps = Some(c.steps_per_iteration);
-        }
-        let fin = final_return(&curve, cell.config.iterations()).ok_or_else(empty)?;
-        entry.final_.push(fin.value);
-        let extras = super::extras::read(&cdir, fin.after_iteration);
-        entry.final_eval.extend(extras.final_eval);
-        if let Some((acc, loss)) = extras.heldout {
-            entry.heldout_acc.push(acc);
-            entry.heldout_logloss.push(loss);
-        }
-        for &(it, r) in &curve {
-            entry.curve.entry(it).or_default().push(r);
-        }
-        let wall = runner::cell_wall_secs(dir, &cell.id);
-        if let Some(w) = wall {
-            entry.wall_secs.push(w);
-        }
-        let cpu = runner::cell_usage(&cdir).map(|(cpu, _)| cpu);
-        if let Some(cpu) = cpu {
-            entry.cpu_secs.push(cpu);
-        }
+        let (wall, cpu) = add_run(entry, &ck, cell, dir, &cdir, &curve)?;
         // A cell shown in several rows counts once.
         if own_row {
             if let Some(&(0, r)) = curve.first() {
@@ -203,6 +177,49 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
     model.references = against::references(dir, &initial, &plan.grid.envs);
     against::add(&mut model);
     Ok(model)
+}
+
+/// Adds the finished `cell`'s results (in `cdir`, of the grid in `dir`,
+/// with its checked `curve`) to its `entry` in column `ck`: total return
+/// where the column has it, final return, the dedicated final evaluation,
+/// held-out scores, the curve, and its wall and CPU seconds, which it also
+/// returns.
+fn add_run(
+    entry: &mut Entry,
+    ck: &ColKey,
+    cell: &grid::Cell,
+    dir: &Path,
+    cdir: &Path,
+    curve: &[(u64, f64)],
+) -> Result<(Option<f64>, Option<f64>), ReportError> {
+    let path = cdir.join("progress.csv");
+    let empty = || ReportError::EmptyCurve { path: path.clone() };
+    if ck.has(super::Metric::Total) {
+        entry.total.push(total_return(curve).ok_or_else(empty)?);
+    }
+    if let AnyConfig::Offline(c) = &cell.config {
+        entry.gradient_steps = Some(c.steps_per_iteration);
+    }
+    let fin = final_return(curve, cell.config.iterations()).ok_or_else(empty)?;
+    entry.final_.push(fin.value);
+    let extras = super::extras::read(cdir, fin.after_iteration);
+    entry.final_eval.extend(extras.final_eval);
+    if let Some((acc, loss)) = extras.heldout {
+        entry.heldout_acc.push(acc);
+        entry.heldout_logloss.push(loss);
+    }
+    for &(it, r) in curve {
+        entry.curve.entry(it).or_default().push(r);
+    }
+    let wall = runner::cell_wall_secs(dir, &cell.id);
+    if let Some(w) = wall {
+        entry.wall_secs.push(w);
+    }
+    let cpu = runner::cell_usage(cdir).map(|(cpu, _)| cpu);
+    if let Some(cpu) = cpu {
+        entry.cpu_secs.push(cpu);
+    }
+    Ok((wall, cpu))
 }
 
 /// The row's cells with their statistics over seeds: mean, SE, bootstrap
