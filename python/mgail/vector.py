@@ -22,7 +22,9 @@ class VectorEnv(gym.vector.VectorEnv):
 
     Made by :func:`mgail.make_vec` (or ``gymnasium.make_vec("mgail/ID", n)``).
     ``threads`` Rust threads step them (default: one per core, at most one
-    per environment); the numbers do not depend on it. Each environment
+    per environment); the numbers do not depend on it. The threads wait
+    for the next ``step`` spinning for up to 100 µs before they sleep, so
+    that a loop of steps does not pay for waking them. Each environment
     truncates after ``max_episode_steps`` (default: the task's limit) and
     resets on the step after its episode ended, as ``SyncVectorEnv`` does.
     """

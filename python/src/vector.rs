@@ -4,10 +4,12 @@
 //! (python/mgail/vector.py) is the `gymnasium.vector.VectorEnv` around it.
 
 use std::collections::BTreeMap;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 
 use mgail::env::{self, Env, StepInfo};
+use mgail::rl::parallel::Workers;
 use numpy::{AllowTypeChange, PyArray1, PyArrayLike2, PyArrayMethods};
+use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
@@ -55,15 +57,10 @@ impl Slot {
         Ok(Outcome { obs, reward: 0.0, terminated: false, truncated: false, info: Some(self.env.reset_info()), unstable: None })
     }
 
-    /// Gymnasium's next-step autoreset: the step after an episode ended
-    /// resets instead (reward 0, flags false) and ignores the action.
+    /// Steps the environment. The caller has made sure that it was reset
+    /// and that this is not an autoreset step ([`RawVecEnv::step`] does
+    /// those first, on the calling thread).
     fn step(&mut self, index: usize, action: &[f64]) -> PyResult<Outcome> {
-        if self.generator.is_none() {
-            return Err(value_error(format!("environment {index}: call reset() before step()")));
-        }
-        if self.autoreset {
-            return self.reset(index);
-        }
         let step = self.env.step(action).map_err(|e| value_error(format!("environment {index}: {e}")))?;
         // The time limit is the vector's own (TimeLimit's rule), so that
         // it may differ from the task's.
@@ -81,54 +78,36 @@ impl Slot {
     }
 }
 
-struct Inner {
-    slots: Vec<Slot>,
-    /// The latest observation of every sub-environment, `n × obs_dim`.
-    obs: Vec<f64>,
-}
+/// What a round of [`Workers`] gives for one slot: its step, or nothing
+/// for a slot that autoreset before the round.
+type Stepped = Option<PyResult<Outcome>>;
 
 /// `num_envs` mgail environments of one id, stepped in `threads` Rust
 /// threads (`mgail.VectorEnv` wraps it).
 #[pyclass(module = "mgail._mgail")]
 pub struct RawVecEnv {
-    inner: Mutex<Inner>,
-    pool: Option<rayon::ThreadPool>,
-    threads: usize,
+    /// The sub-environments, split over the threads.
+    slots: Workers<Slot, Stepped>,
+    /// The latest observation of every sub-environment, `n × obs_dim`.
+    /// Held for the whole of a call, so that calls run one at a time.
+    obs: Mutex<Vec<f64>>,
     obs_dim: usize,
     act_dim: usize,
     f32_obs: bool,
     spec: mgail::env::EnvSpec,
+    limit: usize,
 }
 
 impl RawVecEnv {
-    /// Runs `f` on every slot, the slots split into `threads` contiguous
-    /// parts, the first on the calling thread and the others on the pool;
-    /// the results in slot order.
-    fn each<R: Send>(&self, slots: &mut [Slot], f: impl Fn(usize, &mut Slot) -> R + Sync) -> Vec<R> {
-        let parts = mgail::rl::parallel::split(slots.len(), self.threads);
-        let Some(pool) = &self.pool else {
-            return slots.iter_mut().enumerate().map(|(i, s)| f(i, s)).collect();
-        };
-        let mut outs: Vec<Vec<R>> = parts.iter().map(|_| Vec::new()).collect();
-        let mut rest = slots;
-        let mut chunks = Vec::new();
-        for r in &parts {
-            let (head, tail) = rest.split_at_mut(r.len());
-            chunks.push((r.start, head));
-            rest = tail;
+    /// The observations, for one call. A second Python thread calling in
+    /// while a call runs without the GIL gets an error rather than waiting
+    /// for the lock with the GIL held, which the first call needs back.
+    fn begin(&self) -> PyResult<MutexGuard<'_, Vec<f64>>> {
+        match self.obs.try_lock() {
+            Ok(guard) => Ok(guard),
+            Err(TryLockError::WouldBlock) => Err(PyRuntimeError::new_err("this vector environment is in use by another thread")),
+            Err(TryLockError::Poisoned(_)) => Err(value_error("a previous call panicked")),
         }
-        let f = &f;
-        pool.in_place_scope(|scope| {
-            let mut pairs = chunks.into_iter().zip(outs.iter_mut());
-            let first = pairs.next();
-            for ((start, chunk), out) in pairs {
-                scope.spawn(move |_| *out = chunk.iter_mut().enumerate().map(|(i, s)| f(start + i, s)).collect());
-            }
-            if let Some(((start, chunk), out)) = first {
-                *out = chunk.iter_mut().enumerate().map(|(i, s)| f(start + i, s)).collect();
-            }
-        });
-        outs.into_iter().flatten().collect()
     }
 
     fn obs_array<'py>(&self, py: Python<'py>, obs: Vec<f64>, n: usize) -> PyResult<Bound<'py, PyAny>> {
@@ -205,13 +184,11 @@ impl RawVecEnv {
             })
             .collect::<PyResult<Vec<_>>>()?;
         let (obs_dim, act_dim) = (slots[0].env.spec().obs_dim, slots[0].env.spec().action_dim());
-        let threads = threads.min(num_envs);
-        // The calling thread runs the first part: threads − 1 in the pool.
-        let pool =
-            if threads > 1 { Some(rayon::ThreadPoolBuilder::new().num_threads(threads - 1).build().map_err(value_error)?) } else { None };
-        let obs = vec![0.0; num_envs * obs_dim];
         let spec = slots[0].env.spec().clone();
-        Ok(Self { inner: Mutex::new(Inner { slots, obs }), pool, threads, obs_dim, act_dim, f32_obs: observation_is_f32(id), spec })
+        let limit = slots[0].limit;
+        let slots = Workers::new(slots, threads.min(num_envs)).map_err(value_error)?;
+        let obs = Mutex::new(vec![0.0; num_envs * obs_dim]);
+        Ok(Self { slots, obs, obs_dim, act_dim, f32_obs: observation_is_f32(id), spec, limit })
     }
 
     /// The canonical id.
@@ -242,19 +219,19 @@ impl RawVecEnv {
     /// The time limit of each environment.
     #[getter]
     fn max_episode_steps(&self) -> usize {
-        self.inner.lock().map(|i| i.slots[0].limit).unwrap_or(0)
+        self.limit
     }
 
     /// Number of sub-environments.
     #[getter]
     fn num_envs(&self) -> usize {
-        self.inner.lock().map(|i| i.slots.len()).unwrap_or(0)
+        self.slots.len()
     }
 
     /// Threads that step them.
     #[getter]
     fn threads(&self) -> usize {
-        self.threads
+        self.slots.threads()
     }
 
     /// Resets the sub-environments where `mask` is true (all without a
@@ -268,9 +245,8 @@ impl RawVecEnv {
         generators: Vec<Option<Py<PyAny>>>,
         mask: Option<Vec<bool>>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
-        let mut guard = self.inner.lock().map_err(|_| value_error("a previous call panicked"))?;
-        let inner = &mut *guard;
-        let n = inner.slots.len();
+        let mut obs = self.begin()?;
+        let n = self.slots.len();
         if generators.len() != n {
             return Err(value_error(format!("{} generators for {n} environments", generators.len())));
         }
@@ -278,14 +254,20 @@ impl RawVecEnv {
         if mask.len() != n {
             return Err(value_error(format!("reset mask of length {}, expected {n}", mask.len())));
         }
-        for (slot, g) in inner.slots.iter_mut().zip(generators) {
-            if let Some(g) = g {
+        let mut generators = generators.into_iter();
+        self.slots.for_each(|_, slot| {
+            if let Some(g) = generators.next().flatten() {
                 slot.generator = Some(g);
             }
-        }
+        });
+        // Resets run here, on the thread that holds the GIL, one after the
+        // other: they draw from numpy generators, and taking the GIL from
+        // several threads in turn costs more than the resets themselves
+        // (on the 2-core VM, 45 µs per Hopper reset from two threads
+        // against 11 µs from one).
+        let mut results = Vec::with_capacity(n);
+        self.slots.for_each(|i, slot| results.push(mask[i].then(|| slot.reset(i))));
         let d = self.obs_dim;
-        let Inner { slots, obs } = inner;
-        let results = py.detach(|| self.each(slots, |i, slot| if mask[i] { Some(slot.reset(i)) } else { None }));
         let mut infos = Vec::with_capacity(n);
         for (i, r) in results.into_iter().enumerate() {
             match r {
@@ -304,22 +286,40 @@ impl RawVecEnv {
     /// Steps every sub-environment with its row of `actions` (`num_envs ×
     /// act_dim`): `(obs, rewards, terminated, truncated, infos)`.
     fn step<'py>(&self, py: Python<'py>, actions: PyArrayLike2<'py, f64, AllowTypeChange>) -> PyResult<StepResult<'py>> {
-        let mut guard = self.inner.lock().map_err(|_| value_error("a previous call panicked"))?;
-        let inner = &mut *guard;
-        let n = inner.slots.len();
+        let mut obs = self.begin()?;
+        let n = self.slots.len();
         let actions = actions.as_array();
         if actions.shape() != [n, self.act_dim] {
             return Err(value_error(format!("actions of shape {:?}, expected ({n}, {})", actions.shape(), self.act_dim)));
         }
-        let actions: Vec<f64> = actions.iter().copied().collect();
+        let mut unready = None;
+        self.slots.for_each(|i, slot| {
+            if slot.generator.is_none() {
+                unready.get_or_insert(i);
+            }
+        });
+        if let Some(i) = unready {
+            return Err(value_error(format!("environment {i}: call reset() before step()")));
+        }
+        // Gymnasium's next-step autoreset: the step after an episode ended
+        // resets instead (reward 0, flags false) and ignores the action.
+        // Those resets draw from numpy, so they run first, here, with the
+        // GIL (see `reset`); the threads step the others without it.
+        let mut resets: Vec<Option<PyResult<Outcome>>> = Vec::with_capacity(n);
+        self.slots.for_each(|i, slot| resets.push(slot.autoreset.then(|| slot.reset(i))));
+        let due: Vec<bool> = resets.iter().map(Option::is_none).collect();
         let k = self.act_dim;
-        let Inner { slots, obs } = inner;
-        let results = py.detach(|| self.each(slots, |i, slot| slot.step(i, &actions[i * k..(i + 1) * k])));
+        let actions: Vec<f64> = actions.iter().copied().collect();
+        let job = Arc::new(move |i: usize, slot: &mut Slot| due[i].then(|| slot.step(i, &actions[i * k..(i + 1) * k])));
+        let stepped = py.detach(|| self.slots.run(job));
         let d = self.obs_dim;
         let (mut rewards, mut terminated, mut truncated, mut infos, mut unstable) =
             (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-        for (i, r) in results.into_iter().enumerate() {
-            let r = r?;
+        for (i, (reset, step)) in resets.into_iter().zip(stepped).enumerate() {
+            let r = match (reset, step) {
+                (Some(r), _) | (None, Some(r)) => r?,
+                (None, None) => unreachable!("a slot neither reset nor stepped"),
+            };
             obs[i * d..(i + 1) * d].copy_from_slice(&r.obs);
             rewards.push(r.reward);
             terminated.push(r.terminated);
@@ -353,9 +353,8 @@ impl RawVecEnv {
 
     /// `(qpos, qvel)` of sub-environment `index`.
     fn qpos_qvel<'py>(&self, py: Python<'py>, index: usize) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
-        let guard = self.inner.lock().map_err(|_| value_error("a previous call panicked"))?;
-        let slot = guard.slots.get(index).ok_or_else(|| value_error(format!("no environment {index}")))?;
-        let (q, v) = slot.env.qpos_qvel();
+        let _call = self.begin()?;
+        let (q, v) = self.slots.with(index, |slot| slot.env.qpos_qvel()).ok_or_else(|| value_error(format!("no environment {index}")))?;
         Ok((PyArray1::from_vec(py, q), PyArray1::from_vec(py, v)))
     }
 }

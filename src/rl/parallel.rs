@@ -8,6 +8,10 @@
 
 use std::ops::Range;
 
+mod workers;
+
+pub use workers::{Job, SPIN, Workers};
+
 /// Splits `0..n` into `parts` contiguous ranges; the first `n % parts`
 /// ranges are one longer. `parts` is at least 1.
 pub fn split(n: usize, parts: usize) -> Vec<Range<usize>> {
