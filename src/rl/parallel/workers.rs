@@ -34,6 +34,10 @@ pub type Job<T, R> = Arc<dyn Fn(usize, &mut T) -> R + Send + Sync>;
 
 type Panic = Box<dyn std::any::Any + Send>;
 
+/// What one thread ran in a round: each item's index and result, or the
+/// panic that stopped it.
+type Taken<R> = Result<Vec<(usize, R)>, Panic>;
+
 struct Shared<T, R> {
     items: Vec<Mutex<T>>,
     /// The next item to take in the current round.
@@ -42,7 +46,7 @@ struct Shared<T, R> {
     job: Mutex<Option<(Job<T, R>, Thread)>>,
     /// Each worker's results of the last round, with their items' indices
     /// (index 0, the caller's, unused).
-    results: Vec<Mutex<Option<Result<Vec<(usize, R)>, Panic>>>>,
+    results: Vec<Mutex<Option<Taken<R>>>>,
     /// Rounds started so far: a worker runs a round when this moves.
     round: AtomicU64,
     /// Workers done with the current round.
@@ -74,7 +78,7 @@ fn wait_until<U>(mut ready: impl FnMut() -> Option<U>) -> U {
         }
         spins = spins.wrapping_add(1);
         // Reading the clock costs more than a spin: look at it now and then.
-        if spins % 64 == 0 && start.elapsed() >= SPIN {
+        if spins.is_multiple_of(64) && start.elapsed() >= SPIN {
             thread::park();
         } else {
             std::hint::spin_loop();
@@ -118,6 +122,11 @@ impl<T: Send + 'static, R: Send + 'static> Workers<T, R> {
     /// Number of items.
     pub fn len(&self) -> usize {
         self.shared.items.len()
+    }
+
+    /// Whether there are no items.
+    pub fn is_empty(&self) -> bool {
+        self.shared.items.is_empty()
     }
 
     /// Threads, the caller's included.
