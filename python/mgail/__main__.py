@@ -1,8 +1,8 @@
 """``python -m mgail render``: a video of a policy (:func:`mgail.record_video`).
 
-The ``mgail`` command itself (Rust) has no renderer: MuJoCo's is reached
-through Gymnasium's Python bindings, so this is the command that films a
-policy::
+MuJoCo's renderer is reached through its Python bindings, so this is the
+one implementation; the ``mgail`` command's ``mgail policy render`` (Rust)
+runs it with the same flags::
 
     python -m mgail render --checkpoint runs/hopper/checkpoints/policy-000100.safetensors \\
         --out hopper.mp4 [--env ID] [--episodes 1] [--seed 0] [--fps F] [--width 480 --height 480] [--camera NAME] [--max-steps N]

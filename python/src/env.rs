@@ -6,8 +6,8 @@
 use std::sync::Mutex;
 
 use mgail::env::id::Literal;
-use mgail::env::{self, Env, StepInfo};
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1};
+use mgail::env::{self, ActionDtype, Env, StepInfo};
+use numpy::{AllowTypeChange, PyArray1, PyArrayDescrMethods, PyArrayLike1, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
@@ -198,6 +198,16 @@ pub(crate) fn action_vec(action: PyArrayLike1<'_, f64, AllowTypeChange>) -> Vec<
     action.as_array().iter().copied().collect()
 }
 
+/// The numpy dtype of an action: a float32 array keeps Gymnasium's float32
+/// control costs ([`mgail::env::Env::step_as`]); anything else is
+/// converted to float64, as numpy's arithmetic would.
+pub(crate) fn action_dtype(action: &Bound<'_, PyAny>) -> ActionDtype {
+    match action.cast::<PyUntypedArray>() {
+        Ok(array) if array.dtype().is_equiv_to(&numpy::dtype::<f32>(action.py())) => ActionDtype::F32,
+        _ => ActionDtype::F64,
+    }
+}
+
 /// One mgail environment, stepped from Python (`mgail.Env` wraps it).
 #[pyclass(module = "mgail._mgail")]
 pub struct RawEnv {
@@ -284,13 +294,10 @@ impl RawEnv {
 
     /// One step: `(obs, reward, terminated, truncated, info)`.
     #[allow(clippy::type_complexity)]
-    fn step<'py>(
-        &self,
-        py: Python<'py>,
-        action: PyArrayLike1<'py, f64, AllowTypeChange>,
-    ) -> PyResult<(Bound<'py, PyAny>, f64, bool, bool, Bound<'py, PyDict>)> {
-        let action = action_vec(action);
-        let step = self.env().step(&action).map_err(value_error)?;
+    fn step<'py>(&self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyAny>, f64, bool, bool, Bound<'py, PyDict>)> {
+        let dtype = action_dtype(action);
+        let action = action_vec(action.extract()?);
+        let step = self.env().step_as(&action, dtype).map_err(value_error)?;
         let info = info_dict(py, &step.info)?;
         // Gymnasium goes on silently after MuJoCo resets a diverged state;
         // the drop-in goes on too, and says so in the step's info.

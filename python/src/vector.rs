@@ -6,14 +6,14 @@
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 
-use mgail::env::{self, Env, StepInfo};
+use mgail::env::{self, ActionDtype, Env, StepInfo};
 use mgail::rl::parallel::Workers;
 use numpy::{AllowTypeChange, PyArray1, PyArrayLike2, PyArrayMethods};
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use crate::env::{InfoValue, info_fields, observation_bounds, observation_is_f32};
+use crate::env::{InfoValue, action_dtype, info_fields, observation_bounds, observation_is_f32};
 use crate::noise::NumpyNoise;
 use crate::value_error;
 
@@ -60,8 +60,8 @@ impl Slot {
     /// Steps the environment. The caller has made sure that it was reset
     /// and that this is not an autoreset step ([`RawVecEnv::step`] does
     /// those first, on the calling thread).
-    fn step(&mut self, index: usize, action: &[f64]) -> PyResult<Outcome> {
-        let step = self.env.step(action).map_err(|e| value_error(format!("environment {index}: {e}")))?;
+    fn step(&mut self, index: usize, action: &[f64], dtype: ActionDtype) -> PyResult<Outcome> {
+        let step = self.env.step_as(action, dtype).map_err(|e| value_error(format!("environment {index}: {e}")))?;
         // The time limit is the vector's own (TimeLimit's rule), so that
         // it may differ from the task's.
         self.elapsed += 1;
@@ -285,9 +285,11 @@ impl RawVecEnv {
 
     /// Steps every sub-environment with its row of `actions` (`num_envs ×
     /// act_dim`): `(obs, rewards, terminated, truncated, infos)`.
-    fn step<'py>(&self, py: Python<'py>, actions: PyArrayLike2<'py, f64, AllowTypeChange>) -> PyResult<StepResult<'py>> {
+    fn step<'py>(&self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<StepResult<'py>> {
         let mut obs = self.begin()?;
         let n = self.slots.len();
+        let dtype = action_dtype(actions);
+        let actions: PyArrayLike2<'py, f64, AllowTypeChange> = actions.extract()?;
         let actions = actions.as_array();
         if actions.shape() != [n, self.act_dim] {
             return Err(value_error(format!("actions of shape {:?}, expected ({n}, {})", actions.shape(), self.act_dim)));
@@ -310,7 +312,7 @@ impl RawVecEnv {
         let due: Vec<bool> = resets.iter().map(Option::is_none).collect();
         let k = self.act_dim;
         let actions: Vec<f64> = actions.iter().copied().collect();
-        let job = Arc::new(move |i: usize, slot: &mut Slot| due[i].then(|| slot.step(i, &actions[i * k..(i + 1) * k])));
+        let job = Arc::new(move |i: usize, slot: &mut Slot| due[i].then(|| slot.step(i, &actions[i * k..(i + 1) * k], dtype)));
         let stepped = py.detach(|| self.slots.run(job));
         let d = self.obs_dim;
         let (mut rewards, mut terminated, mut truncated, mut infos, mut unstable) =

@@ -17,6 +17,8 @@ import mgail
 ALL_IDS = mgail.env_ids()
 MUJOCO_IDS = [i for i in ALL_IDS if not i.startswith("Pendulum")]
 SEEDS = [0, 7]
+# Action dtypes: float64, and float32 as action_space.sample() gives.
+DTYPES = ["float64", "float32"]
 STEPS = 300
 
 
@@ -50,16 +52,18 @@ def norm_gap(request: pytest.FixtureRequest, env_id: str, prefixes: tuple[str, .
         )
 
 
-def actions(env: gym.Env, seed: int, n: int) -> np.ndarray:
-    """Float64 actions a little beyond the action box (MuJoCo clamps ctrl,
-    the control cost sees the raw action)."""
+def actions(env: gym.Env, seed: int, n: int, dtype: str = "float64") -> np.ndarray:
+    """Actions a little beyond the action box (MuJoCo clamps ctrl, the
+    control cost sees the raw action), in ``dtype``: Gymnasium computes a
+    float32 action's control cost in float32, as ``action_space.sample()``
+    gives them."""
     low = env.action_space.low.astype(np.float64)
     high = env.action_space.high.astype(np.float64)
-    return np.random.default_rng(1000 + seed).uniform(1.2 * low, 1.2 * high, size=(n, low.size))
+    return np.random.default_rng(1000 + seed).uniform(1.2 * low, 1.2 * high, size=(n, low.size)).astype(dtype)
 
 
 @functools.lru_cache(maxsize=None)
-def trajectories(env_id: str, seed: int) -> tuple[list, list]:
+def trajectories(env_id: str, seed: int, dtype: str = "float64") -> tuple[list, list]:
     """The same script on mgail.make and gymnasium.make: reset(seed), steps,
     resets without a seed when an episode ends, a reseed half-way."""
     task, kwargs = mgail._mgail.gymnasium_call(env_id)
@@ -68,7 +72,7 @@ def trajectories(env_id: str, seed: int) -> tuple[list, list]:
         rows = []
         obs, info = env.reset(seed=seed)
         rows.append(("reset", obs, None, None, None, info))
-        for t, a in enumerate(actions(env, seed, STEPS)):
+        for t, a in enumerate(actions(env, seed, STEPS, dtype)):
             if t == STEPS // 2:
                 obs, info = env.reset(seed=seed + 100)
                 rows.append(("reseed", obs, None, None, None, info))
@@ -88,10 +92,11 @@ def test_gymnasium_checker_passes(env_id: str) -> None:
     assert isinstance(env.unwrapped, mgail.Env)
 
 
+@pytest.mark.parametrize("dtype", DTYPES)
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("env_id", MUJOCO_IDS)
-def test_same_observations_and_flags_as_gymnasium(env_id: str, seed: int) -> None:
-    ours, theirs = trajectories(env_id, seed)
+def test_same_observations_and_flags_as_gymnasium(env_id: str, seed: int, dtype: str) -> None:
+    ours, theirs = trajectories(env_id, seed, dtype)
     assert len(ours) == len(theirs)
     for t, (a, b) in enumerate(zip(ours, theirs)):
         assert a[0] == b[0], f"{env_id} row {t}: {a[0]} vs {b[0]}"
@@ -100,11 +105,12 @@ def test_same_observations_and_flags_as_gymnasium(env_id: str, seed: int) -> Non
         assert (a[3], a[4]) == (b[3], b[4]), f"{env_id} row {t}: flags {a[3:5]} vs {b[3:5]}"
 
 
+@pytest.mark.parametrize("dtype", DTYPES)
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("env_id", MUJOCO_IDS)
-def test_same_rewards_as_gymnasium(request: pytest.FixtureRequest, env_id: str, seed: int) -> None:
+def test_same_rewards_as_gymnasium(request: pytest.FixtureRequest, env_id: str, seed: int, dtype: str) -> None:
     norm_gap(request, env_id, NORM_REWARD)
-    ours, theirs = trajectories(env_id, seed)
+    ours, theirs = trajectories(env_id, seed, dtype)
     got = [r[2] for r in ours if r[0] == "step"]
     want = [float(r[2]) for r in theirs if r[0] == "step"]
     assert len(got) == len(want) == STEPS
@@ -112,15 +118,36 @@ def test_same_rewards_as_gymnasium(request: pytest.FixtureRequest, env_id: str, 
     assert not differ, f"{env_id}: rewards differ at steps {differ[:5]}… ({len(differ)} of {STEPS})"
 
 
+@pytest.mark.parametrize("dtype", DTYPES)
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("env_id", MUJOCO_IDS)
-def test_same_infos_as_gymnasium(request: pytest.FixtureRequest, env_id: str, seed: int) -> None:
+def test_same_infos_as_gymnasium(request: pytest.FixtureRequest, env_id: str, seed: int, dtype: str) -> None:
     norm_gap(request, env_id, NORM_INFO)
-    ours, theirs = trajectories(env_id, seed)
+    ours, theirs = trajectories(env_id, seed, dtype)
     for t, (a, b) in enumerate(zip(ours, theirs)):
         assert set(a[5]) == set(b[5]), f"{env_id} row {t} ({a[0]}): keys {sorted(a[5])} vs {sorted(b[5])}"
         for key, value in b[5].items():
             assert np.array_equal(a[5][key], value), f"{env_id} row {t}: info[{key!r}] {a[5][key]!r} vs {value!r}"
+
+
+def test_pendulum_torque_arithmetic_follows_the_action_dtype() -> None:
+    """Pendulum keeps a float32 torque in float32 in its cost and its
+    acceleration (numpy casts the Python constants to float32), so float32
+    actions change the trajectory itself, not only the reward."""
+    runs = {}
+    for dtype in DTYPES:
+        for name, env in (("ours", mgail.make("Pendulum-v1")), ("theirs", gym.make("Pendulum-v1"))):
+            obs, _ = env.reset(seed=3)
+            rows = [obs]
+            for a in np.random.default_rng(5).uniform(-2.4, 2.4, size=(400, 1)).astype(dtype):
+                obs, reward, *_ = env.step(a)
+                rows.append(np.append(obs, reward))
+            runs[name, dtype] = rows[1:]
+    for dtype in DTYPES:
+        differ = [t for t, (a, b) in enumerate(zip(runs["ours", dtype], runs["theirs", dtype])) if not np.array_equal(a, b)]
+        assert not differ, f"{dtype}: steps {differ[:5]} differ ({len(differ)} of 400)"
+    # The two dtypes part ways: the test would not see a dtype ignored.
+    assert not np.array_equal(runs["ours", "float32"][-1], runs["ours", "float64"][-1])
 
 
 @pytest.mark.parametrize("env_id", MUJOCO_IDS)

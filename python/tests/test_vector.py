@@ -25,10 +25,11 @@ def assert_same_step(a: tuple, b: tuple, where: str) -> None:
 
 
 @pytest.mark.parametrize(
-    ("env_id", "n", "threads"),
-    [("Hopper-v5", 3, 1), ("Hopper-v5", 3, 2), ("Pendulum-v1", 4, 2), ("Humanoid-v5", 2, 2), ("Ant-v5", 2, 1)],
+    ("env_id", "n", "threads", "dtype"),
+    [("Hopper-v5", 3, 1, "float64"), ("Hopper-v5", 3, 2, "float64"), ("Pendulum-v1", 4, 2, "float64"), ("Humanoid-v5", 2, 2, "float64"),
+     ("Ant-v5", 2, 1, "float64"), ("Hopper-v5", 3, 2, "float32"), ("Pendulum-v1", 4, 2, "float32"), ("Ant-v5", 2, 2, "float32")],
 )
-def test_make_vec_matches_a_loop_of_make(env_id: str, n: int, threads: int) -> None:
+def test_make_vec_matches_a_loop_of_make(env_id: str, n: int, threads: int, dtype: str) -> None:
     ours, loop = mgail.make_vec(env_id, n, threads=threads), loop_of_make(env_id, n)
     assert ours.threads == threads
     assert ours.single_observation_space == loop.single_observation_space
@@ -41,7 +42,9 @@ def test_make_vec_matches_a_loop_of_make(env_id: str, n: int, threads: int) -> N
     low, high = loop.single_action_space.low, loop.single_action_space.high
     ends = 0
     for t in range(400):
-        a = rng.uniform(low, high, size=(n, low.size))
+        # float32 rows reach each mgail.make as float32 (SyncVectorEnv
+        # passes them on), whose control costs are then float32's.
+        a = rng.uniform(low, high, size=(n, low.size)).astype(dtype)
         r1, r2 = ours.step(a), loop.step(a)
         assert_same_step(r1, r2, f"{env_id} step {t}")
         ends += int(np.sum(r1[2] | r1[3]))

@@ -3,7 +3,9 @@ the file holds them, at the right count, size and rate."""
 
 from __future__ import annotations
 
+import os
 import pathlib
+import subprocess
 import sys
 
 import imageio.v2 as imageio
@@ -12,6 +14,8 @@ import pytest
 
 import mgail
 from mgail.__main__ import main
+
+from conftest import mgail_cli
 
 # Small frames and short episodes: rendering is the slow part.
 VIEW = dict(width=64, height=48)
@@ -101,6 +105,36 @@ def test_gif_and_the_command(hopper_policy: pathlib.Path, tmp_path: pathlib.Path
     assert frames[0].shape[:2] == (24, 32)
     assert main(["render", "--checkpoint", str(hopper_policy), "--out", str(tmp_path / "x.avi")]) == 2
     assert "expected a file name ending in .mp4 or .gif" in capsys.readouterr().err
+
+
+def test_the_rust_command_films_through_the_package(hopper_policy: pathlib.Path, tmp_path: pathlib.Path) -> None:
+    binary = mgail_cli()
+    if binary is None:
+        pytest.skip("no mgail binary (set MGAIL_BIN or build target/release/mgail); cargo xtask test sets it")
+    view = ["--width", "32", "--height", "24", "--max-steps", "30"]
+    ours = subprocess.run([str(binary), "policy", "render", "--checkpoint", str(hopper_policy), "--out", str(tmp_path / "cli.gif"),
+                           "--python", sys.executable, *view], capture_output=True, text=True)
+    assert ours.returncode == 0, ours.stderr
+    assert "1 episode(s)" in ours.stdout
+    assert main(["render", "--checkpoint", str(hopper_policy), "--out", str(tmp_path / "py.gif"), *view]) == 0
+    assert np.array_equal(np.stack(imageio.mimread(tmp_path / "cli.gif")), np.stack(imageio.mimread(tmp_path / "py.gif")))
+    # MGAIL_PYTHON names the interpreter when --python does not; errors
+    # of the Python side come back as a failed command.
+    env = dict(os.environ, MGAIL_PYTHON=sys.executable)
+    bad = subprocess.run([str(binary), "policy", "render", "--checkpoint", str(hopper_policy), "--out", str(tmp_path / "x.avi")],
+                         capture_output=True, text=True, env=env)
+    assert bad.returncode != 0
+    assert "expected a file name ending in .mp4 or .gif" in bad.stderr
+    assert "python -m mgail render" in bad.stderr and "failed with exit status 2" in bad.stderr
+    # An interpreter without the package, and none at all.
+    # (The venv's base interpreter has no mgail: pip installed it into the venv.)
+    base = pathlib.Path(sys.base_prefix) / "bin" / "python3"
+    for python, says in [(str(base), "cannot import"), (str(tmp_path / "no-python"), "was not found")]:
+        out = subprocess.run([str(binary), "policy", "render", "--checkpoint", str(hopper_policy), "--out", str(tmp_path / "y.mp4"),
+                              "--python", python], capture_output=True, text=True)
+        assert out.returncode != 0 and says in out.stderr, out.stderr
+        assert "pip install './python[video]'" in out.stderr
+    assert not (tmp_path / "y.mp4").exists()
 
 
 def test_clear_errors(hopper_policy: pathlib.Path, tmp_path: pathlib.Path, pendulum, monkeypatch) -> None:

@@ -6,6 +6,7 @@ mod demo;
 mod env;
 mod imitate;
 mod progress;
+mod render;
 mod results;
 mod train;
 
@@ -49,7 +50,7 @@ enum Command {
     /// Expert policies: train with TRPO.
     #[command(subcommand)]
     Expert(train::ExpertCommand),
-    /// Policy checkpoints: evaluate.
+    /// Policy checkpoints: evaluate, film.
     #[command(subcommand)]
     Policy(train::PolicyCommand),
     /// Tables (Markdown, LaTeX), intervals, tests against GAIL and figures

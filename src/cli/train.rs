@@ -59,6 +59,9 @@ pub enum PolicyCommand {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// A video (MP4 or GIF) of a policy's episodes, through the Python
+    /// package (`python -m mgail render`).
+    Render(super::render::RenderArgs),
 }
 
 /// `defaults` overlaid with the TOML file at `path`, if any: the file
@@ -136,7 +139,10 @@ pub fn expert(cmd: ExpertCommand) -> Result<()> {
 }
 
 pub fn policy(cmd: PolicyCommand) -> Result<()> {
-    let PolicyCommand::Eval { checkpoint, episodes, stochastic, seed } = cmd;
+    let (checkpoint, episodes, stochastic, seed) = match cmd {
+        PolicyCommand::Eval { checkpoint, episodes, stochastic, seed } => (checkpoint, episodes, stochastic, seed),
+        PolicyCommand::Render(args) => return super::render::render(args),
+    };
     if episodes == 0 {
         bail!("--episodes must be at least 1");
     }

@@ -45,6 +45,7 @@ pub use id::{file_name, folder_name};
 pub use mujoco::{Derived, MUJOCO_VERSION, Sim, check_mujoco_version};
 pub use mujoco_env::{MujocoEnv, Task};
 pub use noise::ResetNoise;
+pub use numpy::Action;
 pub use registry::{
     ANT_NO_CONTACT_OBS, Registration, TASKS, TaskDef, VARIANTS, WALKER_BACKWARD, WALKER_SLOW_BACKWARD, canonical_id, env_ids,
     from_gymnasium_call, gymnasium_call, identity_files, make, model_hash, observation_prefix, task, xml_file_sha256,
@@ -172,6 +173,18 @@ pub struct EnvState {
     pub derived: Vec<f64>,
 }
 
+/// The numpy dtype of an action handed to an environment from Python
+/// ([`Env::step_as`]): Gymnasium's control costs are computed in the
+/// action's own type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ActionDtype {
+    /// float64, as mgail's trainers step.
+    #[default]
+    F64,
+    /// float32, as `action_space.sample()` and most learners give.
+    F32,
+}
+
 /// A reinforcement-learning environment.
 ///
 /// Randomness comes only from the generator passed to [`Env::reset`] (or
@@ -196,6 +209,17 @@ pub trait Env: Send {
     /// [`EnvError::ActionLength`] or [`EnvError::NonFiniteAction`]; the state
     /// is unchanged then.
     fn step(&mut self, action: &[f64]) -> Result<Step, EnvError>;
+
+    /// [`Env::step`] with an action that came as a numpy array of `dtype`
+    /// (for [`ActionDtype::F32`], every value is a float32 widened): the
+    /// reward terms that Gymnasium computes from the action itself round
+    /// as numpy rounds them in that type. The drop-in Python environments
+    /// step this way; the default, for environments whose arithmetic does
+    /// not depend on it, is [`Env::step`].
+    fn step_as(&mut self, action: &[f64], dtype: ActionDtype) -> Result<Step, EnvError> {
+        let _ = dtype;
+        self.step(action)
+    }
 
     /// The observation of the current state.
     fn observation(&self) -> Vec<f64>;

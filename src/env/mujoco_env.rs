@@ -9,8 +9,9 @@
 use super::args::{BodyRef, MujocoArgs, TaskArgs};
 use super::model::ModelSource;
 use super::mujoco::{Derived, Sim};
+use super::numpy::Action;
 use super::registry::TaskDef;
-use super::{Env, EnvError, EnvSpec, EnvState, ResetNoise, Step, StepInfo, check_action, check_qpos_qvel};
+use super::{ActionDtype, Env, EnvError, EnvSpec, EnvState, ResetNoise, Step, StepInfo, check_action, check_qpos_qvel};
 
 /// The rules that make a MuJoCo model a task.
 pub trait Task: Send + 'static {
@@ -48,7 +49,7 @@ pub trait Task: Send + 'static {
     }
 
     /// Reward, its terms, and `terminated`, after the physics steps.
-    fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool);
+    fn outcome(&self, sim: &Sim, before: [f64; 2], action: Action<'_>, dt: f64) -> (f64, StepInfo, bool);
 }
 
 /// A MuJoCo environment: a [`Sim`] stepped by the rules of task `T`.
@@ -111,11 +112,15 @@ impl<T: Task> Env for MujocoEnv<T> {
     }
 
     fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
+        self.step_as(action, ActionDtype::F64)
+    }
+
+    fn step_as(&mut self, action: &[f64], dtype: ActionDtype) -> Result<Step, EnvError> {
         check_action(&self.spec, action)?;
         let before = self.task.before(&self.sim);
         let unstable = self.sim.step(action, self.task.contact_forces());
         self.elapsed_steps += 1;
-        let (reward, info, terminated) = self.task.outcome(&self.sim, before, action, self.spec.dt);
+        let (reward, info, terminated) = self.task.outcome(&self.sim, before, Action { values: action, dtype }, self.spec.dt);
         Ok(Step {
             obs: self.task.observe(&self.sim),
             reward,

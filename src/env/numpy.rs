@@ -1,6 +1,10 @@
 //! numpy's floating-point reduction order, so that reward terms computed
 //! from the same doubles round exactly as Gymnasium's do.
 
+use std::ops::{Add, AddAssign};
+
+use super::ActionDtype;
+
 /// `np.sum` of a contiguous float64 array: numpy's pairwise summation
 /// (8 accumulators up to 128 elements, recursive halving beyond), added to
 /// the reduction's initial value 0.0. Checked against numpy 2.4 on random
@@ -9,10 +13,12 @@ pub(crate) fn pairwise_sum(a: &[f64]) -> f64 {
     0.0 + pairwise(a)
 }
 
-fn pairwise(a: &[f64]) -> f64 {
+/// The same summation in the array's own type (numpy sums a float32 array
+/// in float32).
+fn pairwise<T: Copy + Default + Add<Output = T> + AddAssign>(a: &[T]) -> T {
     let n = a.len();
     if n < 8 {
-        let mut res = 0.0;
+        let mut res = T::default();
         for &x in a {
             res += x;
         }
@@ -36,6 +42,41 @@ fn pairwise(a: &[f64]) -> f64 {
         let mut n2 = n / 2;
         n2 -= n2 % 8;
         pairwise(&a[..n2]) + pairwise(&a[n2..])
+    }
+}
+
+/// An action as the task's reward sees it: its values and the numpy dtype
+/// it came in. mgail's trainers step with float64 actions; the drop-in
+/// Python environments pass float32 ones (`action_space.sample()`'s) as
+/// float32, so that the terms Gymnasium computes from the action itself
+/// round as numpy rounds them for a float32 array.
+#[derive(Clone, Copy, Debug)]
+pub struct Action<'a> {
+    /// The values, widened exactly when the action was float32.
+    pub values: &'a [f64],
+    /// The dtype it came in.
+    pub dtype: ActionDtype,
+}
+
+impl Action<'_> {
+    /// `weight * np.sum(np.square(action))` in numpy's arithmetic: float64
+    /// for a float64 action; for a float32 one float32 throughout (the
+    /// squares, the pairwise sum, and the product with the weight, a
+    /// Python float that numpy 2 casts to float32), widened when it meets
+    /// the float64 reward terms.
+    pub fn ctrl_cost(&self, weight: f64) -> f64 {
+        match self.dtype {
+            ActionDtype::F64 => weight * sum_of_squares(self.values),
+            ActionDtype::F32 => {
+                let mut buf = [0.0f32; 128];
+                assert!(self.values.len() <= buf.len(), "ctrl_cost: {} > 128 values", self.values.len());
+                for (b, &x) in buf.iter_mut().zip(self.values) {
+                    let x = x as f32;
+                    *b = x * x;
+                }
+                f64::from(weight as f32 * (0.0 + pairwise(&buf[..self.values.len()])))
+            }
+        }
     }
 }
 

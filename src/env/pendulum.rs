@@ -10,7 +10,7 @@ use std::f64::consts::PI;
 
 use super::args::task_args;
 use super::registry::TaskDef;
-use super::{Env, EnvError, EnvSpec, EnvState, ResetNoise, Step, StepInfo, check_action, check_qpos_qvel};
+use super::{ActionDtype, Env, EnvError, EnvSpec, EnvState, ResetNoise, Step, StepInfo, check_action, check_qpos_qvel};
 
 const MAX_SPEED: f64 = 8.0;
 const MAX_TORQUE: f64 = 2.0;
@@ -103,11 +103,28 @@ impl Env for Pendulum {
     }
 
     fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
+        self.step_as(action, ActionDtype::F64)
+    }
+
+    fn step_as(&mut self, action: &[f64], dtype: ActionDtype) -> Result<Step, EnvError> {
         check_action(&self.spec, action)?;
         let (th, thdot) = (self.theta, self.theta_dot);
-        let u = action[0].clamp(-MAX_TORQUE, MAX_TORQUE);
-        let costs = angle_normalize(th).powi(2) + 0.1 * thdot.powi(2) + 0.001 * u.powi(2);
-        let new_thdot = thdot + (3.0 * self.g / (2.0 * L) * th.sin() + 3.0 / (M * L.powi(2)) * u) * DT;
+        // The torque's terms, `0.001 * u**2` and `3.0 / (m * l**2) * u`,
+        // in the action's type: numpy keeps a float32 `u` in float32 (the
+        // Python floats cast to it, `u**2` through `powf`) until it meets
+        // the float64 state.
+        let (u_cost, u_accel) = match dtype {
+            ActionDtype::F64 => {
+                let u = action[0].clamp(-MAX_TORQUE, MAX_TORQUE);
+                (0.001 * u.powi(2), 3.0 / (M * L.powi(2)) * u)
+            }
+            ActionDtype::F32 => {
+                let u = (action[0] as f32).clamp(-MAX_TORQUE as f32, MAX_TORQUE as f32);
+                (f64::from(0.001f32 * u.powf(std::hint::black_box(2.0))), f64::from((3.0 / (M * L.powi(2))) as f32 * u))
+            }
+        };
+        let costs = angle_normalize(th).powi(2) + 0.1 * thdot.powi(2) + u_cost;
+        let new_thdot = thdot + (3.0 * self.g / (2.0 * L) * th.sin() + u_accel) * DT;
         let new_thdot = new_thdot.clamp(-MAX_SPEED, MAX_SPEED);
         self.theta = th + new_thdot * DT;
         self.theta_dot = new_thdot;

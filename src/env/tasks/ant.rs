@@ -5,7 +5,7 @@ use super::{planar_info, velocity};
 use crate::env::args::{BodyRef, Range, mujoco_task_args, range};
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, gate, noisy_reset};
-use crate::env::numpy::{clip, sum_of_squares};
+use crate::env::numpy::{Action, clip, sum_of_squares};
 use crate::env::{EnvError, ResetNoise, StepInfo};
 
 mujoco_task_args! {
@@ -91,7 +91,7 @@ impl Task for Ant {
         [p[0], p[1]]
     }
 
-    fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
+    fn outcome(&self, sim: &Sim, before: [f64; 2], action: Action<'_>, dt: f64) -> (f64, StepInfo, bool) {
         let a = &self.args;
         let v = velocity(before, self.before(sim), dt);
         let (qpos, qvel) = (sim.qpos(), sim.qvel());
@@ -100,7 +100,7 @@ impl Task for Ant {
         let forward_reward = v[0] * a.forward_reward_weight;
         let healthy_reward = gate(healthy, a.healthy_reward);
         let rewards = forward_reward + healthy_reward;
-        let ctrl_cost = a.ctrl_cost_weight * sum_of_squares(action);
+        let ctrl_cost = action.ctrl_cost(a.ctrl_cost_weight);
         let forces = self.clipped_forces(sim);
         let contact_cost = a.contact_cost_weight * sum_of_squares(&forces);
         let costs = ctrl_cost + contact_cost;

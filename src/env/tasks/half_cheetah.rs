@@ -5,6 +5,7 @@ use super::forward_minus_ctrl;
 use crate::env::args::mujoco_task_args;
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, noisy_reset};
+use crate::env::numpy::Action;
 use crate::env::{EnvError, ResetNoise, StepInfo};
 
 mujoco_task_args! {
@@ -55,7 +56,7 @@ impl Task for HalfCheetah {
         [sim.qpos()[0], 0.0]
     }
 
-    fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
+    fn outcome(&self, sim: &Sim, before: [f64; 2], action: Action<'_>, dt: f64) -> (f64, StepInfo, bool) {
         let x_velocity = (sim.qpos()[0] - before[0]) / dt;
         let info = StepInfo { x_velocity: Some(x_velocity), ..self.reset_info(sim) };
         let a = &self.args;

@@ -9,7 +9,7 @@ use crate::env::ResetNoise;
 use crate::env::args::{Range, range};
 use crate::env::mujoco::{Derived, Sim};
 use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, gate, noisy_reset};
-use crate::env::numpy::{clip, pairwise_sum, sum_of_squares};
+use crate::env::numpy::{Action, clip, pairwise_sum, sum_of_squares};
 use crate::env::{EnvError, StepInfo};
 
 humanoid_task_args! {
@@ -91,7 +91,7 @@ impl Task for Humanoid {
         mass_center(sim)
     }
 
-    fn outcome(&self, sim: &Sim, before: [f64; 2], _action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
+    fn outcome(&self, sim: &Sim, before: [f64; 2], _action: Action<'_>, dt: f64) -> (f64, StepInfo, bool) {
         let a = &self.args;
         let after = mass_center(sim);
         let v = velocity(before, after, dt);

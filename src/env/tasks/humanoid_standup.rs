@@ -7,7 +7,7 @@ use crate::env::ResetNoise;
 use crate::env::args::{Range, range};
 use crate::env::mujoco::{Derived, Sim};
 use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, noisy_reset};
-use crate::env::numpy::{clip, sum_of_squares};
+use crate::env::numpy::{Action, clip, sum_of_squares};
 use crate::env::{EnvError, StepInfo};
 
 humanoid_task_args! {
@@ -72,7 +72,7 @@ impl Task for HumanoidStandup {
         self.obs.observe(sim)
     }
 
-    fn outcome(&self, sim: &Sim, _before: [f64; 2], _action: &[f64], _dt: f64) -> (f64, StepInfo, bool) {
+    fn outcome(&self, sim: &Sim, _before: [f64; 2], _action: Action<'_>, _dt: f64) -> (f64, StepInfo, bool) {
         let a = &self.args;
         let uph_cost = (sim.qpos()[2] - 0.0) / sim.timestep();
         let quad_ctrl_cost = a.ctrl_cost_weight * sum_of_squares(sim.ctrl());

@@ -4,7 +4,7 @@
 use crate::env::args::mujoco_task_args;
 use crate::env::mujoco::{Derived, Sim};
 use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, gate, noisy_reset};
-use crate::env::numpy::{clip, py_square};
+use crate::env::numpy::{Action, clip, py_square};
 use crate::env::{EnvError, ResetNoise, StepInfo};
 
 mujoco_task_args! {
@@ -57,7 +57,7 @@ impl Task for InvertedDoublePendulum {
         obs
     }
 
-    fn outcome(&self, sim: &Sim, _before: [f64; 2], _action: &[f64], _dt: f64) -> (f64, StepInfo, bool) {
+    fn outcome(&self, sim: &Sim, _before: [f64; 2], _action: Action<'_>, _dt: f64) -> (f64, StepInfo, bool) {
         let [x, _, y] = sim.site_xpos()[0];
         let terminated = y <= 1.0;
         let (v1, v2) = (sim.qvel()[1], sim.qvel()[2]);

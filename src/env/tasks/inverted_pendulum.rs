@@ -4,6 +4,7 @@
 use crate::env::args::mujoco_task_args;
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, noisy_reset};
+use crate::env::numpy::Action;
 use crate::env::{EnvError, ResetNoise, StepInfo};
 
 mujoco_task_args! {
@@ -42,7 +43,7 @@ impl Task for InvertedPendulum {
         super::positions_and_velocities(sim, false, 0, None)
     }
 
-    fn outcome(&self, sim: &Sim, _before: [f64; 2], _action: &[f64], _dt: f64) -> (f64, StepInfo, bool) {
+    fn outcome(&self, sim: &Sim, _before: [f64; 2], _action: Action<'_>, _dt: f64) -> (f64, StepInfo, bool) {
         let obs = self.observe(sim);
         let terminated = !obs.iter().all(|x| x.is_finite()) || obs[1].abs() > 0.2;
         let reward = if terminated { 0.0 } else { 1.0 };

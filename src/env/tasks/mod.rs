@@ -23,7 +23,7 @@ pub mod walker2d;
 
 use super::mujoco::Sim;
 use super::mujoco_env::uniform;
-use super::numpy::{norm, sum_of_squares};
+use super::numpy::{Action, norm};
 use super::{ResetNoise, StepInfo};
 
 /// `qpos` (without its first `skip` values if `exclude`) followed by `qvel`
@@ -63,9 +63,9 @@ pub(crate) fn planar_info(qpos: &[f64], velocity: Option<[f64; 2]>) -> StepInfo 
 /// HalfCheetah's and Swimmer's reward `w_f·ẋ − w_c·Σa²` (`weights` =
 /// `[w_f, w_c]`), and `info` with its terms `reward_forward` and
 /// `reward_ctrl`.
-pub(crate) fn forward_minus_ctrl(weights: [f64; 2], x_velocity: f64, action: &[f64], info: StepInfo) -> (f64, StepInfo) {
+pub(crate) fn forward_minus_ctrl(weights: [f64; 2], x_velocity: f64, action: Action<'_>, info: StepInfo) -> (f64, StepInfo) {
     let forward_reward = weights[0] * x_velocity;
-    let ctrl_cost = weights[1] * sum_of_squares(action);
+    let ctrl_cost = action.ctrl_cost(weights[1]);
     let reward = forward_reward - ctrl_cost;
     (reward, StepInfo { reward_forward: Some(forward_reward), reward_ctrl: Some(-ctrl_cost), ..info })
 }

@@ -4,7 +4,7 @@ use super::{arm_qvel, draw_point};
 use crate::env::args::mujoco_task_args;
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{Model, MujocoTask, Task};
-use crate::env::numpy::{norm, sum_of_squares};
+use crate::env::numpy::{Action, norm};
 use crate::env::{EnvError, ResetNoise, StepInfo};
 
 mujoco_task_args! {
@@ -69,12 +69,12 @@ impl Task for Pusher {
         obs
     }
 
-    fn outcome(&self, sim: &Sim, _before: [f64; 2], action: &[f64], _dt: f64) -> (f64, StepInfo, bool) {
+    fn outcome(&self, sim: &Sim, _before: [f64; 2], action: Action<'_>, _dt: f64) -> (f64, StepInfo, bool) {
         let [tips, object, goal] = self.bodies.map(|b| sim.xpos(b));
         let a = &self.args;
         let reward_near = -norm(&minus(object, tips)) * a.reward_near_weight;
         let reward_dist = -norm(&minus(object, goal)) * a.reward_dist_weight;
-        let reward_ctrl = -sum_of_squares(action) * a.reward_control_weight;
+        let reward_ctrl = -action.ctrl_cost(a.reward_control_weight);
         let reward = reward_dist + reward_ctrl + reward_near;
         let info = StepInfo {
             reward_dist: Some(reward_dist),

@@ -4,7 +4,7 @@ use super::{arm_qvel, draw_point};
 use crate::env::args::mujoco_task_args;
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{Model, MujocoTask, Task, uniform};
-use crate::env::numpy::{norm, sum_of_squares};
+use crate::env::numpy::{Action, norm};
 use crate::env::{EnvError, ResetNoise, StepInfo};
 
 mujoco_task_args! {
@@ -65,9 +65,9 @@ impl Task for Reacher {
         obs
     }
 
-    fn outcome(&self, sim: &Sim, _before: [f64; 2], action: &[f64], _dt: f64) -> (f64, StepInfo, bool) {
+    fn outcome(&self, sim: &Sim, _before: [f64; 2], action: Action<'_>, _dt: f64) -> (f64, StepInfo, bool) {
         let reward_dist = -norm(&self.to_target(sim)) * self.args.reward_dist_weight;
-        let reward_ctrl = -sum_of_squares(action) * self.args.reward_control_weight;
+        let reward_ctrl = -action.ctrl_cost(self.args.reward_control_weight);
         let reward = reward_dist + reward_ctrl;
         (reward, StepInfo { reward_dist: Some(reward_dist), reward_ctrl: Some(reward_ctrl), ..StepInfo::default() }, false)
     }

@@ -9,7 +9,7 @@ use std::marker::PhantomData;
 use crate::env::args::Range;
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{QvelNoise, Task, gate, noisy_reset};
-use crate::env::numpy::sum_of_squares;
+use crate::env::numpy::Action;
 use crate::env::{ResetNoise, StepInfo};
 
 /// When a planar runner is healthy: every ordinate strictly inside its
@@ -102,7 +102,7 @@ impl<A: 'static> Task for Runner<A> {
         [sim.qpos()[0], 0.0]
     }
 
-    fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
+    fn outcome(&self, sim: &Sim, before: [f64; 2], action: Action<'_>, dt: f64) -> (f64, StepInfo, bool) {
         let r = &self.rules;
         let healthy = self.health.check(sim);
         let x_after = sim.qpos()[0];
@@ -110,7 +110,7 @@ impl<A: 'static> Task for Runner<A> {
         let forward_reward = r.forward_reward_weight * x_velocity;
         let healthy_reward = gate(healthy, r.healthy_reward);
         let rewards = forward_reward + healthy_reward;
-        let ctrl_cost = r.ctrl_cost_weight * sum_of_squares(action);
+        let ctrl_cost = action.ctrl_cost(r.ctrl_cost_weight);
         let reward = rewards - ctrl_cost;
         let info = StepInfo {
             reward_forward: Some(forward_reward),

@@ -5,6 +5,7 @@ use super::{forward_minus_ctrl, planar_info, velocity};
 use crate::env::args::mujoco_task_args;
 use crate::env::mujoco::Sim;
 use crate::env::mujoco_env::{Model, MujocoTask, QvelNoise, Task, noisy_reset};
+use crate::env::numpy::Action;
 use crate::env::{EnvError, ResetNoise, StepInfo};
 
 mujoco_task_args! {
@@ -56,7 +57,7 @@ impl Task for Swimmer {
         [sim.qpos()[0], sim.qpos()[1]]
     }
 
-    fn outcome(&self, sim: &Sim, before: [f64; 2], action: &[f64], dt: f64) -> (f64, StepInfo, bool) {
+    fn outcome(&self, sim: &Sim, before: [f64; 2], action: Action<'_>, dt: f64) -> (f64, StepInfo, bool) {
         let v = velocity(before, self.before(sim), dt);
         let a = &self.args;
         let (reward, info) =
