@@ -26,9 +26,11 @@ def rows(out) -> list[dict[str, str]]:
 
 class NumpyPendulum(gym.Env):
     """Gymnasium's Pendulum-v1 in numpy with mgail's arithmetic (the cost
-    squares with ``x * x`` and the torque is widened to float64 first), so
-    that it gives mgail's Pendulum-v1 numbers bit for bit. Records the
-    seeds it is reset with."""
+    squares the state with ``x * x``; the torque stays in its float32, as
+    Gymnasium's and mgail.make's do with the float32 actions that the
+    learner hands over in the action space's dtype), so that it gives
+    mgail.make's Pendulum-v1 numbers bit for bit. Records the seeds it is
+    reset with."""
 
     def __init__(self) -> None:
         self.observation_space = spaces.Box(-np.array([1, 1, 8], np.float32), np.array([1, 1, 8], np.float32))
@@ -48,9 +50,10 @@ class NumpyPendulum(gym.Env):
 
     def step(self, action):
         th, thdot = self.state
-        u = float(np.clip(np.asarray(action, dtype=np.float64), -2.0, 2.0)[0])
+        u = np.clip(action, -2.0, 2.0)[0]
+        assert u.dtype == np.float32
         a = ((th + np.pi) % (2 * np.pi)) - np.pi
-        costs = a * a + 0.1 * (thdot * thdot) + 0.001 * (u * u)
+        costs = a * a + 0.1 * (thdot * thdot) + 0.001 * (u**2)
         thdot = thdot + (3.0 * 10.0 / 2.0 * np.sin(th) + 3.0 / 1.0 * u) * 0.05
         thdot = np.clip(thdot, -8.0, 8.0)
         self.state = np.array([th + thdot * 0.05, thdot])
