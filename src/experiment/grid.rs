@@ -600,6 +600,9 @@ mod tests {
         // + GAIL once) × 5 seeds.
         let expected = [
             ("ablation-lambda", (2 * 4 + 1) * 5),
+            ("ant-3m", (2 * 4 + 1) * 5),
+            // GAIL and M-GAIL, 3 seeds.
+            ("ant-clipping", (2 + 1) * 3),
             // The reproduction's three tasks, and as many offline cells.
             ("baselines", 2 * 3 * 2 * (2 * 4 + 1) * 5 + 3 * 2 * 2 * 5),
             ("laptop", 6),
