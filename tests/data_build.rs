@@ -146,6 +146,27 @@ fn recollect_rebuilds_the_datasets_bit_for_bit_from_the_chosen_policies() {
     }
     assert_eq!(std::fs::read_to_string(built.join("summary.json")).unwrap(), std::fs::read_to_string(again.join("summary.json")).unwrap());
     assert!(mgail::data::build::completed(&c, &again).is_some(), "a grid would take the folder as built");
+    // A results folder without the policies: refused, with the way out;
+    // with --train-expert the chosen expert alone is trained again, to the
+    // same files.
+    let bare = root.join("bare");
+    for rel in ["config.toml", "summary.json", "checkpoint-returns.csv"] {
+        std::fs::create_dir_all(&bare).unwrap();
+        std::fs::copy(built.join(rel), bare.join(rel)).unwrap();
+    }
+    let out = mgail().args(["data", "recollect"]).arg(&bare).arg("--out").arg(root.join("bare-out")).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("is missing") && err.contains("--train-expert"), "{err}");
+    let retrained = root.join("retrained");
+    let out = mgail().args(["data", "recollect", "--train-expert"]).arg(&bare).arg("--out").arg(&retrained).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let seed = summary.expert_seed;
+    assert!(retrained.join(format!("experts/seed-{seed}/state.safetensors")).exists(), "the chosen expert was trained");
+    let others: Vec<u64> = c.expert_seeds.iter().copied().filter(|&s| s != seed).collect();
+    assert!(others.iter().all(|s| !retrained.join(format!("experts/seed-{s}")).exists()), "only the chosen one");
+    for file in summary.files() {
+        assert!(std::fs::read(built.join(&file)).unwrap() == std::fs::read(retrained.join(&file)).unwrap(), "{file} differs");
+    }
     // A summary that records another expert return is refused.
     let text = std::fs::read_to_string(kept.join("summary.json")).unwrap();
     let recorded = format!("\"expert_deterministic_return\": {}", summary.expert_deterministic_return);

@@ -9,11 +9,17 @@
 # First call: makes the worktree at COMMIT (default HEAD) in RUN_DIR/src,
 # builds it, plans the grid into RUN_DIR/grid. Every call (rerun it after a
 # stop, a reboot or a new session): `grid run --jobs 2` at nice 19, which
-# resumes every cell from its checkpoints. On a new machine, a task whose
-# committed results (docs/results/NAME/data/ENV) hold the data build's
-# chosen policies gets its datasets recollected from them (`mgail data
-# recollect`, minutes) instead of rebuilt (experts retrained, hours). The commit used is in
-# RUN_DIR/src (git -C RUN_DIR/src log -1); export with
+# resumes every cell from its checkpoints. On a new machine, each task's
+# data comes from a committed data build (DATA_FROM/data/ENV, default
+# docs/results/NAME): recollected from its chosen policies (`mgail data
+# recollect --train-expert`: minutes; where the folder kept only the
+# summaries, the chosen expert is trained again first) instead of rebuilt
+# (five experts, hours). Finished cells committed under CELLS_FROM/cells
+# (space-separated folders, default docs/results/NAME) whose ids the plan
+# has are copied in, so they count as done. E.g. the Ant grids on the
+# reproduction's data:
+#   DATA_FROM=docs/results/reproduction bash tools/long-grid.sh grids/ant-3m.toml /work/ant-3m
+# The commit used is in RUN_DIR/src (git -C RUN_DIR/src log -1); export with
 #   RUN_DIR/src/target/release/mgail grid export RUN_DIR/grid --out docs/results/NAME
 set -euo pipefail
 GRID_FILE=$1
@@ -32,12 +38,26 @@ BIN=$RUN/src/target/release/mgail
 if [ ! -f "$RUN/grid/plan.json" ]; then
   "$BIN" grid plan "$RUN/src/$GRID_FILE" --out "$RUN/grid"
 fi
-RESULTS=${RESULTS:-$ROOT/docs/results/$(basename "$GRID_FILE" .toml)}
-for d in "$RESULTS"/data/*/; do
+RESULTS=$ROOT/docs/results/$(basename "$GRID_FILE" .toml)
+DATA_FROM=${DATA_FROM:-$RESULTS}
+CELLS_FROM=${CELLS_FROM:-$RESULTS}
+for d in "$DATA_FROM"/data/*/; do
   [ -f "$d/summary.json" ] || continue
   env=$(basename "$d")
+  # Only the tasks the plan has a data entry for.
+  grep -q "\"$env\": {" "$RUN/grid/plan.json" || continue
   if [ ! -f "$RUN/grid/data/$env/summary.json" ]; then
-    "$BIN" data recollect "$d" --out "$RUN/grid/data/$env" || echo "long-grid: cannot recollect $env; the grid builds it"
+    "$BIN" data recollect --train-expert "$d" --out "$RUN/grid/data/$env" || echo "long-grid: cannot recollect $env; the grid builds it"
   fi
+done
+mkdir -p "$RUN/grid/cells"
+for from in $CELLS_FROM; do
+  for cell in "$from"/cells/*/; do
+    [ -f "$cell/summary.json" ] || continue
+    id=$(basename "$cell")
+    if grep -q "\"id\": \"$id\"" "$RUN/grid/plan.json" && [ ! -e "$RUN/grid/cells/$id" ]; then
+      cp -a "$cell" "$RUN/grid/cells/$id"
+    fi
+  done
 done
 exec nice -n 19 "$BIN" grid run "$RUN/grid" --jobs 2

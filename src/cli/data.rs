@@ -16,9 +16,9 @@ pub enum DataCommand {
     /// non-experts, expert trajectories and demonstrations of each N.
     Build(BuildArgs),
     /// Rebuilds the datasets of a finished build (e.g. a committed export
-    /// under docs/results/…/data/ENV) from the policies it chose, without
-    /// training or measuring: bit for bit the build's own files, checked
-    /// against its recorded returns.
+    /// under docs/results/…/data/ENV) from the policies it chose (or, with
+    /// --train-expert, from its chosen expert trained again): bit for bit
+    /// the build's own files, checked against its recorded returns.
     Recollect {
         /// The finished build's folder (config.toml, summary.json,
         /// checkpoint-returns.csv and the chosen policies).
@@ -26,6 +26,11 @@ pub enum DataCommand {
         /// Output folder (may be a grid's data/ENV folder).
         #[arg(long)]
         out: PathBuf,
+        /// Where FROM lacks the chosen expert's policies (a results folder
+        /// that kept only the summaries), train that expert again first:
+        /// the build's expert config and seed, one run of the five.
+        #[arg(long)]
+        train_expert: bool,
     },
     /// Rolls out a policy checkpoint (with exploration noise) into a dataset.
     Collect {
@@ -123,12 +128,12 @@ pub struct BuildArgs {
 pub fn run(cmd: DataCommand) -> Result<()> {
     match cmd {
         DataCommand::Build(args) => build_cmd(args),
-        DataCommand::Recollect { from, out } => {
+        DataCommand::Recollect { from, out, train_expert } => {
             let path = from.join("config.toml");
             let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
             let config: DataBuildConfig = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
             let bar = super::progress::Bar::stages(22);
-            let summary = build::recollect(&config, &from, &out, &mut |event| bar.build_event(&event))?;
+            let summary = build::recollect(&config, &from, &out, train_expert, &mut |event| bar.build_event(&event))?;
             bar.finish();
             println!("{}: {} files rebuilt in {}", summary.env_id, summary.files().len(), out.display());
             Ok(())

@@ -643,17 +643,22 @@ pub fn recollect_files(summary: &BuildSummary) -> Vec<String> {
 }
 
 /// Rebuilds into `out` the datasets of the finished build in `from` (its
-/// [`recollect_files`], e.g. an exported result), without training or
-/// measuring anything: the expert's trajectories, the non-expert sets and
-/// the demonstrations are collected again from the chosen policies, with
-/// the build's seeds, so that they are bit for bit the build's own. The
-/// expert policy is checked first: its selection evaluation must give the
+/// [`recollect_files`], e.g. an exported result), without measuring
+/// anything: the expert's trajectories, the non-expert sets and the
+/// demonstrations are collected again from the chosen policies, with the
+/// build's seeds, so that they are bit for bit the build's own. Where
+/// `from` lacks the chosen expert's policies (a results folder that kept
+/// only the summaries) and `train_expert` is set, the chosen expert alone
+/// is trained again first, with the build's expert config and its seed
+/// (one run instead of the build's five). The expert policy is checked
+/// before anything is collected: its selection evaluation must give the
 /// return the summary recorded, or the policies are not the build's (or
 /// this machine does not reproduce its numbers).
 pub fn recollect(
     config: &DataBuildConfig,
     from: &Path,
     out: &Path,
+    train_expert: bool,
     observer: &mut dyn FnMut(BuildEvent<'_>),
 ) -> Result<BuildSummary, BuildError> {
     crate::config::Validate::validate(config).map_err(|e| BuildError::Config(e.to_string()))?;
@@ -683,10 +688,27 @@ pub fn recollect(
     if let Some(s) = completed(config, out) {
         return Ok(s);
     }
-    for rel in recollect_files(&summary) {
-        crate::io::check_relative(&rel).map_err(|e| BuildError::Config(e.to_string()))?;
+    let seed = summary.expert_seed;
+    let files = recollect_files(&summary);
+    for rel in &files {
+        crate::io::check_relative(rel).map_err(|e| BuildError::Config(e.to_string()))?;
+    }
+    let missing: Vec<&String> = files.iter().filter(|rel| !from.join(rel).exists()).collect();
+    if let Some(first) = missing.first() {
+        let run_dir = format!("experts/seed-{seed}/");
+        let policies_only = missing.iter().all(|rel| rel.starts_with(&run_dir));
+        if !(train_expert && policies_only) {
+            let hint = if policies_only { " (`--train-expert` trains the chosen expert again to make its policies)" } else { "" };
+            return Err(BuildError::Config(format!("{}: {first} is missing{hint}", from.display())));
+        }
+        let c = ExpertConfig { env_id: config.env_id.clone(), seed, ..config.expert.clone() };
+        observer(BuildEvent::Stage { name: format!("expert seed {seed}"), steps: c.iterations });
+        expert::run(&c, &out.join(&run_dir), &mut |p| observer(BuildEvent::Expert { seed, progress: p }))?;
+    }
+    for rel in files {
         let (src, dst) = (from.join(&rel), out.join(&rel));
-        if src != dst {
+        // A policy missing in `from` was trained into `out` above.
+        if src != dst && src.exists() {
             if let Some(parent) = dst.parent() {
                 std::fs::create_dir_all(parent).map_err(|source| DataError::Io { path: parent.to_owned(), source })?;
             }
@@ -700,7 +722,6 @@ pub fn recollect(
         }
     }
     // The expert's selection evaluation, as the build ran it.
-    let seed = summary.expert_seed;
     let last = PolicyFile::load(&out.join(&summary.expert.path))?;
     let r = evaluate(&last.policy, &config.env_id, config.selection_episodes, false, 1_000_000 + seed, config.expert.workers.max(1))?;
     if r.mean() != summary.expert_deterministic_return {
