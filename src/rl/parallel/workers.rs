@@ -4,8 +4,9 @@
 //! taken, so that a thread whose items were quick takes more of them (a
 //! Hopper step costs twice as much when the hopper lies on the ground).
 //! Which thread ran an item changes no result: the job sees the item and
-//! its index only, and the results come back in item order. Work is handed over by an atomic round counter that the idle
-//! threads watch, spinning for a short while before they sleep.
+//! its index only, and the results come back in item order. Work is
+//! handed over by an atomic round counter that the idle threads watch,
+//! spinning for a short while before they sleep.
 //!
 //! Why not rayon, as [`super::par_map`]: a vector env is driven
 //! from Python round after round, with some tens of µs of Python between
@@ -28,8 +29,7 @@ use std::time::{Duration, Instant};
 /// in vain costs at most this much CPU per round.
 pub const SPIN: Duration = Duration::from_micros(100);
 
-/// The work of one round: item `index` (its index over all parts) and the
-/// item itself.
+/// The work of one round, called with each item's index and the item.
 pub type Job<T, R> = Arc<dyn Fn(usize, &mut T) -> R + Send + Sync>;
 
 type Panic = Box<dyn std::any::Any + Send>;
