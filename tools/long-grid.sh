@@ -41,13 +41,17 @@ fi
 RESULTS=$ROOT/docs/results/$(basename "$GRID_FILE" .toml)
 DATA_FROM=${DATA_FROM:-$RESULTS}
 CELLS_FROM=${CELLS_FROM:-$RESULTS}
+# Binaries older than 00c56ae have no --train-expert: they recollect only
+# from folders that hold the chosen policies.
+TRAIN=""
+if "$BIN" data recollect --help | grep -q -- --train-expert; then TRAIN="--train-expert"; fi
 for d in "$DATA_FROM"/data/*/; do
   [ -f "$d/summary.json" ] || continue
   env=$(basename "$d")
   # Only the tasks the plan has a data entry for.
   grep -q "\"$env\": {" "$RUN/grid/plan.json" || continue
   if [ ! -f "$RUN/grid/data/$env/summary.json" ]; then
-    "$BIN" data recollect --train-expert "$d" --out "$RUN/grid/data/$env" || echo "long-grid: cannot recollect $env; the grid builds it"
+    "$BIN" data recollect $TRAIN "$d" --out "$RUN/grid/data/$env" || echo "long-grid: cannot recollect $env; the grid builds it"
   fi
 done
 mkdir -p "$RUN/grid/cells"
