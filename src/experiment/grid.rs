@@ -607,6 +607,7 @@ mod tests {
             ("baselines", 2 * 3 * 2 * (2 * 4 + 1) * 5 + 3 * 2 * 2 * 5),
             ("laptop", 6),
             ("paper-budget-halfcheetah", (2 * 4 + 1) * 5),
+            ("paper-budget-halfcheetah-10-seeds", (2 * 4 + 1) * 10),
             ("paper-large", 4 * 2 * (2 * 10 + 1) * 5),
             ("paper-small", 4 * 3 * (2 * 10 + 1) * 5),
             ("reproduction", 4 * 2 * (2 * 4 + 1) * 5),
