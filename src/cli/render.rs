@@ -5,6 +5,7 @@
 //! imageio-ffmpeg), which the Rust library does not bind; this command
 //! passes its arguments on and says clearly when that Python is missing.
 
+use std::ffi::OsString;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -20,10 +21,11 @@ const NO_PACKAGE: i32 = 3;
 /// Runs `python -m mgail render` with the arguments after the script,
 /// after checking that the package is there (exit status [`NO_PACKAGE`]
 /// otherwise, which a missing `mgail` would not give).
-const LAUNCHER: &str = "import importlib.util, sys\n\
-if importlib.util.find_spec('mgail') is None:\n    sys.exit(3)\n\
-from mgail.__main__ import main\n\
-sys.exit(main())";
+fn launcher() -> String {
+    format!(
+        "import importlib.util, sys\nif importlib.util.find_spec('mgail') is None:\n    sys.exit({NO_PACKAGE})\nfrom mgail.__main__ import main\nsys.exit(main())"
+    )
+}
 
 #[derive(Debug, Args)]
 pub struct RenderArgs {
@@ -67,18 +69,19 @@ pub struct RenderArgs {
 }
 
 impl RenderArgs {
-    /// The arguments of `python -m mgail render`.
-    fn python_args(&self) -> Vec<String> {
-        let mut args = vec![
-            "render".to_string(),
+    /// The arguments of `python -m mgail render` (paths as they are, not
+    /// as text: a file name need not be UTF-8).
+    fn python_args(&self) -> Vec<OsString> {
+        let mut args: Vec<OsString> = vec![
+            "render".into(),
             "--checkpoint".into(),
-            self.checkpoint.display().to_string(),
+            self.checkpoint.clone().into(),
             "--out".into(),
-            self.out.display().to_string(),
+            self.out.clone().into(),
             "--episodes".into(),
-            self.episodes.to_string(),
+            self.episodes.to_string().into(),
             "--seed".into(),
-            self.seed.to_string(),
+            self.seed.to_string().into(),
         ];
         let optional = [
             ("--env", self.env.clone()),
@@ -90,7 +93,7 @@ impl RenderArgs {
         ];
         for (flag, value) in optional {
             if let Some(value) = value {
-                args.extend([flag.to_string(), value]);
+                args.extend([flag.into(), value.into()]);
             }
         }
         if self.stochastic {
@@ -106,7 +109,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
     }
     let python = args.python.clone().or_else(|| std::env::var_os("MGAIL_PYTHON").map(PathBuf::from)).unwrap_or(DEFAULT_PYTHON.into());
     let install = "install the package with `pip install './python[video]'` from a checkout, or name another interpreter with --python or MGAIL_PYTHON";
-    let status = match Command::new(&python).arg("-c").arg(LAUNCHER).args(args.python_args()).status() {
+    let status = match Command::new(&python).arg("-c").arg(launcher()).args(args.python_args()).status() {
         Ok(status) => status,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             bail!(
