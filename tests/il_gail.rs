@@ -10,15 +10,7 @@ use mgail::rl::evaluate;
 use common::gail_data as data;
 
 fn config(method: Method, lambda: f64, iterations: u64) -> GailConfig {
-    let mut c = GailConfig::paper("Pendulum-v1", method);
-    c.method = MethodConfig { lambda, ..MethodConfig::paper(method) };
-    c.iterations = iterations;
-    c.gae.gamma = 0.95;
-    c.gae.lambda = 0.95;
-    c.value.epochs = 10;
-    c.value.adam.lr = 1e-3;
-    c.eval_episodes = 20;
-    c
+    common::pendulum_gail(MethodConfig { lambda, ..MethodConfig::paper(method) }, iterations)
 }
 
 #[test]

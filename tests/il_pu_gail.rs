@@ -8,15 +8,7 @@ use mgail::il::{GailConfig, GailTrainer, Method, MethodConfig};
 use common::gail_data as data;
 
 fn config(method: MethodConfig, iterations: u64) -> GailConfig {
-    let mut c = GailConfig::paper("Pendulum-v1", method.method);
-    c.method = method;
-    c.iterations = iterations;
-    c.gae.gamma = 0.95;
-    c.gae.lambda = 0.95;
-    c.value.epochs = 10;
-    c.value.adam.lr = 1e-3;
-    c.eval_episodes = 20;
-    c
+    common::pendulum_gail(method, iterations)
 }
 
 fn log(method: MethodConfig) -> Vec<String> {

@@ -63,6 +63,21 @@ pub fn column(path: &Path, name: &str) -> Vec<Option<f64>> {
     reader.records().map(|r| r.unwrap().get(col).filter(|v| !v.is_empty()).map(|v| v.parse().unwrap())).collect()
 }
 
+/// The GAIL family's Pendulum-v1 config of the imitation tests: the paper's,
+/// with `method`, the expert's shorter horizon and faster value fit, and
+/// 20 evaluation episodes.
+pub fn pendulum_gail(method: mgail::il::MethodConfig, iterations: u64) -> mgail::il::GailConfig {
+    let mut c = mgail::il::GailConfig::paper("Pendulum-v1", method.method);
+    c.method = method;
+    c.iterations = iterations;
+    c.gae.gamma = 0.95;
+    c.gae.lambda = 0.95;
+    c.value.epochs = 10;
+    c.value.adam.lr = 1e-3;
+    c.eval_episodes = 20;
+    c
+}
+
 /// The paper's TRPO expert on Pendulum-v1, with the shorter horizon
 /// (γ = λ = 0.95) and faster value fit it needs to learn in a few
 /// iterations; `iterations` of `k` transitions, no periodic evaluation.
