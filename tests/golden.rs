@@ -10,6 +10,10 @@
 //! changes a number, the pin is updated in the same commit with the reason.
 //! `MGAIL_GOLDEN_BIN=/path/to/mgail` runs the same checks on another binary
 //! (how the pins were made).
+//!
+//! The second test pins the baselines of issue #19 (BC, BC-all, DWBC,
+//! ISW-BC, DemoDICE and PU-GAIL) on the same data, made with the binary of
+//! commit 0b5fdf8, before their gradient penalties were made cheaper.
 
 mod common;
 
@@ -82,15 +86,22 @@ epochs = 10
 lr = 1e-3
 "#;
 
-#[test]
-fn pendulum_build_and_the_five_methods_keep_their_numbers() {
-    let dir = std::env::temp_dir().join(format!("mgail-golden-{}", std::process::id()));
+/// A fresh folder `mgail-golden-NAME-PID` with the configs and the
+/// Pendulum data build of [`BUILD`] in `data/`.
+fn build(name: &str) -> (PathBuf, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("mgail-golden-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("build.toml"), BUILD).unwrap();
     std::fs::write(dir.join("imitation.toml"), IMITATION).unwrap();
     let data = dir.join("data");
     run(mgail().args(["data", "build", "--env", "Pendulum-v1", "--config"]).arg(dir.join("build.toml")).arg("--out").arg(&data));
+    (dir, data)
+}
+
+#[test]
+fn pendulum_build_and_the_five_methods_keep_their_numbers() {
+    let (dir, data) = build("gail");
 
     let mut got: Vec<(String, String)> = Vec::new();
     for seed in [0, 1] {
@@ -133,6 +144,56 @@ fn pendulum_build_and_the_five_methods_keep_their_numbers() {
         ("v-gail progress.csv", "2cba3afcb68b08ac"),
         ("m-gail progress.csv", "f7d59bb443424c31"),
         ("mm-gail progress.csv", "39729a9e70a830aa"),
+    ];
+    let got_ref: Vec<(&str, &str)> = got.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let listing = got.iter().map(|(a, b)| format!("        (\"{a}\", \"{b}\"),")).collect::<Vec<_>>().join("\n");
+    assert_eq!(got_ref, pinned, "outputs changed; the values now are:\n{listing}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// The offline methods and PU-GAIL on the same data build: 2 iterations of
+/// 150 gradient steps of minibatch 64 (every loss, penalty and weight of each
+/// method enters progress.csv's losses and the returns of its evaluations),
+/// and PU-GAIL as the GAIL family above.
+#[test]
+fn pendulum_baselines_keep_their_numbers() {
+    let (dir, data) = build("baselines");
+    std::fs::write(dir.join("offline.toml"), "minibatch = 64\neval_episodes = 2\n").unwrap();
+    let mut got: Vec<(String, String)> = Vec::new();
+    for method in ["bc", "bc-all", "dwbc", "isw-bc", "demodice"] {
+        let out = dir.join(method);
+        run(mgail()
+            .args(["train", "--method", method, "--env", "Pendulum-v1", "--iterations", "2", "--steps-per-iteration", "150"])
+            .args(["--eval-every", "1", "--seed", "3", "--expert"])
+            .arg(data.join("expert-N100.npz"))
+            .arg("--non-expert")
+            .arg(data.join("non-expert-50.npz"))
+            .arg("--config")
+            .arg(dir.join("offline.toml"))
+            .arg("--out")
+            .arg(&out));
+        got.push((format!("{method} progress.csv"), digest(without_timings(&out.join("progress.csv")).as_bytes())));
+    }
+    let out = dir.join("pu-gail");
+    run(mgail()
+        .args(["train", "--method", "pu-gail", "--env", "Pendulum-v1", "--iterations", "4", "--samples-per-iteration", "300"])
+        .args(["--eval-every", "2", "--seed", "3", "--expert"])
+        .arg(data.join("expert-N100.npz"))
+        .arg("--non-expert")
+        .arg(data.join("non-expert-50.npz"))
+        .arg("--config")
+        .arg(dir.join("imitation.toml"))
+        .arg("--out")
+        .arg(&out));
+    got.push(("pu-gail progress.csv".into(), digest(without_timings(&out.join("progress.csv")).as_bytes())));
+
+    let pinned: &[(&str, &str)] = &[
+        ("bc progress.csv", "63800ab61ba55a80"),
+        ("bc-all progress.csv", "d43c0d309fc11121"),
+        ("dwbc progress.csv", "91477e8e264a2210"),
+        ("isw-bc progress.csv", "dddcf2f450284573"),
+        ("demodice progress.csv", "be091f3c495238d4"),
+        ("pu-gail progress.csv", "321631f9f5ab791d"),
     ];
     let got_ref: Vec<(&str, &str)> = got.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
     let listing = got.iter().map(|(a, b)| format!("        (\"{a}\", \"{b}\"),")).collect::<Vec<_>>().join("\n");

@@ -608,6 +608,8 @@ mod tests {
             ("laptop", 6),
             ("paper-budget-halfcheetah", (2 * 4 + 1) * 5),
             ("paper-budget-halfcheetah-10-seeds", (2 * 4 + 1) * 10),
+            // GAIL and M-GAIL with one discriminator step, 2 seeds.
+            ("paper-budget-halfcheetah-disc1", (2 + 1) * 2),
             ("paper-large", 4 * 2 * (2 * 10 + 1) * 5),
             ("paper-small", 4 * 3 * (2 * 10 + 1) * 5),
             ("reproduction", 4 * 2 * (2 * 4 + 1) * 5),
