@@ -146,6 +146,42 @@ fn cli_trains_evaluates_and_rejects_bad_configs() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// `policy eval --clip-actions` steps HalfCheetah on the clipped actions:
+/// the same trajectories (MuJoCo clamps the controls), and a higher return
+/// by the control cost of the sampled actions outside the box (an untrained
+/// policy's std is 1: 0.1 · 6 · E[a² − min(a², 1)] ≈ 0.29 a step).
+#[test]
+fn policy_eval_clips_actions_when_asked() {
+    let dir = temp_dir("cli-eval-clip");
+    let out = dir.join("run");
+    let status = mgail()
+        .args(["expert", "train", "--env", "HalfCheetah-v5", "--iterations", "1", "--samples-per-iteration", "200", "--out"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let eval = |clip: bool| {
+        let mut cmd = mgail();
+        cmd.args(["policy", "eval", "--episodes", "2", "--stochastic", "--checkpoint"]).arg(out.join("checkpoints/policy-000000.safetensors"));
+        if clip {
+            cmd.arg("--clip-actions");
+        }
+        let o = cmd.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        let num = |after: &str| -> f64 {
+            let rest = &text[text.find(after).unwrap_or_else(|| panic!("{after} in {text}")) + after.len()..];
+            rest.split_whitespace().next().unwrap().trim_end_matches(')').parse().unwrap()
+        };
+        (num("return "), num("mean length "), text.contains("actions clipped"))
+    };
+    let ((raw, raw_len, raw_says), (clipped, clipped_len, clipped_says)) = (eval(false), eval(true));
+    assert!(!raw_says && clipped_says);
+    assert_eq!(raw_len, clipped_len);
+    assert!(clipped > raw + 150.0, "clipped {clipped} vs raw {raw}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 /// The registry's id as the run's [`mgail::env::EnvFactory`] is the run of
 /// that id; a factory of another environment than the config names is
 /// refused before anything is written.

@@ -6,7 +6,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 
 use mgail::rl::checkpoint::PolicyFile;
-use mgail::rl::evaluate;
+use mgail::rl::evaluate::evaluate_in;
 use mgail::rl::expert::{self, ExpertConfig};
 
 #[derive(Debug, Subcommand)]
@@ -58,6 +58,13 @@ pub enum PolicyCommand {
         /// Seed of the resets (and samples).
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Step the environment on the actions clipped to the action box
+        /// (as `clip_actions` does in training). On the MuJoCo tasks, which
+        /// clamp the controls anyway, only the control cost in the reward
+        /// changes: the gap to an unclipped evaluation is what the
+        /// policy's actions outside the box cost.
+        #[arg(long)]
+        clip_actions: bool,
     },
     /// A video (MP4 or GIF) of a policy's episodes, through the Python
     /// package (`python -m mgail render`).
@@ -139,20 +146,21 @@ pub fn expert(cmd: ExpertCommand) -> Result<()> {
 }
 
 pub fn policy(cmd: PolicyCommand) -> Result<()> {
-    let (checkpoint, episodes, stochastic, seed) = match cmd {
-        PolicyCommand::Eval { checkpoint, episodes, stochastic, seed } => (checkpoint, episodes, stochastic, seed),
+    let (checkpoint, episodes, stochastic, seed, clip) = match cmd {
+        PolicyCommand::Eval { checkpoint, episodes, stochastic, seed, clip_actions } => (checkpoint, episodes, stochastic, seed, clip_actions),
         PolicyCommand::Render(args) => return super::render::render(args),
     };
     if episodes == 0 {
         bail!("--episodes must be at least 1");
     }
     let file = PolicyFile::load(&checkpoint)?;
-    let stats = evaluate(&file.policy, &file.env_id, episodes, stochastic, seed, 2)?;
+    let stats = evaluate_in(&file.policy, &file.env_id, episodes, stochastic, clip, seed, 2)?;
     println!(
-        "{} iteration {}: {} return {:.1} ± {:.1} over {episodes} episodes (mean length {:.0})",
+        "{} iteration {}: {}{} return {:.1} ± {:.1} over {episodes} episodes (mean length {:.0})",
         file.env_id,
         file.iteration,
         if stochastic { "stochastic" } else { "deterministic" },
+        if clip { ", actions clipped," } else { "" },
         stats.mean(),
         stats.std(),
         stats.lengths.iter().sum::<usize>() as f64 / episodes as f64

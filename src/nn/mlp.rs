@@ -164,6 +164,13 @@ impl<T: Scalar> Tape<T> {
     pub fn batch(&self) -> usize {
         self.batch
     }
+
+    /// The input of layer `l` in the recorded pass (`batch × sizes[l]`):
+    /// the network's input for `l = 0`, the output of layer `l − 1` (after
+    /// tanh for a hidden layer) otherwise; `l = layers` is the output.
+    pub fn activations(&self, l: usize) -> &[T] {
+        &self.acts[l]
+    }
 }
 
 /// Scratch buffers for backward and R-op passes, reused across calls.
@@ -215,9 +222,31 @@ pub fn backward<T: Scalar>(
     dx: Option<&mut [T]>,
     scratch: &mut Scratch<T>,
 ) {
+    assert_eq!(grad.len(), shape.n_params(), "gradient vector length");
+    reverse(shape, params, tape, dy, Some(grad), dx, scratch);
+}
+
+/// Reverse pass for the input alone: writes `∂L/∂input` of the pass on
+/// `tape` into `dx` (`batch × n_in`), the same numbers as [`backward`]'s
+/// `dx`, without forming the parameter gradient (input-gradient penalties
+/// need only ∇_x, and the parameter gradient's GEMMs are a third of a
+/// reverse pass).
+pub fn input_backward<T: Scalar>(shape: &MlpShape, params: &[T], tape: &Tape<T>, dy: &[T], dx: &mut [T], scratch: &mut Scratch<T>) {
+    reverse(shape, params, tape, dy, None, Some(dx), scratch);
+}
+
+/// [`backward`] with the parameter gradient optional.
+fn reverse<T: Scalar>(
+    shape: &MlpShape,
+    params: &[T],
+    tape: &Tape<T>,
+    dy: &[T],
+    mut grad: Option<&mut [T]>,
+    dx: Option<&mut [T]>,
+    scratch: &mut Scratch<T>,
+) {
     let batch = tape.batch;
     assert_eq!(dy.len(), batch * shape.n_out(), "dy is not batch × n_out");
-    assert_eq!(grad.len(), shape.n_params(), "gradient vector length");
     let Scratch { a: dz, b: da } = scratch;
     dz.clear();
     dz.extend_from_slice(dy);
@@ -226,12 +255,14 @@ pub fn backward<T: Scalar>(
         let (n_in, n_out) = (shape.sizes[l], shape.sizes[l + 1]);
         let (w, b) = shape.ranges(l);
         let input = &tape.acts[l];
-        // dW += aᵀ·dz ; db += Σ_batch dz.
-        T::gemm(n_in, batch, n_out, T::ONE, input, true, dz, false, T::ONE, &mut grad[w.clone()]);
-        let gb = &mut grad[b];
-        for row in dz.chunks_exact(n_out) {
-            for (g, &d) in gb.iter_mut().zip(row) {
-                *g += d;
+        if let Some(grad) = grad.as_deref_mut() {
+            // dW += aᵀ·dz ; db += Σ_batch dz.
+            T::gemm(n_in, batch, n_out, T::ONE, input, true, dz, false, T::ONE, &mut grad[w.clone()]);
+            let gb = &mut grad[b];
+            for row in dz.chunks_exact(n_out) {
+                for (g, &d) in gb.iter_mut().zip(row) {
+                    *g += d;
+                }
             }
         }
         if l == 0 && dx.is_none() {
@@ -348,6 +379,30 @@ mod tests {
             let fd = (loss(&shape, &params, &plus, batch, &c) - loss(&shape, &params, &minus, batch, &c)) / (2.0 * h);
             assert!((fd - dx[i]).abs() < 1e-7 * (1.0 + fd.abs()), "input {i}: {fd} vs {}", dx[i]);
         }
+    }
+
+    /// The input-only reverse pass gives backward's ∇_x bit for bit, in
+    /// f32 on a batch large enough for the packed GEMM, and leaves the
+    /// parameter gradient alone.
+    #[test]
+    fn input_backward_is_backwards_dx() {
+        let shape = MlpShape::new(&[14, 100, 100, 1]);
+        let mut g = rng::from_seed(5);
+        let params: Vec<f32> = shape.init(1.0, &mut g);
+        let batch = 64;
+        let x: Vec<f32> = (0..batch * 14).map(|i| ((i * 37) % 11) as f32 / 5.0 - 1.0).collect();
+        let mut tape = Tape::default();
+        forward(&shape, &params, &x, batch, &mut tape);
+        let dy: Vec<f32> = (0..batch).map(|i| (i % 3) as f32 - 0.5).collect();
+        let (mut dx, mut dx_only) = (vec![0.0f32; x.len()], vec![7.0f32; x.len()]);
+        let mut grad = vec![0.0f32; params.len()];
+        backward(&shape, &params, &tape, &dy, &mut grad, Some(&mut dx), &mut Scratch::default());
+        input_backward(&shape, &params, &tape, &dy, &mut dx_only, &mut Scratch::default());
+        assert!(dx.iter().any(|&v| v != 0.0));
+        assert_eq!(dx.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), dx_only.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+        // The tape's layer inputs: x itself, then batch × 100, batch × 100, batch × 1.
+        assert_eq!(tape.activations(0), &x[..]);
+        assert_eq!((tape.activations(1).len(), tape.activations(3)), (batch * 100, tape.output()));
     }
 
     #[test]

@@ -20,7 +20,7 @@ mod net;
 mod scalar;
 
 pub use adam::{Adam, AdamConfig};
-pub use mlp::{MlpError, MlpShape, Scratch, Tape, backward, forward, jvp};
+pub use mlp::{MlpError, MlpShape, Scratch, Tape, backward, forward, input_backward, jvp};
 pub use net::Net;
 
 /// Checks the hidden widths of a network in a config (`field` names it):

@@ -16,33 +16,34 @@ use crate::nn::{self, MlpShape, Scalar, Scratch, Tape};
 /// optimiser.
 pub type Critic = crate::nn::Net;
 
-/// The outputs f(x_i) and input gradients ∇_x f(x_i) (`n × input`) of the
-/// network `(shape, params)` on `rows`.
-pub fn input_gradients<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T]) -> (Vec<T>, Vec<T>) {
+/// The pass of the network `(shape, params)` on `rows`, recorded (for
+/// [`tangent_backward`]), with its outputs f(x_i) and input gradients
+/// ∇_x f(x_i) (`n × input`).
+pub fn input_gradients<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T]) -> (Tape<T>, Vec<T>, Vec<T>) {
     let n = rows.len() / shape.n_in();
     let mut tape = Tape::default();
     nn::forward(shape, params, rows, n, &mut tape);
     let out = tape.output().to_vec();
-    let mut grad = vec![T::ZERO; params.len()];
     let mut dx = vec![T::ZERO; rows.len()];
-    nn::backward(shape, params, &tape, &vec![T::ONE; n], &mut grad, Some(&mut dx), &mut Scratch::default());
-    (out, dx)
+    nn::input_backward(shape, params, &tape, &vec![T::ONE; n], &mut dx, &mut Scratch::default());
+    (tape, out, dx)
 }
 
-/// `∇_θ Σ_i (α_i f(x_i) + β_i D_{u_i} f(x_i))` on `rows` (`n × input`),
-/// with the input directions `dirs` (`n × input`) held fixed, added into
-/// `grad`.
+/// `∇_θ Σ_i (α_i f(x_i) + β_i D_{u_i} f(x_i))` on the rows of the pass on
+/// `tape` (`n × input`), with the input directions `dirs` (`n × input`)
+/// held fixed, added into `grad`.
 ///
 /// The forward pass carries tangents: z = a·W + b, ż = ȧ·W (ȧ₀ = u);
-/// a' = tanh z, ȧ' = (1 − a'²)·ż. The reverse pass, with adjoints z̄, ż̄:
-/// W̄ += aᵀz̄ + ȧᵀż̄, b̄ += Σ z̄, ā = z̄Wᵀ, ǡ = ż̄Wᵀ, then through tanh
-/// ż̄ = (1 − a'²)·ǡ and z̄ = (1 − a'²)·ā − 2a'·ȧ'·ǡ.
-pub fn tangent_backward<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T], dirs: &[T], alpha: &[T], beta: &[T], grad: &mut [T]) {
+/// a' = tanh z, ȧ' = (1 − a'²)·ż (the activations a are the tape's). The
+/// reverse pass, with adjoints z̄, ż̄: W̄ += aᵀz̄ + ȧᵀż̄, b̄ += Σ z̄,
+/// ā = z̄Wᵀ, ǡ = ż̄Wᵀ, then through tanh ż̄ = (1 − a'²)·ǡ and
+/// z̄ = (1 − a'²)·ā − 2a'·ȧ'·ǡ.
+pub fn tangent_backward<T: Scalar>(shape: &MlpShape, params: &[T], tape: &Tape<T>, dirs: &[T], alpha: &[T], beta: &[T], grad: &mut [T]) {
     let sizes = shape.sizes();
     let layers = sizes.len() - 1;
     let n = alpha.len();
-    assert_eq!(rows.len(), n * sizes[0], "rows are not n × input");
-    assert_eq!(dirs.len(), rows.len(), "one direction per row");
+    assert_eq!(tape.batch(), n, "one α per row of the pass");
+    assert_eq!(dirs.len(), n * sizes[0], "one direction per row");
     assert_eq!(*sizes.last().expect("sizes"), 1, "a scalar network");
     let mut offsets = vec![0usize];
     for w in sizes.windows(2) {
@@ -50,25 +51,17 @@ pub fn tangent_backward<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T], d
     }
     let w_of = |l: usize| offsets[l]..offsets[l] + sizes[l] * sizes[l + 1];
     let b_of = |l: usize| offsets[l] + sizes[l] * sizes[l + 1]..offsets[l + 1];
-    // Forward with tangents: acts[l], tans[l] are layer l's input.
-    let mut acts = vec![rows.to_vec()];
+    let acts = |l: usize| tape.activations(l);
+    // Tangents: tans[l] is the tangent of layer l's input (the output's
+    // tangent is not needed).
     let mut tans = vec![dirs.to_vec()];
-    for l in 0..layers {
+    for l in 0..layers - 1 {
         let (ni, no) = (sizes[l], sizes[l + 1]);
-        let mut z = Vec::with_capacity(n * no);
-        for _ in 0..n {
-            z.extend_from_slice(&params[b_of(l)]);
-        }
-        T::gemm(n, ni, no, T::ONE, &acts[l], false, &params[w_of(l)], false, T::ONE, &mut z);
         let mut zt = vec![T::ZERO; n * no];
         T::gemm(n, ni, no, T::ONE, &tans[l], false, &params[w_of(l)], false, T::ZERO, &mut zt);
-        if l + 1 < layers {
-            T::tanh_in_place(&mut z);
-            for (t, &a) in zt.iter_mut().zip(&z) {
-                *t *= T::ONE - a * a;
-            }
+        for (t, &a) in zt.iter_mut().zip(acts(l + 1)) {
+            *t *= T::ONE - a * a;
         }
-        acts.push(z);
         tans.push(zt);
     }
     // Reverse.
@@ -77,7 +70,7 @@ pub fn tangent_backward<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T], d
     for l in (0..layers).rev() {
         let (ni, no) = (sizes[l], sizes[l + 1]);
         let gw = &mut grad[w_of(l)];
-        T::gemm(ni, n, no, T::ONE, &acts[l], true, &zbar, false, T::ONE, gw);
+        T::gemm(ni, n, no, T::ONE, acts(l), true, &zbar, false, T::ONE, gw);
         T::gemm(ni, n, no, T::ONE, &tans[l], true, &ztbar, false, T::ONE, gw);
         let gb = &mut grad[b_of(l)];
         for row in zbar.chunks_exact(no) {
@@ -92,7 +85,7 @@ pub fn tangent_backward<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T], d
         let mut atbar = vec![T::ZERO; n * ni];
         T::gemm(n, no, ni, T::ONE, &zbar, false, &params[w_of(l)], true, T::ZERO, &mut abar);
         T::gemm(n, no, ni, T::ONE, &ztbar, false, &params[w_of(l)], true, T::ZERO, &mut atbar);
-        let (a, at) = (&acts[l], &tans[l]);
+        let (a, at) = (acts(l), &tans[l]);
         let two = T::ONE + T::ONE;
         zbar = (0..n * ni).map(|i| (T::ONE - a[i] * a[i]) * abar[i] - two * a[i] * at[i] * atbar[i]).collect();
         ztbar = (0..n * ni).map(|i| (T::ONE - a[i] * a[i]) * atbar[i]).collect();
@@ -134,7 +127,7 @@ pub fn penalty<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T], kind: Pena
     if n == 0 {
         return 0.0;
     }
-    let (out, dx) = input_gradients(shape, params, rows);
+    let (tape, out, dx) = input_gradients(shape, params, rows);
     let (mut value, mut alpha, mut beta, mut dirs) = (0.0, vec![T::ZERO; n], vec![T::ZERO; n], vec![T::ZERO; n * d]);
     for i in 0..n {
         let g = &dx[i * d..(i + 1) * d];
@@ -163,7 +156,7 @@ pub fn penalty<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T], kind: Pena
             }
         }
     }
-    tangent_backward(shape, params, rows, &dirs, &alpha, &beta, grad);
+    tangent_backward(shape, params, &tape, &dirs, &alpha, &beta, grad);
     value
 }
 
@@ -200,11 +193,12 @@ mod tests {
         let (alpha, beta) = (vec![0.3, -1.0, 0.0, 2.0], vec![1.5, 0.5, -2.0, 0.25]);
         // Σ α f + β uᵀ∇_x f, with ∇_x f from the reverse pass.
         let objective = |p: &[f64]| {
-            let (out, dx) = input_gradients(&shape, p, &rows);
+            let (_, out, dx) = input_gradients(&shape, p, &rows);
             (0..4).map(|i| alpha[i] * out[i] + beta[i] * (0..3).map(|j| dirs[i * 3 + j] * dx[i * 3 + j]).sum::<f64>()).sum()
         };
         let mut grad = vec![0.0; params.len()];
-        tangent_backward(&shape, &params, &rows, &dirs, &alpha, &beta, &mut grad);
+        let (tape, _, _) = input_gradients(&shape, &params, &rows);
+        tangent_backward(&shape, &params, &tape, &dirs, &alpha, &beta, &mut grad);
         fd_check(&shape, &params, objective, &grad);
     }
 
