@@ -236,6 +236,22 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     let out = Command::new(env!("CARGO_BIN_EXE_mgail")).arg("report").arg(&export).arg("--out").arg(&rep2).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_eq!(std::fs::read_to_string(rep2.join("report.md")).unwrap(), md);
+    assert!(!export.join("cells").join(&plan.cells[0].id).join("checkpoints.csv").exists());
+    // With --final-policies, each cell's last policy too, byte for byte,
+    // with a checkpoints.csv of its one row.
+    let with = root.join("export-with-policies");
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "export", "--final-policies"]).arg(&dir).arg("--out").arg(&with).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for cell in &plan.cells {
+        let index = std::fs::read_to_string(dir.join("cells").join(&cell.id).join("checkpoints.csv")).unwrap();
+        let last = index.lines().last().unwrap();
+        let rel = last.split(',').nth(1).unwrap();
+        let exported = with.join("cells").join(&cell.id);
+        assert_eq!(std::fs::read(exported.join(rel)).unwrap(), std::fs::read(dir.join("cells").join(&cell.id).join(rel)).unwrap());
+        let one = std::fs::read_to_string(exported.join("checkpoints.csv")).unwrap();
+        assert_eq!(one.lines().collect::<Vec<_>>(), vec![index.lines().next().unwrap(), last]);
+        assert_eq!(std::fs::read_dir(exported.join("checkpoints")).unwrap().count(), 1, "only the last policy");
+    }
 
     // A rerun has nothing to do and changes nothing.
     let before = std::fs::read(dir.join("cells").join(&plan.cells[0].id).join("progress.csv")).unwrap();

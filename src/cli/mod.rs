@@ -126,6 +126,10 @@ enum GridCommand {
         /// the last one).
         #[arg(long)]
         all_rows: bool,
+        /// Copy each cell's last policy checkpoint too (and a
+        /// checkpoints.csv naming it), for later evaluations.
+        #[arg(long)]
+        final_policies: bool,
     },
     /// Done / running / failed / pending cells, with an estimate of the time left.
     Status {
@@ -226,8 +230,9 @@ pub fn run() -> Result<()> {
         Command::Grid(GridCommand::Plan { grid, out }) => grid_plan(&grid, &out),
         Command::Grid(GridCommand::Run { dir, jobs, only }) => grid_run(&dir, jobs, &only),
         Command::Grid(GridCommand::Status { dir, jobs }) => grid_status(&dir, jobs),
-        Command::Grid(GridCommand::Export { dir, out, all_rows }) => {
-            let e = mgail::experiment::export::export(&dir, &out, all_rows)?;
+        Command::Grid(GridCommand::Export { dir, out, all_rows, final_policies }) => {
+            let options = mgail::experiment::export::ExportOptions { all_rows, final_policy: final_policies };
+            let e = mgail::experiment::export::export(&dir, &out, options)?;
             println!("{}: {} finished cells exported, {} not finished", out.display(), e.cells, e.missing);
             Ok(())
         }

@@ -16,15 +16,28 @@ pub struct Exported {
     pub missing: usize,
 }
 
+/// What [`export`] copies beyond what reports read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ExportOptions {
+    /// Every row of progress.csv, not only the evaluated ones and the last.
+    pub all_rows: bool,
+    /// Each cell's last policy checkpoint (the last row of its
+    /// `checkpoints.csv`, at the same relative path, about 50 kB on the
+    /// MuJoCo tasks), so that its final policy can be evaluated again
+    /// later (`mgail policy eval`, e.g. with `--clip-actions`).
+    pub final_policy: bool,
+}
+
 /// Copies the results of the grid in `dir` that reports read into `dest`,
 /// without checkpoints or datasets, to commit or share: `plan.json`; for
 /// each finished cell its `config.toml`, `summary.json`, `usage.csv`,
 /// `data.json` and `progress.csv` (only the rows with an evaluation, and
-/// the last row, unless `all_rows`); for each task the data build's
-/// summaries, checkpoint returns and Figure 3. `mgail report` reads the
-/// copy as it reads the grid. Files are written atomically; a cell already
-/// in `dest` is overwritten by the same content.
-pub fn export(dir: &Path, dest: &Path, all_rows: bool) -> Result<Exported, RunnerError> {
+/// the last row, unless `all_rows`), and with `final_policy` its last
+/// policy checkpoint and a `checkpoints.csv` of that one row; for each
+/// task the data build's summaries, checkpoint returns and Figure 3.
+/// `mgail report` reads the copy as it reads the grid. Files are written
+/// atomically; a cell already in `dest` is overwritten by the same content.
+pub fn export(dir: &Path, dest: &Path, options: ExportOptions) -> Result<Exported, RunnerError> {
     let plan = load_plan(dir)?;
     let io = |path: &Path| {
         let path = path.to_owned();
@@ -57,8 +70,20 @@ pub fn export(dir: &Path, dest: &Path, all_rows: bool) -> Result<Exported, Runne
         }
         let progress = from.join("progress.csv");
         let text = std::fs::read_to_string(&progress).map_err(io(&progress))?;
-        let kept = if all_rows { text } else { evaluated_rows(&text) };
+        let kept = if options.all_rows { text } else { evaluated_rows(&text) };
         crate::io::write_atomic(&to.join("progress.csv"), kept.as_bytes()).map_err(io(&to.join("progress.csv")))?;
+        if options.final_policy {
+            let index = from.join("checkpoints.csv");
+            let text = std::fs::read_to_string(&index).map_err(io(&index))?;
+            let (header, last) = (text.lines().next().unwrap_or_default(), text.lines().skip(1).last());
+            let rel = last.and_then(|row| row.split(',').nth(1)).filter(|rel| crate::io::check_relative(rel).is_ok());
+            let Some(rel) = rel else {
+                return Err(RunnerError::Plan { path: index, message: "no checkpoint row with a relative policy path".into() });
+            };
+            copy(&from.join(rel), &to.join(rel))?;
+            let one = format!("{header}\n{}\n", last.unwrap_or_default());
+            crate::io::write_atomic(&to.join("checkpoints.csv"), one.as_bytes()).map_err(io(&to.join("checkpoints.csv")))?;
+        }
         out.cells += 1;
     }
     for env in plan.data.keys() {
