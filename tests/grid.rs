@@ -252,6 +252,23 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
         assert_eq!(one.lines().collect::<Vec<_>>(), vec![index.lines().next().unwrap(), last]);
         assert_eq!(std::fs::read_dir(exported.join("checkpoints")).unwrap().count(), 1, "only the last policy");
     }
+    // A grid whose cells came from an export without policies exports
+    // them without, and says how many.
+    let copied = root.join("copied");
+    std::fs::create_dir_all(copied.join("cells")).unwrap();
+    std::fs::copy(dir.join("plan.json"), copied.join("plan.json")).unwrap();
+    for cell in &plan.cells {
+        let (from, to) = (export.join("cells").join(&cell.id), copied.join("cells").join(&cell.id));
+        std::fs::create_dir_all(&to).unwrap();
+        for f in std::fs::read_dir(&from).unwrap() {
+            let f = f.unwrap().path();
+            std::fs::copy(&f, to.join(f.file_name().unwrap())).unwrap();
+        }
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "export", "--final-policies"]).arg(&copied).arg("--out").arg(root.join("re-export")).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("4 finished cells exported") && text.contains("4 of them without a final policy"), "{text}");
 
     // A rerun has nothing to do and changes nothing.
     let before = std::fs::read(dir.join("cells").join(&plan.cells[0].id).join("progress.csv")).unwrap();

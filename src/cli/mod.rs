@@ -234,6 +234,9 @@ pub fn run() -> Result<()> {
             let options = mgail::experiment::export::ExportOptions { all_rows, final_policy: final_policies };
             let e = mgail::experiment::export::export(&dir, &out, options)?;
             println!("{}: {} finished cells exported, {} not finished", out.display(), e.cells, e.missing);
+            if e.without_policy > 0 {
+                println!("{}: {} of them without a final policy (no checkpoints.csv in the cell: copied from an export?)", out.display(), e.without_policy);
+            }
             Ok(())
         }
         Command::Grid(GridCommand::Cell { dir, id }) => match mgail::experiment::runner::run_cell(&dir, &id) {

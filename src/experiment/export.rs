@@ -14,6 +14,10 @@ pub struct Exported {
     pub cells: usize,
     /// Cells not finished (not copied).
     pub missing: usize,
+    /// With [`ExportOptions::final_policy`], finished cells that have no
+    /// policy checkpoints to copy (cells copied into the grid from an
+    /// export without them): exported without a policy.
+    pub without_policy: usize,
 }
 
 /// What [`export`] copies beyond what reports read.
@@ -33,7 +37,9 @@ pub struct ExportOptions {
 /// each finished cell its `config.toml`, `summary.json`, `usage.csv`,
 /// `data.json` and `progress.csv` (only the rows with an evaluation, and
 /// the last row, unless `all_rows`), and with `final_policy` its last
-/// policy checkpoint and a `checkpoints.csv` of that one row; for each
+/// policy checkpoint and a `checkpoints.csv` of that one row (where it
+/// has a `checkpoints.csv`: [`Exported::without_policy`] counts those that
+/// have none); for each
 /// task the data build's summaries, checkpoint returns and Figure 3.
 /// `mgail report` reads the copy as it reads the grid. Files are written
 /// atomically; a cell already in `dest` is overwritten by the same content.
@@ -56,7 +62,7 @@ pub fn export(dir: &Path, dest: &Path, options: ExportOptions) -> Result<Exporte
     };
     let (grid, exported) = (GridDir::new(dir), GridDir::new(dest));
     copy(&grid.plan(), &exported.plan())?;
-    let mut out = Exported { cells: 0, missing: 0 };
+    let mut out = Exported { cells: 0, missing: 0, without_policy: 0 };
     for cell in &plan.cells {
         if cell_status(dir, &cell.id) != CellStatus::Done {
             out.missing += 1;
@@ -72,7 +78,9 @@ pub fn export(dir: &Path, dest: &Path, options: ExportOptions) -> Result<Exporte
         let text = std::fs::read_to_string(&progress).map_err(io(&progress))?;
         let kept = if options.all_rows { text } else { evaluated_rows(&text) };
         crate::io::write_atomic(&to.join("progress.csv"), kept.as_bytes()).map_err(io(&to.join("progress.csv")))?;
-        if options.final_policy {
+        if options.final_policy && !from.join("checkpoints.csv").exists() {
+            out.without_policy += 1;
+        } else if options.final_policy {
             let index = from.join("checkpoints.csv");
             let text = std::fs::read_to_string(&index).map_err(io(&index))?;
             let (header, last) = (text.lines().next().unwrap_or_default(), text.lines().skip(1).last());
