@@ -250,8 +250,21 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
         assert_eq!(std::fs::read(exported.join(rel)).unwrap(), std::fs::read(dir.join("cells").join(&cell.id).join(rel)).unwrap());
         let one = std::fs::read_to_string(exported.join("checkpoints.csv")).unwrap();
         assert_eq!(one.lines().collect::<Vec<_>>(), vec![index.lines().next().unwrap(), last]);
+        // It reads back as the run's own index's last entry.
+        let entries = mgail::run::read_index(&exported.join("checkpoints.csv")).unwrap();
+        let all = mgail::run::read_index(&dir.join("cells").join(&cell.id).join("checkpoints.csv")).unwrap();
+        assert!(all.len() > 1);
+        assert_eq!(entries, all[all.len() - 1..]);
         assert_eq!(std::fs::read_dir(exported.join("checkpoints")).unwrap().count(), 1, "only the last policy");
     }
+    // The copied policy is evaluated as any checkpoint.
+    let rel = mgail::run::read_index(&with.join("cells").join(&plan.cells[0].id).join("checkpoints.csv")).unwrap().remove(0).path;
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail"))
+        .args(["policy", "eval", "--episodes", "2", "--checkpoint"])
+        .arg(with.join("cells").join(&plan.cells[0].id).join(rel))
+        .output()
+        .unwrap();
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("Pendulum-v1"), "{}", String::from_utf8_lossy(&out.stderr));
     // A grid whose cells came from an export without policies exports
     // them without, and says how many.
     let copied = root.join("copied");

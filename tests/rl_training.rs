@@ -146,16 +146,21 @@ fn cli_trains_evaluates_and_rejects_bad_configs() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
-/// `policy eval --clip-actions` steps HalfCheetah on the clipped actions:
-/// the same trajectories (MuJoCo clamps the controls), and a higher return
-/// by the control cost of the sampled actions outside the box (an untrained
-/// policy's std is 1: 0.1 · 6 · E[a² − min(a², 1)] ≈ 0.29 a step).
+/// `policy eval --clip-actions` steps HalfCheetah on the clipped actions,
+/// which gives a higher return by the control cost of the sampled actions
+/// outside the box: the expert trainer's policy starts with std 1
+/// (`init_log_std = 0`, pinned in the config), so about
+/// 0.1 · 6 · E[a² − min(a², 1)] ≈ 0.29 a step, 290 an episode.
 #[test]
 fn policy_eval_clips_actions_when_asked() {
     let dir = temp_dir("cli-eval-clip");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("c.toml"), "[policy]\ninit_log_std = 0.0\n").unwrap();
     let out = dir.join("run");
     let status = mgail()
-        .args(["expert", "train", "--env", "HalfCheetah-v5", "--iterations", "1", "--samples-per-iteration", "200", "--out"])
+        .args(["expert", "train", "--env", "HalfCheetah-v5", "--iterations", "1", "--samples-per-iteration", "200", "--config"])
+        .arg(dir.join("c.toml"))
+        .arg("--out")
         .arg(&out)
         .status()
         .unwrap();

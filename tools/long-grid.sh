@@ -21,6 +21,8 @@
 #   DATA_FROM=docs/results/reproduction bash tools/long-grid.sh grids/ant-3m.toml /work/ant-3m
 # The commit used is in RUN_DIR/src (git -C RUN_DIR/src log -1); export with
 #   RUN_DIR/src/target/release/mgail grid export RUN_DIR/grid --out docs/results/NAME
+# (binaries from 0424b3b on take --final-policies, to keep each cell's last
+# policy for later evaluations)
 set -euo pipefail
 GRID_FILE=$1
 RUN=$2

@@ -1,5 +1,6 @@
-//! Exports a grid's results (what reports read, without checkpoints or
-//! datasets) into another folder, to commit or share.
+//! Exports a grid's results (what reports read, without datasets or
+//! training state, and with each cell's final policy if asked) into
+//! another folder, to commit or share.
 
 use crate::data::build::BuildSummary;
 use std::path::Path;
@@ -14,9 +15,10 @@ pub struct Exported {
     pub cells: usize,
     /// Cells not finished (not copied).
     pub missing: usize,
-    /// With [`ExportOptions::final_policy`], finished cells that have no
-    /// policy checkpoints to copy (cells copied into the grid from an
-    /// export without them): exported without a policy.
+    /// With [`ExportOptions::final_policy`], finished cells without a
+    /// `checkpoints.csv` (cells copied into the grid from an export
+    /// without policies): exported without a policy. (A `checkpoints.csv`
+    /// whose last policy file is missing is an error.)
     pub without_policy: usize,
 }
 
@@ -33,7 +35,7 @@ pub struct ExportOptions {
 }
 
 /// Copies the results of the grid in `dir` that reports read into `dest`,
-/// without checkpoints or datasets, to commit or share: `plan.json`; for
+/// without datasets or training state, to commit or share: `plan.json`; for
 /// each finished cell its `config.toml`, `summary.json`, `usage.csv`,
 /// `data.json` and `progress.csv` (only the rows with an evaluation, and
 /// the last row, unless `all_rows`), and with `final_policy` its last
@@ -42,7 +44,8 @@ pub struct ExportOptions {
 /// have none); for each
 /// task the data build's summaries, checkpoint returns and Figure 3.
 /// `mgail report` reads the copy as it reads the grid. Files are written
-/// atomically; a cell already in `dest` is overwritten by the same content.
+/// atomically; a cell already in `dest` is overwritten by the same content
+/// (a policy of an earlier export with `final_policy` stays).
 pub fn export(dir: &Path, dest: &Path, options: ExportOptions) -> Result<Exported, RunnerError> {
     let plan = load_plan(dir)?;
     let io = |path: &Path| {
@@ -82,14 +85,15 @@ pub fn export(dir: &Path, dest: &Path, options: ExportOptions) -> Result<Exporte
             out.without_policy += 1;
         } else if options.final_policy {
             let index = from.join("checkpoints.csv");
+            let bad = |message: String| RunnerError::Plan { path: index.clone(), message };
+            let entries = crate::run::read_index(&index).map_err(|e| bad(e.to_string()))?;
+            let last = entries.last().ok_or_else(|| bad("no checkpoint rows".into()))?;
+            crate::io::check_relative(&last.path).map_err(|e| bad(e.to_string()))?;
+            copy(&from.join(&last.path), &to.join(&last.path))?;
+            // The header and the last row as written (read_index parsed them).
             let text = std::fs::read_to_string(&index).map_err(io(&index))?;
-            let (header, last) = (text.lines().next().unwrap_or_default(), text.lines().skip(1).last());
-            let rel = last.and_then(|row| row.split(',').nth(1)).filter(|rel| crate::io::check_relative(rel).is_ok());
-            let Some(rel) = rel else {
-                return Err(RunnerError::Plan { path: index, message: "no checkpoint row with a relative policy path".into() });
-            };
-            copy(&from.join(rel), &to.join(rel))?;
-            let one = format!("{header}\n{}\n", last.unwrap_or_default());
+            let mut lines = text.lines().filter(|l| !l.is_empty());
+            let one = format!("{}\n{}\n", lines.next().unwrap_or_default(), lines.last().unwrap_or_default());
             crate::io::write_atomic(&to.join("checkpoints.csv"), one.as_bytes()).map_err(io(&to.join("checkpoints.csv")))?;
         }
         out.cells += 1;

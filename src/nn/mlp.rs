@@ -229,7 +229,7 @@ pub fn backward<T: Scalar>(
 /// Reverse pass for the input alone: writes `∂L/∂input` of the pass on
 /// `tape` into `dx` (`batch × n_in`), the same numbers as [`backward`]'s
 /// `dx`, without forming the parameter gradient (input-gradient penalties
-/// need only ∇_x, and the parameter gradient's GEMMs are a third of a
+/// need only ∇_x, and the parameter gradient's GEMMs are half of a
 /// reverse pass).
 pub fn input_backward<T: Scalar>(shape: &MlpShape, params: &[T], tape: &Tape<T>, dy: &[T], dx: &mut [T], scratch: &mut Scratch<T>) {
     reverse(shape, params, tape, dy, None, Some(dx), scratch);
@@ -382,8 +382,7 @@ mod tests {
     }
 
     /// The input-only reverse pass gives backward's ∇_x bit for bit, in
-    /// f32 on a batch large enough for the packed GEMM, and leaves the
-    /// parameter gradient alone.
+    /// f32 on a batch large enough for the packed GEMM.
     #[test]
     fn input_backward_is_backwards_dx() {
         let shape = MlpShape::new(&[14, 100, 100, 1]);

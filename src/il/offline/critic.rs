@@ -30,8 +30,9 @@ pub fn input_gradients<T: Scalar>(shape: &MlpShape, params: &[T], rows: &[T]) ->
 }
 
 /// `∇_θ Σ_i (α_i f(x_i) + β_i D_{u_i} f(x_i))` on the rows of the pass on
-/// `tape` (`n × input`), with the input directions `dirs` (`n × input`)
-/// held fixed, added into `grad`.
+/// `tape` (`n × input`; the tape must be a pass of this `(shape, params)`),
+/// with the input directions `dirs` (`n × input`) held fixed, added into
+/// `grad`.
 ///
 /// The forward pass carries tangents: z = a·W + b, ż = ȧ·W (ȧ₀ = u);
 /// a' = tanh z, ȧ' = (1 − a'²)·ż (the activations a are the tape's). The
@@ -43,6 +44,9 @@ pub fn tangent_backward<T: Scalar>(shape: &MlpShape, params: &[T], tape: &Tape<T
     let layers = sizes.len() - 1;
     let n = alpha.len();
     assert_eq!(tape.batch(), n, "one α per row of the pass");
+    for (l, &size) in sizes.iter().enumerate() {
+        assert_eq!(tape.activations(l).len(), n * size, "the tape is not a pass of this shape (layer {l})");
+    }
     assert_eq!(dirs.len(), n * sizes[0], "one direction per row");
     assert_eq!(*sizes.last().expect("sizes"), 1, "a scalar network");
     let mut offsets = vec![0usize];
