@@ -1,7 +1,8 @@
 """mgail from Python: Gymnasium-identical MuJoCo environments in Rust, a
 native vector environment, datasets as numpy arrays, and the GAIL family
-(GAIL, U-, V-, M-, MM-GAIL) and TRPO experts trained by the same Rust core
-as the ``mgail`` command line.
+(GAIL, U-, V-, M-, MM-GAIL), the offline baselines and TRPO experts trained
+by the same Rust core as the ``mgail`` command line, and grids of runs
+(plan, run, status, export, report, results as data).
 
 Importing the package registers every environment with Gymnasium under
 ``mgail/``: ``gymnasium.make("mgail/Hopper-v5")`` is :func:`make`'s
@@ -27,6 +28,12 @@ from ._mgail import (
     env_ids,
     expert_train,
     export_minari,
+    grid_export,
+    grid_plan,
+    grid_report,
+    grid_results,
+    grid_run,
+    grid_status,
     import_minari,
     load_dataset,
     load_policy,
@@ -53,6 +60,12 @@ __all__ = [
     "episode_frames",
     "expert_train",
     "export_minari",
+    "grid_export",
+    "grid_plan",
+    "grid_report",
+    "grid_results",
+    "grid_run",
+    "grid_status",
     "import_minari",
     "load_dataset",
     "load_policy",

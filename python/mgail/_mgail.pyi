@@ -277,3 +277,41 @@ def train(
     ``heldout_expert`` and ``clip_actions`` are the GAIL family's,
     ``steps_per_iteration`` the offline methods'; one of the other kind is a
     ``ValueError``. An offline result has ``discriminator`` None."""
+
+# Grids (python/src/grid.rs)
+
+def grid_plan(grid: _Path, out: _Path) -> dict[str, Any]:
+    """``mgail grid plan GRID --out OUT``: writes ``OUT/plan.json`` and returns the plan
+    (``grid``, ``data``: each task's build config, ``cells``: ``id``, ``env_id``,
+    ``non_expert``, ``n``, ``config``)."""
+
+def grid_run(
+    dir: _Path,
+    jobs: int | None = None,
+    only: Sequence[str] | None = None,
+    mgail_bin: _Path | None = None,
+) -> list[str]:
+    """``mgail grid run DIR``: every cell not done (or those matching the glob
+    patterns ``only``), ``jobs`` at a time (default: the cores), each in a
+    process of the ``mgail`` program (``mgail_bin``, else ``MGAIL_BIN``, else
+    ``mgail`` on ``PATH``); resumes what an earlier run left. Returns the
+    failed cells' ids (each has a ``log.txt``)."""
+
+def grid_status(dir: _Path, jobs: int = 1) -> dict[str, Any]:
+    """``mgail grid status DIR``: ``done``, ``running``, ``failed`` (ids),
+    ``pending``, ``eta_secs`` (for ``jobs`` at a time), ``per_env``, ``data``."""
+
+def grid_export(dir: _Path, out: _Path, all_rows: bool = False, final_policies: bool = False) -> dict[str, int]:
+    """``mgail grid export DIR --out OUT``: ``cells``, ``missing``, ``without_policy``."""
+
+def grid_report(dir: _Path, out: _Path) -> dict[str, Any]:
+    """``mgail report DIR --out OUT``: ``done``, ``missing``, ``damaged``, ``files``."""
+
+def grid_results(dir: _Path) -> dict[str, Any]:
+    """The report's model of a grid or an export, as data (nothing written):
+    ``rows`` (``key``: task, non-expert set, N, K) of ``cells`` (``col``:
+    method, λ, ω) with per-seed ``runs`` (``total``, ``final_``,
+    ``final_eval``, ``heldout_acc``, ``cpu_secs``, …), ``stats`` per metric
+    (total, final: mean, SE, bootstrap interval, IQM, p against GAIL) and
+    ``against_gail``; ``aggregates``, ``per_cell`` compute, ``missing``,
+    ``damaged``."""

@@ -12,10 +12,12 @@
 //! - [`data`]: datasets as numpy arrays;
 //! - [`policy`]: policy and discriminator files;
 //! - [`pyenv`]: a Gymnasium environment of the user's, stepped by the trainers;
-//! - [`train`]: the trainers (the one module that calls the run functions).
+//! - [`train`]: the trainers (the one module that calls the run functions);
+//! - [`grid`]: grids (plan, run, status, export, report) and their results as data.
 
 mod data;
 mod env;
+mod grid;
 mod noise;
 mod policy;
 mod pyenv;
@@ -41,5 +43,6 @@ fn _mgail(m: &Bound<'_, PyModule>) -> PyResult<()> {
     data::register(m)?;
     policy::register(m)?;
     train::register(m)?;
+    grid::register(m)?;
     Ok(())
 }

@@ -320,14 +320,8 @@ pub fn run() -> Result<()> {
 }
 
 fn grid_plan(grid: &std::path::Path, out: &std::path::Path) -> Result<()> {
-    use anyhow::Context;
-    let text = std::fs::read_to_string(grid).with_context(|| format!("reading {}", grid.display()))?;
-    let g: mgail::experiment::grid::Grid = toml::from_str(&text).with_context(|| format!("{}", grid.display()))?;
-    let plan = g.plan().map_err(|e| anyhow::anyhow!("{}: {e}", grid.display()))?;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let path = out.join("plan.json");
-    mgail::io::write_atomic(&path, serde_json::to_string_pretty(&plan)?.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))?;
+    let (g, plan) = mgail::experiment::grid::plan_file(grid, out)?;
+    let path = GridDir::new(out).plan();
     let runs: u64 = plan.cells.len() as u64;
     // Agent samples of the online cells, gradient steps of the offline ones.
     let (mut samples, mut steps, mut offline) = (0u64, 0u64, 0usize);

@@ -471,6 +471,53 @@ fn cell_id(env: &str, ne: f64, n: usize, config: &AnyConfig, data: &DataBuildCon
     id
 }
 
+/// Why [`plan_file`] could not plan a grid file.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanFileError {
+    /// The grid file or the plan could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The grid file is not a grid (TOML, unknown keys).
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// The grid's values do not make a plan.
+    #[error("{path}: {source}")]
+    Grid {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: GridError,
+    },
+}
+
+/// Plans the grid file `grid` into the folder `out` (made if missing):
+/// `out/plan.json`, written atomically. What `mgail grid plan` and the
+/// Python package's `grid_plan` do.
+pub fn plan_file(grid: &std::path::Path, out: &std::path::Path) -> Result<(Grid, Plan), PlanFileError> {
+    let io = |path: &std::path::Path| {
+        let path = path.to_owned();
+        move |source| PlanFileError::Io { path, source }
+    };
+    let text = std::fs::read_to_string(grid).map_err(io(grid))?;
+    let g: Grid = toml::from_str(&text).map_err(|e| PlanFileError::Parse { path: grid.to_owned(), message: e.to_string() })?;
+    let plan = g.plan().map_err(|source| PlanFileError::Grid { path: grid.to_owned(), source })?;
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let path = super::layout::GridDir::new(out).plan();
+    let json = serde_json::to_string_pretty(&plan).expect("a plan serialises");
+    crate::io::write_atomic(&path, json.as_bytes()).map_err(io(&path))?;
+    Ok((g, plan))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
