@@ -290,12 +290,15 @@ def grid_run(
     jobs: int | None = None,
     only: Sequence[str] | None = None,
     mgail_bin: _Path | None = None,
+    progress: bool | None = None,
 ) -> list[str]:
     """``mgail grid run DIR``: every cell not done (or those matching the glob
     patterns ``only``), ``jobs`` at a time (default: the cores), each in a
     process of the ``mgail`` program (``mgail_bin``, else ``MGAIL_BIN``, else
-    ``mgail`` on ``PATH``); resumes what an earlier run left. Returns the
-    failed cells' ids (each has a ``log.txt``)."""
+    ``mgail`` on ``PATH``), with a progress bar of cells on a terminal;
+    resumes what an earlier run left. Returns the failed cells' ids (each
+    has a ``log.txt``). Ctrl-C kills the running cells (they resume next
+    time) and raises KeyboardInterrupt."""
 
 def grid_status(dir: _Path, jobs: int = 1) -> dict[str, Any]:
     """``mgail grid status DIR``: ``done``, ``running``, ``failed`` (ids),

@@ -10,6 +10,8 @@
 
 use std::path::{Path, PathBuf};
 
+use indicatif::{ProgressBar, ProgressStyle};
+use mgail::experiment::runner::RunnerEvent;
 use mgail::experiment::{export, grid, layout::GridDir, report, runner};
 use pyo3::prelude::*;
 
@@ -62,24 +64,60 @@ fn mgail_program(given: Option<PathBuf>) -> PyResult<PathBuf> {
 /// Runs the grid planned in `dir` (every cell not done, or those whose id
 /// matches one of the glob patterns `only`), `jobs` cells at a time
 /// (default: the machine's cores), each in its own `mgail grid cell`
-/// process, resuming whatever an earlier run left. Returns the ids of the
-/// cells that failed (each with a `log.txt` in its folder), and a line for
-/// each data build that failed; raises only for what stops the whole run
-/// (no plan, a pattern that matches no cell, no mgail program).
+/// process, resuming whatever an earlier run left, with a progress bar of
+/// cells on a terminal (`progress`). Returns the ids of the cells that
+/// failed (each with a `log.txt` in its folder), and a line for each data
+/// build that failed; raises only for what stops the whole run (no plan, a
+/// pattern that matches no cell, no mgail program). Ctrl-C kills the
+/// running cells (they resume from their last saved state next time) and
+/// raises KeyboardInterrupt; a data build is not interrupted.
 #[pyfunction]
-#[pyo3(signature = (dir, jobs=None, only=None, mgail_bin=None))]
-fn grid_run(py: Python<'_>, dir: PathBuf, jobs: Option<usize>, only: Option<Vec<String>>, mgail_bin: Option<PathBuf>) -> PyResult<Vec<String>> {
+#[pyo3(signature = (dir, jobs=None, only=None, mgail_bin=None, progress=None))]
+fn grid_run(
+    py: Python<'_>,
+    dir: PathBuf,
+    jobs: Option<usize>,
+    only: Option<Vec<String>>,
+    mgail_bin: Option<PathBuf>,
+    progress: Option<bool>,
+) -> PyResult<Vec<String>> {
+    use std::io::IsTerminal;
     if jobs == Some(0) {
         return Err(value_error("jobs must be at least 1"));
     }
     let exe = mgail_program(mgail_bin)?;
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    py.detach(|| {
+    let bar = progress.unwrap_or_else(|| std::io::stderr().is_terminal()).then(|| {
+        let bar = ProgressBar::new(0);
+        bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} cells [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"));
+        bar
+    });
+    let mut interrupt: Option<PyErr> = None;
+    let result = py.detach(|| {
         let plan = runner::load_plan(&dir)?;
         let selection = runner::Selection::new(&plan, &GridDir::new(&dir).plan(), &only.unwrap_or_default())?;
-        runner::run_grid(&dir, jobs, &exe, &selection, &mut |_| {})
-    })
-    .map_err(value_error)
+        let mut observe = |event: RunnerEvent<'_>| {
+            let Some(bar) = &bar else { return };
+            match event {
+                RunnerEvent::Data(env) => bar.set_message(format!("building data for {env}")),
+                RunnerEvent::Cells { env, to_run, .. } => {
+                    bar.inc_length(to_run as u64);
+                    bar.set_message(env.to_owned());
+                }
+                RunnerEvent::CellDone { .. } | RunnerEvent::CellSkipped { .. } => bar.inc(1),
+                _ => {}
+            }
+        };
+        let mut stop = || Python::attach(|py| py.check_signals()).map_err(|e| interrupt = Some(e)).is_err();
+        runner::run_grid_until(&dir, jobs, &exe, &selection, &mut observe, &mut stop)
+    });
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    match (result, interrupt) {
+        (Err(runner::RunnerError::Stopped(_)), Some(e)) => Err(e),
+        (result, _) => result.map_err(value_error),
+    }
 }
 
 /// The grid's state: `{"done", "running", "failed": [ids], "pending",

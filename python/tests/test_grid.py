@@ -6,7 +6,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
+import sys
+import time
 
 import pytest
 
@@ -139,3 +142,33 @@ def test_errors_name_what_is_wrong(tmp_path, monkeypatch) -> None:
         mgail.grid_run(tmp_path / "g", mgail_bin=tmp_path / "missing-mgail")
     with pytest.raises(ValueError, match="jobs"):
         mgail.grid_run(tmp_path / "g", jobs=0, mgail_bin=os.devnull)
+
+
+def test_ctrl_c_stops_the_running_cells(tmp_path, binary) -> None:
+    """SIGINT in grid_run kills the cells it runs (no lock, none running),
+    raises KeyboardInterrupt, and a later call resumes them."""
+    (tmp_path / "long.toml").write_text(GRID.replace("iterations = 4\neval_every = 2", "iterations = 300\neval_every = 100"))
+    d = tmp_path / "grid"
+    mgail.grid_plan(tmp_path / "long.toml", d)
+    script = (
+        "import sys, mgail\n"
+        "try:\n"
+        "    mgail.grid_run(sys.argv[1], jobs=2, mgail_bin=sys.argv[2], progress=False)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted')\n"
+        "    sys.exit(3)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script, str(d), str(binary)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    while not list((d / "cells").glob("*/progress.csv")) and time.monotonic() - t0 < 120:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 3 and "interrupted" in out, (out, err)
+    status = mgail.grid_status(d)
+    assert status["running"] == 0 and status["done"] < 4, status
+    assert not list((d / "cells").glob("*/lock"))
+    assert mgail.grid_run(d, jobs=2, mgail_bin=binary, progress=False) == []
+    assert mgail.grid_status(d)["done"] == 4

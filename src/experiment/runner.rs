@@ -49,6 +49,10 @@ pub enum RunnerError {
         data_json.display()
     )]
     DataChanged { file: PathBuf, now: String, recorded: String, cell: String, data_json: PathBuf },
+    /// [`run_grid_until`]'s `stop` asked the runner to stop: the cells it
+    /// was running were killed (each resumes from its last saved state).
+    #[error("stopped: the cells that were running ({}) were stopped and resume when the grid is run again", .0.join(", "))]
+    Stopped(Vec<String>),
 }
 
 impl RunnerError {
@@ -311,6 +315,22 @@ pub fn run_grid(
     selection: &Selection,
     observer: &mut dyn FnMut(RunnerEvent<'_>),
 ) -> Result<Vec<String>, RunnerError> {
+    run_grid_until(dir, jobs, exe, selection, observer, &mut || false)
+}
+
+/// [`run_grid`], asking `stop` every 200 ms while cells run (a caller that
+/// cannot be killed with its cells, e.g. Python checking for Ctrl-C): when
+/// it says so, the running cells are killed and waited for, their locks
+/// removed, and the run ends with [`RunnerError::Stopped`]. (A data build
+/// runs in this process and is not interrupted.)
+pub fn run_grid_until(
+    dir: &Path,
+    jobs: usize,
+    exe: &Path,
+    selection: &Selection,
+    observer: &mut dyn FnMut(RunnerEvent<'_>),
+    stop: &mut dyn FnMut() -> bool,
+) -> Result<Vec<String>, RunnerError> {
     let plan = load_plan(dir)?;
     let mut failed = Vec::new();
     for env in &plan.grid.envs {
@@ -347,7 +367,7 @@ pub fn run_grid(
             }
         }
         observer(RunnerEvent::Cells { env, to_run: todo.len(), total: cells.len() });
-        run_cells(dir, &todo, jobs, exe, observer, &mut failed)?;
+        run_cells(dir, &todo, jobs, exe, observer, stop, &mut failed)?;
     }
     Ok(failed)
 }
@@ -404,6 +424,7 @@ fn run_cells(
     jobs: usize,
     exe: &Path,
     observer: &mut dyn FnMut(RunnerEvent<'_>),
+    stop: &mut dyn FnMut() -> bool,
     failed: &mut Vec<String>,
 ) -> Result<(), RunnerError> {
     let mut queue = todo.iter();
@@ -429,6 +450,16 @@ fn run_cells(
         }
         std::thread::sleep(Duration::from_millis(200));
         reap_cells(dir, &mut running, observer, failed);
+        if !running.is_empty() && stop() {
+            let mut stopped = Vec::new();
+            for (id, mut child) in running {
+                let _ = child.kill();
+                let _ = child.wait();
+                let _ = std::fs::remove_file(GridDir::new(dir).cell(&id).join("lock"));
+                stopped.push(id);
+            }
+            return Err(RunnerError::Stopped(stopped));
+        }
     }
 }
 
