@@ -288,7 +288,7 @@ def grid_plan(grid: _Path, out: _Path) -> dict[str, Any]:
 def grid_run(
     dir: _Path,
     jobs: int | None = None,
-    only: Sequence[str] | None = None,
+    only: list[str] | tuple[str, ...] | None = None,
     mgail_bin: _Path | None = None,
     progress: bool | None = None,
 ) -> list[str]:
@@ -297,8 +297,10 @@ def grid_run(
     process of the ``mgail`` program (``mgail_bin``, else ``MGAIL_BIN``, else
     ``mgail`` on ``PATH``), with a progress bar of cells on a terminal;
     resumes what an earlier run left. Returns the failed cells' ids (each
-    has a ``log.txt``). Ctrl-C kills the running cells (they resume next
-    time) and raises KeyboardInterrupt."""
+    has a ``log.txt``) and a line per failed data build. Ctrl-C (in the main
+    thread) kills the running cells, which resume next time, and raises
+    KeyboardInterrupt; a data build is not interrupted, the stop comes when
+    it ends."""
 
 def grid_status(dir: _Path, jobs: int = 1) -> dict[str, Any]:
     """``mgail grid status DIR``: ``done``, ``running``, ``failed`` (ids),

@@ -45,8 +45,9 @@ fn grid_plan<'py>(py: Python<'py>, grid: PathBuf, out: PathBuf) -> PyResult<Boun
 
 /// The `mgail` program that runs a cell (`mgail grid cell DIR ID`).
 fn mgail_program(given: Option<PathBuf>) -> PyResult<PathBuf> {
-    if let Some(p) = given.or_else(|| std::env::var_os("MGAIL_BIN").map(PathBuf::from)) {
-        return if p.is_file() { Ok(p) } else { Err(value_error(format!("mgail_bin {}: no such file", p.display()))) };
+    let given = given.map(|p| ("mgail_bin", p)).or_else(|| std::env::var_os("MGAIL_BIN").map(|p| ("MGAIL_BIN", PathBuf::from(p))));
+    if let Some((from, p)) = given {
+        return if p.is_file() { Ok(p) } else { Err(value_error(format!("{from} = {}: no such file", p.display()))) };
     }
     std::env::var_os("PATH")
         .iter()
@@ -70,7 +71,8 @@ fn mgail_program(given: Option<PathBuf>) -> PyResult<PathBuf> {
 /// build that failed; raises only for what stops the whole run (no plan, a
 /// pattern that matches no cell, no mgail program). Ctrl-C kills the
 /// running cells (they resume from their last saved state next time) and
-/// raises KeyboardInterrupt; a data build is not interrupted.
+/// raises KeyboardInterrupt (from the main thread, where Python sees
+/// signals); a data build is not interrupted, the stop comes when it ends.
 #[pyfunction]
 #[pyo3(signature = (dir, jobs=None, only=None, mgail_bin=None, progress=None))]
 fn grid_run(
@@ -87,33 +89,51 @@ fn grid_run(
     }
     let exe = mgail_program(mgail_bin)?;
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let bar = progress.unwrap_or_else(|| std::io::stderr().is_terminal()).then(|| {
-        let bar = ProgressBar::new(0);
-        bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} cells [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"));
-        bar
-    });
+    let show = progress.unwrap_or_else(|| std::io::stderr().is_terminal());
     let mut interrupt: Option<PyErr> = None;
     let result = py.detach(|| {
         let plan = runner::load_plan(&dir)?;
         let selection = runner::Selection::new(&plan, &GridDir::new(&dir).plan(), &only.unwrap_or_default())?;
-        let mut observe = |event: RunnerEvent<'_>| {
-            let Some(bar) = &bar else { return };
-            match event {
-                RunnerEvent::Data(env) => bar.set_message(format!("building data for {env}")),
-                RunnerEvent::Cells { env, to_run, .. } => {
-                    bar.inc_length(to_run as u64);
-                    bar.set_message(env.to_owned());
+        // Every selected cell not done yet, over all tasks, so that the ETA
+        // is the grid's.
+        let left = plan.cells.iter().filter(|c| selection.contains(c) && runner::cell_status(&dir, &c.id) != runner::CellStatus::Done).count();
+        let bar = show.then(|| {
+            let bar = ProgressBar::new(left as u64);
+            bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} cells [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"));
+            bar.enable_steady_tick(std::time::Duration::from_secs(1));
+            bar
+        });
+        // What the CLI prints, above the bar (or on stderr without one).
+        let say = |bar: &Option<ProgressBar>, line: String| match bar {
+            Some(bar) => bar.println(line),
+            None => eprintln!("mgail: {line}"),
+        };
+        let mut observe = |event: RunnerEvent<'_>| match event {
+            RunnerEvent::Data(env) => bar.iter().for_each(|b| b.set_message(format!("building data for {env}"))),
+            RunnerEvent::Cells { env, .. } => bar.iter().for_each(|b| b.set_message(env.to_owned())),
+            RunnerEvent::CellDone { id, ok } => {
+                bar.iter().for_each(|b| b.inc(1));
+                if !ok {
+                    say(&bar, format!("cell {id} failed: see {}", GridDir::new(&dir).cell_log(id).display()));
                 }
-                RunnerEvent::CellDone { .. } | RunnerEvent::CellSkipped { .. } => bar.inc(1),
-                _ => {}
             }
+            RunnerEvent::CellSkipped { id } => {
+                bar.iter().for_each(|b| b.inc(1));
+                say(&bar, format!("cell {id} is running in another process: left to it"));
+            }
+            RunnerEvent::DataFailed { env, error } => say(&bar, format!("data build of {env} failed: {error}; its cells are not run")),
+            RunnerEvent::DataHeld { env, error } => {
+                say(&bar, format!("data build of {env} is held by another process, its cells are left to it: {error}"));
+            }
+            RunnerEvent::Build(_) => {}
         };
         let mut stop = || Python::attach(|py| py.check_signals()).map_err(|e| interrupt = Some(e)).is_err();
-        runner::run_grid_until(&dir, jobs, &exe, &selection, &mut observe, &mut stop)
+        let result = runner::run_grid_until(&dir, jobs, &exe, &selection, &mut observe, &mut stop);
+        if let Some(bar) = bar {
+            bar.finish_and_clear();
+        }
+        result
     });
-    if let Some(bar) = bar {
-        bar.finish_and_clear();
-    }
     match (result, interrupt) {
         (Err(runner::RunnerError::Stopped(_)), Some(e)) => Err(e),
         (result, _) => result.map_err(value_error),

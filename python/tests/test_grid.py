@@ -138,7 +138,7 @@ def test_errors_name_what_is_wrong(tmp_path, monkeypatch) -> None:
     monkeypatch.setenv("PATH", str(tmp_path))
     with pytest.raises(ValueError, match="MGAIL_BIN"):
         mgail.grid_run(tmp_path / "g")
-    with pytest.raises(ValueError, match="no such file"):
+    with pytest.raises(ValueError, match="mgail_bin = .*no such file"):
         mgail.grid_run(tmp_path / "g", mgail_bin=tmp_path / "missing-mgail")
     with pytest.raises(ValueError, match="jobs"):
         mgail.grid_run(tmp_path / "g", jobs=0, mgail_bin=os.devnull)
@@ -158,17 +158,28 @@ def test_ctrl_c_stops_the_running_cells(tmp_path, binary) -> None:
         "    print('interrupted')\n"
         "    sys.exit(3)\n"
     )
-    proc = subprocess.Popen([sys.executable, "-c", script, str(d), str(binary)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0 = time.monotonic()
-    while not list((d / "cells").glob("*/progress.csv")) and time.monotonic() - t0 < 120:
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(0.05)
-    time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    # In a session of its own, signalled as a terminal's Ctrl-C is: the
+    # whole foreground process group gets SIGINT (the cells must not die
+    # of it as failed: they have a group of their own).
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script, str(d), str(binary)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        t0 = time.monotonic()
+        while not list((d / "cells").glob("*/progress.csv")) and time.monotonic() - t0 < 120:
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.05)
+        assert list((d / "cells").glob("*/progress.csv")), "no cell started within 120 s"
+        time.sleep(0.5)
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
     assert proc.returncode == 3 and "interrupted" in out, (out, err)
     status = mgail.grid_status(d)
-    assert status["running"] == 0 and status["done"] < 4, status
-    assert not list((d / "cells").glob("*/lock"))
+    assert status["running"] == 0 and status["failed"] == [] and status["done"] < 4, status
+    assert not list((d / "cells").glob("*/lock")) and not list((d / "cells").glob("*/FAILED"))
     assert mgail.grid_run(d, jobs=2, mgail_bin=binary, progress=False) == []
     assert mgail.grid_status(d)["done"] == 4

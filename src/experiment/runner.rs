@@ -318,11 +318,12 @@ pub fn run_grid(
     run_grid_until(dir, jobs, exe, selection, observer, &mut || false)
 }
 
-/// [`run_grid`], asking `stop` every 200 ms while cells run (a caller that
-/// cannot be killed with its cells, e.g. Python checking for Ctrl-C): when
-/// it says so, the running cells are killed and waited for, their locks
-/// removed, and the run ends with [`RunnerError::Stopped`]. (A data build
-/// runs in this process and is not interrupted.)
+/// [`run_grid`], asking `stop` before each task's data build and every
+/// 200 ms while its cells run (for a caller that cannot be killed with its
+/// cells, e.g. Python checking for Ctrl-C): when it says so, the running
+/// cells are killed and waited for, their locks removed, and the run ends
+/// with [`RunnerError::Stopped`]. A data build runs in this process and is
+/// not interrupted: `stop` is asked again when it ends.
 pub fn run_grid_until(
     dir: &Path,
     jobs: usize,
@@ -343,6 +344,9 @@ pub fn run_grid_until(
         // the cell's state is looked at again when its turn comes.
         let todo: Vec<&Cell> = cells.iter().copied().filter(|c| cell_status(dir, &c.id) != CellStatus::Done).collect();
         if !todo.is_empty() {
+            if stop() {
+                return Err(RunnerError::Stopped(Vec::new()));
+            }
             let config = plan
                 .data
                 .get(env)
@@ -443,24 +447,38 @@ fn run_cells(
                 }
                 CellStatus::Failed | CellStatus::Pending => {}
             }
-            running.push((cell.id.clone(), spawn_cell(dir, &cell.id, exe)?));
+            match spawn_cell(dir, &cell.id, exe) {
+                Ok(child) => running.push((cell.id.clone(), child)),
+                Err(e) => {
+                    // A runner that lives on (Python) must not leave its
+                    // other cells running unattended.
+                    kill_cells(dir, running);
+                    return Err(e);
+                }
+            }
         }
         if running.is_empty() {
             return Ok(());
         }
         std::thread::sleep(Duration::from_millis(200));
-        reap_cells(dir, &mut running, observer, failed);
-        if !running.is_empty() && stop() {
-            let mut stopped = Vec::new();
-            for (id, mut child) in running {
-                let _ = child.kill();
-                let _ = child.wait();
-                let _ = std::fs::remove_file(GridDir::new(dir).cell(&id).join("lock"));
-                stopped.push(id);
-            }
-            return Err(RunnerError::Stopped(stopped));
+        if stop() {
+            return Err(RunnerError::Stopped(kill_cells(dir, running)));
         }
+        reap_cells(dir, &mut running, observer, failed);
     }
+}
+
+/// Kills and waits for the cells of `running` and removes their locks
+/// (they resume from their last saved state); returns their ids.
+fn kill_cells(dir: &Path, running: Vec<(String, Child)>) -> Vec<String> {
+    let mut stopped = Vec::new();
+    for (id, mut child) in running {
+        let _ = child.kill();
+        let _ = child.wait();
+        let _ = std::fs::remove_file(GridDir::new(dir).cell(&id).join("lock"));
+        stopped.push(id);
+    }
+    stopped
 }
 
 /// Starts `exe grid cell DIR ID` with its output appended to the cell's
@@ -478,6 +496,11 @@ fn spawn_cell(dir: &Path, id: &str, exe: &Path) -> Result<Child, RunnerError> {
     let err = log.try_clone().map_err(|source| RunnerError::Io { path: log_path.clone(), source })?;
     let mut command = Command::new(exe);
     command.arg("grid").arg("cell").arg(dir).arg(id).stdin(Stdio::null()).stdout(log).stderr(err);
+    // A process group of its own: a terminal's Ctrl-C reaches the runner,
+    // which stops its cells (the CLI by dying, see below; a runner that
+    // lives on by killing them), not the cells directly, which would end
+    // them as failed.
+    std::os::unix::process::CommandExt::process_group(&mut command, 0);
     // A cell dies with its runner, however the runner is stopped, so
     // that a restarted runner resumes it instead of finding it still
     // running elsewhere.
