@@ -51,8 +51,15 @@ pub enum RunnerError {
     DataChanged { file: PathBuf, now: String, recorded: String, cell: String, data_json: PathBuf },
     /// [`run_grid_until`]'s `stop` asked the runner to stop: the cells it
     /// was running were killed (each resumes from its last saved state).
-    #[error("stopped: the cells that were running ({}) were stopped and resume when the grid is run again", .0.join(", "))]
+    #[error("{}", stopped_message(.0))]
     Stopped(Vec<String>),
+}
+
+fn stopped_message(cells: &[String]) -> String {
+    if cells.is_empty() {
+        return "stopped before any cell was started".into();
+    }
+    format!("stopped: the cells that were running ({}) were killed and resume when the grid is run again", cells.join(", "))
 }
 
 impl RunnerError {
