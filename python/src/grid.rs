@@ -103,29 +103,20 @@ fn grid_run(
             bar.enable_steady_tick(std::time::Duration::from_secs(1));
             bar
         });
-        // What the CLI prints, above the bar (or on stderr without one).
-        let say = |bar: &Option<ProgressBar>, line: String| match bar {
-            Some(bar) => bar.println(line),
-            None => eprintln!("mgail: {line}"),
-        };
-        let mut observe = |event: RunnerEvent<'_>| match event {
-            RunnerEvent::Data(env) => bar.iter().for_each(|b| b.set_message(format!("building data for {env}"))),
-            RunnerEvent::Cells { env, .. } => bar.iter().for_each(|b| b.set_message(env.to_owned())),
-            RunnerEvent::CellDone { id, ok } => {
-                bar.iter().for_each(|b| b.inc(1));
-                if !ok {
-                    say(&bar, format!("cell {id} failed: see {}", GridDir::new(&dir).cell_log(id).display()));
+        let mut observe = |event: RunnerEvent<'_>| {
+            match &event {
+                RunnerEvent::Data(env) => bar.iter().for_each(|b| b.set_message(format!("building data for {env}"))),
+                RunnerEvent::Cells { env, .. } => bar.iter().for_each(|b| b.set_message((*env).to_owned())),
+                RunnerEvent::CellDone { .. } | RunnerEvent::CellSkipped { .. } => bar.iter().for_each(|b| b.inc(1)),
+                _ => {}
+            }
+            // What the CLI prints, above the bar (or on stderr without one).
+            if let Some(line) = event.notice(&dir) {
+                match &bar {
+                    Some(bar) => bar.println(line),
+                    None => eprintln!("mgail: {line}"),
                 }
             }
-            RunnerEvent::CellSkipped { id } => {
-                bar.iter().for_each(|b| b.inc(1));
-                say(&bar, format!("cell {id} is running in another process: left to it"));
-            }
-            RunnerEvent::DataFailed { env, error } => say(&bar, format!("data build of {env} failed: {error}; its cells are not run")),
-            RunnerEvent::DataHeld { env, error } => {
-                say(&bar, format!("data build of {env} is held by another process, its cells are left to it: {error}"));
-            }
-            RunnerEvent::Build(_) => {}
         };
         let mut stop = || Python::attach(|py| py.check_signals()).map_err(|e| interrupt = Some(e)).is_err();
         let result = runner::run_grid_until(&dir, jobs, &exe, &selection, &mut observe, &mut stop);

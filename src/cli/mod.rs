@@ -353,28 +353,18 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Resu
     let exe = std::env::current_exe()?;
     let bar = progress::Bar::stages(20);
     let start = std::time::Instant::now();
-    let say = |bar: &progress::Bar, msg: String| bar.say(msg);
-    let failed = run_grid(dir, jobs, &exe, &selection, &mut |e| match e {
-        RunnerEvent::Data(env) => bar.stage(format!("building data for {env}"), 0),
-        RunnerEvent::Build(e) => bar.build_event(&e),
-        RunnerEvent::Cells { env, to_run, total } => {
-            bar.stage(format!("{env}: running {to_run} of {total} cells, {jobs} at a time"), to_run as u64);
-        }
-        RunnerEvent::DataFailed { env, error } => {
-            say(&bar, format!("data build of {env} failed: {error}; its cells are not run"));
-        }
-        RunnerEvent::DataHeld { env, error } => {
-            say(&bar, format!("data build of {env} is held by another process, its cells are left to it: {error}"));
-        }
-        RunnerEvent::CellSkipped { id } => {
-            bar.step();
-            say(&bar, format!("cell {id} is running in another process: left to it"));
-        }
-        RunnerEvent::CellDone { id, ok } => {
-            bar.step();
-            if !ok {
-                say(&bar, format!("cell {id} failed: see {}", GridDir::new(dir).cell_log(id).display()));
+    let failed = run_grid(dir, jobs, &exe, &selection, &mut |e| {
+        match &e {
+            RunnerEvent::Data(env) => bar.stage(format!("building data for {env}"), 0),
+            RunnerEvent::Build(e) => bar.build_event(e),
+            RunnerEvent::Cells { env, to_run, total } => {
+                bar.stage(format!("{env}: running {to_run} of {total} cells, {jobs} at a time"), *to_run as u64);
             }
+            RunnerEvent::CellSkipped { .. } | RunnerEvent::CellDone { .. } => bar.step(),
+            RunnerEvent::DataFailed { .. } | RunnerEvent::DataHeld { .. } => {}
+        }
+        if let Some(line) = e.notice(dir) {
+            bar.say(line);
         }
     })?;
     bar.finish();

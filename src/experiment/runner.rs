@@ -291,6 +291,23 @@ pub enum RunnerEvent<'a> {
     DataHeld { env: &'a str, error: &'a str },
 }
 
+impl RunnerEvent<'_> {
+    /// The line a front end (the CLI, the Python package) shows for this
+    /// event of the grid in `dir`, if any: failures, and what is left to
+    /// another process.
+    pub fn notice(&self, dir: &Path) -> Option<String> {
+        match self {
+            RunnerEvent::DataFailed { env, error } => Some(format!("data build of {env} failed: {error}; its cells are not run")),
+            RunnerEvent::DataHeld { env, error } => {
+                Some(format!("data build of {env} is held by another process, its cells are left to it: {error}"))
+            }
+            RunnerEvent::CellSkipped { id } => Some(format!("cell {id} is running in another process: left to it")),
+            RunnerEvent::CellDone { id, ok: false } => Some(format!("cell {id} failed: see {}", GridDir::new(dir).cell_log(id).display())),
+            RunnerEvent::Data(_) | RunnerEvent::Build(_) | RunnerEvent::Cells { .. } | RunnerEvent::CellDone { ok: true, .. } => None,
+        }
+    }
+}
+
 /// Builds (or resumes) the data build of every environment that has a
 /// selected cell.
 pub fn build_data(dir: &Path, only: &[String], observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Result<(), RunnerError> {
