@@ -99,6 +99,29 @@ fn build(name: &str) -> (PathBuf, PathBuf) {
     (dir, data)
 }
 
+/// `mgail train --method METHOD` on the build's `expert-N100.npz` and
+/// `non-expert-50.npz`, seed 3, with `budget` (iterations and their size,
+/// evaluation interval) and the config file `config` of `dir`, into
+/// `dir/METHOD`; returns the digest of its progress.csv without timings.
+fn train(dir: &Path, data: &Path, method: &str, budget: &[&str], config: &str) -> String {
+    let out = dir.join(method);
+    run(mgail()
+        .args(["train", "--method", method, "--env", "Pendulum-v1"])
+        .args(budget)
+        .args(["--seed", "3", "--expert"])
+        .arg(data.join("expert-N100.npz"))
+        .arg("--non-expert")
+        .arg(data.join("non-expert-50.npz"))
+        .arg("--config")
+        .arg(dir.join(config))
+        .arg("--out")
+        .arg(&out));
+    digest(without_timings(&out.join("progress.csv")).as_bytes())
+}
+
+/// The GAIL family's budget: 4 iterations of 300 samples, evaluated every 2.
+const ONLINE: &[&str] = &["--iterations", "4", "--samples-per-iteration", "300", "--eval-every", "2"];
+
 #[test]
 fn pendulum_build_and_the_five_methods_keep_their_numbers() {
     let (dir, data) = build("gail");
@@ -114,18 +137,7 @@ fn pendulum_build_and_the_five_methods_keep_their_numbers() {
         got.push((file.into(), arrays(&data.join(file))));
     }
     for method in ["gail", "u-gail", "v-gail", "m-gail", "mm-gail"] {
-        let out = dir.join(method);
-        run(mgail()
-            .args(["train", "--method", method, "--env", "Pendulum-v1", "--iterations", "4", "--samples-per-iteration", "300"])
-            .args(["--eval-every", "2", "--seed", "3", "--expert"])
-            .arg(data.join("expert-N100.npz"))
-            .arg("--non-expert")
-            .arg(data.join("non-expert-50.npz"))
-            .arg("--config")
-            .arg(dir.join("imitation.toml"))
-            .arg("--out")
-            .arg(&out));
-        got.push((format!("{method} progress.csv"), digest(without_timings(&out.join("progress.csv")).as_bytes())));
+        got.push((format!("{method} progress.csv"), train(&dir, &data, method, ONLINE, "imitation.toml")));
     }
 
     let pinned: &[(&str, &str)] = &[
@@ -160,32 +172,11 @@ fn pendulum_baselines_keep_their_numbers() {
     let (dir, data) = build("baselines");
     std::fs::write(dir.join("offline.toml"), "minibatch = 64\neval_episodes = 2\n").unwrap();
     let mut got: Vec<(String, String)> = Vec::new();
+    let offline = ["--iterations", "2", "--steps-per-iteration", "150", "--eval-every", "1"];
     for method in ["bc", "bc-all", "dwbc", "isw-bc", "demodice"] {
-        let out = dir.join(method);
-        run(mgail()
-            .args(["train", "--method", method, "--env", "Pendulum-v1", "--iterations", "2", "--steps-per-iteration", "150"])
-            .args(["--eval-every", "1", "--seed", "3", "--expert"])
-            .arg(data.join("expert-N100.npz"))
-            .arg("--non-expert")
-            .arg(data.join("non-expert-50.npz"))
-            .arg("--config")
-            .arg(dir.join("offline.toml"))
-            .arg("--out")
-            .arg(&out));
-        got.push((format!("{method} progress.csv"), digest(without_timings(&out.join("progress.csv")).as_bytes())));
+        got.push((format!("{method} progress.csv"), train(&dir, &data, method, &offline, "offline.toml")));
     }
-    let out = dir.join("pu-gail");
-    run(mgail()
-        .args(["train", "--method", "pu-gail", "--env", "Pendulum-v1", "--iterations", "4", "--samples-per-iteration", "300"])
-        .args(["--eval-every", "2", "--seed", "3", "--expert"])
-        .arg(data.join("expert-N100.npz"))
-        .arg("--non-expert")
-        .arg(data.join("non-expert-50.npz"))
-        .arg("--config")
-        .arg(dir.join("imitation.toml"))
-        .arg("--out")
-        .arg(&out));
-    got.push(("pu-gail progress.csv".into(), digest(without_timings(&out.join("progress.csv")).as_bytes())));
+    got.push(("pu-gail progress.csv".into(), train(&dir, &data, "pu-gail", ONLINE, "imitation.toml")));
 
     let pinned: &[(&str, &str)] = &[
         ("bc progress.csv", "63800ab61ba55a80"),

@@ -12,46 +12,9 @@ use std::process::Command;
 use common::TempDir;
 use mgail::experiment::layout::GridDir;
 
-const GRID: &str = r#"
-name = "tiny"
-envs = ["Pendulum-v1"]
-non_expert = [0.5]
-n = [200]
-k = [300]
-seeds = [0, 1]
-iterations = 4
-eval_every = 2
-
-[[methods]]
-method = "gail"
-[[methods]]
-method = "m-gail"
-lambdas = [0.5]
-
-[imitation]
-eval_episodes = 2
-[imitation.gae]
-gamma = 0.95
-lambda = 0.95
-
-[data."Pendulum-v1"]
-expert_seeds = [0]
-checkpoint_episodes = 3
-selection_episodes = 3
-non_expert_transitions = 1000
-expert_episodes = 2
-[data."Pendulum-v1".subsample]
-whole_trajectories_from = 200
-[data."Pendulum-v1".expert]
-iterations = 12
-samples_per_iteration = 1000
-checkpoint_every = 3
-eval_every = 3
-eval_episodes = 2
-[data."Pendulum-v1".expert.gae]
-gamma = 0.95
-lambda = 0.95
-"#;
+/// The tiny Pendulum grid (GAIL and M-GAIL, 2 seeds, 4 cells), shared with
+/// the Python tests (python/tests/test_grid.py).
+const GRID: &str = include_str!("fixtures/tiny-grid.toml");
 
 fn mgail(args: &[&str], dir: &Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_mgail")).args(args).arg(dir).output().unwrap()

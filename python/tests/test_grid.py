@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 import signal
 import subprocess
 import sys
@@ -16,47 +17,8 @@ import pytest
 import mgail
 from conftest import mgail_cli
 
-# A tiny Pendulum grid (as tests/grid.rs): GAIL and M-GAIL, 2 seeds, 4 cells.
-GRID = """
-name = "tiny"
-envs = ["Pendulum-v1"]
-non_expert = [0.5]
-n = [200]
-k = [300]
-seeds = [0, 1]
-iterations = 4
-eval_every = 2
-
-[[methods]]
-method = "gail"
-[[methods]]
-method = "m-gail"
-lambdas = [0.5]
-
-[imitation]
-eval_episodes = 2
-[imitation.gae]
-gamma = 0.95
-lambda = 0.95
-
-[data."Pendulum-v1"]
-expert_seeds = [0]
-checkpoint_episodes = 3
-selection_episodes = 3
-non_expert_transitions = 1000
-expert_episodes = 2
-[data."Pendulum-v1".subsample]
-whole_trajectories_from = 200
-[data."Pendulum-v1".expert]
-iterations = 12
-samples_per_iteration = 1000
-checkpoint_every = 3
-eval_every = 3
-eval_episodes = 2
-[data."Pendulum-v1".expert.gae]
-gamma = 0.95
-lambda = 0.95
-"""
+# The tiny Pendulum grid of tests/grid.rs: GAIL and M-GAIL, 2 seeds, 4 cells.
+GRID = (pathlib.Path(__file__).resolve().parents[2] / "tests" / "fixtures" / "tiny-grid.toml").read_text()
 
 
 @pytest.fixture(scope="module")
