@@ -203,7 +203,13 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
     // With --final-policies, each cell's last policy too, byte for byte,
     // with a checkpoints.csv of its one row.
     let with = root.join("export-with-policies");
-    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "export", "--final-policies"]).arg(&dir).arg("--out").arg(&with).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail"))
+        .args(["grid", "export", "--final-policies"])
+        .arg(&dir)
+        .arg("--out")
+        .arg(&with)
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     for cell in &plan.cells {
         let index = std::fs::read_to_string(dir.join("cells").join(&cell.id).join("checkpoints.csv")).unwrap();
@@ -227,7 +233,11 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
         .arg(with.join("cells").join(&plan.cells[0].id).join(rel))
         .output()
         .unwrap();
-    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("Pendulum-v1"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success() && String::from_utf8_lossy(&out.stdout).contains("Pendulum-v1"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // A grid whose cells came from an export without policies exports
     // them without, and says how many.
     let copied = root.join("copied");
@@ -241,7 +251,13 @@ fn a_tiny_grid_runs_to_the_numbers_of_direct_runs() {
             std::fs::copy(&f, to.join(f.file_name().unwrap())).unwrap();
         }
     }
-    let out = Command::new(env!("CARGO_BIN_EXE_mgail")).args(["grid", "export", "--final-policies"]).arg(&copied).arg("--out").arg(root.join("re-export")).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mgail"))
+        .args(["grid", "export", "--final-policies"])
+        .arg(&copied)
+        .arg("--out")
+        .arg(root.join("re-export"))
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("4 finished cells exported") && text.contains("4 of them without a final policy"), "{text}");

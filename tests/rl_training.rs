@@ -167,7 +167,8 @@ fn policy_eval_clips_actions_when_asked() {
     assert!(status.success());
     let eval = |clip: bool| {
         let mut cmd = mgail();
-        cmd.args(["policy", "eval", "--episodes", "2", "--stochastic", "--checkpoint"]).arg(out.join("checkpoints/policy-000000.safetensors"));
+        cmd.args(["policy", "eval", "--episodes", "2", "--stochastic", "--checkpoint"])
+            .arg(out.join("checkpoints/policy-000000.safetensors"));
         if clip {
             cmd.arg("--clip-actions");
         }

@@ -49,17 +49,12 @@ fn mgail_program(given: Option<PathBuf>) -> PyResult<PathBuf> {
     if let Some((from, p)) = given {
         return if p.is_file() { Ok(p) } else { Err(value_error(format!("{from} = {}: no such file", p.display()))) };
     }
-    std::env::var_os("PATH")
-        .iter()
-        .flat_map(std::env::split_paths)
-        .map(|d| d.join("mgail"))
-        .find(|p| p.is_file())
-        .ok_or_else(|| {
-            value_error(
-                "grid_run runs each cell with the mgail program, which is not on PATH: build it (`cargo build --release`, \
+    std::env::var_os("PATH").iter().flat_map(std::env::split_paths).map(|d| d.join("mgail")).find(|p| p.is_file()).ok_or_else(|| {
+        value_error(
+            "grid_run runs each cell with the mgail program, which is not on PATH: build it (`cargo build --release`, \
                  then target/release/mgail) and pass mgail_bin= or set MGAIL_BIN",
-            )
-        })
+        )
+    })
 }
 
 /// Runs the grid planned in `dir` (every cell not done, or those whose id
@@ -96,10 +91,14 @@ fn grid_run(
         let selection = runner::Selection::new(&plan, &GridDir::new(&dir).plan(), &only.unwrap_or_default())?;
         // Every selected cell not done yet, over all tasks, so that the ETA
         // is the grid's.
-        let left = plan.cells.iter().filter(|c| selection.contains(c) && runner::cell_status(&dir, &c.id) != runner::CellStatus::Done).count();
+        let left =
+            plan.cells.iter().filter(|c| selection.contains(c) && runner::cell_status(&dir, &c.id) != runner::CellStatus::Done).count();
         let bar = show.then(|| {
             let bar = ProgressBar::new(left as u64);
-            bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} cells [{elapsed_precise} < {eta_precise}] {msg}").expect("valid template"));
+            bar.set_style(
+                ProgressStyle::with_template("{bar:30} {pos}/{len} cells [{elapsed_precise} < {eta_precise}] {msg}")
+                    .expect("valid template"),
+            );
             bar.enable_steady_tick(std::time::Duration::from_secs(1));
             bar
         });

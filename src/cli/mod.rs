@@ -235,7 +235,11 @@ pub fn run() -> Result<()> {
             let e = mgail::experiment::export::export(&dir, &out, options)?;
             println!("{}: {} finished cells exported, {} not finished", out.display(), e.cells, e.missing);
             if e.without_policy > 0 {
-                println!("{}: {} of them without a final policy (no checkpoints.csv in the cell: copied from an export?)", out.display(), e.without_policy);
+                println!(
+                    "{}: {} of them without a final policy (no checkpoints.csv in the cell: copied from an export?)",
+                    out.display(),
+                    e.without_policy
+                );
             }
             Ok(())
         }

@@ -147,7 +147,9 @@ pub fn expert(cmd: ExpertCommand) -> Result<()> {
 
 pub fn policy(cmd: PolicyCommand) -> Result<()> {
     let (checkpoint, episodes, stochastic, seed, clip) = match cmd {
-        PolicyCommand::Eval { checkpoint, episodes, stochastic, seed, clip_actions } => (checkpoint, episodes, stochastic, seed, clip_actions),
+        PolicyCommand::Eval { checkpoint, episodes, stochastic, seed, clip_actions } => {
+            (checkpoint, episodes, stochastic, seed, clip_actions)
+        }
         PolicyCommand::Render(args) => return super::render::render(args),
     };
     if episodes == 0 {
