@@ -119,6 +119,14 @@ fn train(dir: &Path, data: &Path, method: &str, budget: &[&str], config: &str) -
     digest(without_timings(&out.join("progress.csv")).as_bytes())
 }
 
+/// `got` equals `pinned`, or the failure lists the values now, ready to
+/// paste as pins.
+fn assert_pins(got: &[(String, String)], pinned: &[(&str, &str)]) {
+    let got_ref: Vec<(&str, &str)> = got.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let listing = got.iter().map(|(a, b)| format!("        (\"{a}\", \"{b}\"),")).collect::<Vec<_>>().join("\n");
+    assert_eq!(got_ref, pinned, "outputs changed; the values now are:\n{listing}");
+}
+
 /// The GAIL family's budget: 4 iterations of 300 samples, evaluated every 2.
 const ONLINE: &[&str] = &["--iterations", "4", "--samples-per-iteration", "300", "--eval-every", "2"];
 
@@ -157,9 +165,7 @@ fn pendulum_build_and_the_five_methods_keep_their_numbers() {
         ("m-gail progress.csv", "f7d59bb443424c31"),
         ("mm-gail progress.csv", "39729a9e70a830aa"),
     ];
-    let got_ref: Vec<(&str, &str)> = got.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
-    let listing = got.iter().map(|(a, b)| format!("        (\"{a}\", \"{b}\"),")).collect::<Vec<_>>().join("\n");
-    assert_eq!(got_ref, pinned, "outputs changed; the values now are:\n{listing}");
+    assert_pins(&got, pinned);
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -186,8 +192,6 @@ fn pendulum_baselines_keep_their_numbers() {
         ("demodice progress.csv", "be091f3c495238d4"),
         ("pu-gail progress.csv", "321631f9f5ab791d"),
     ];
-    let got_ref: Vec<(&str, &str)> = got.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
-    let listing = got.iter().map(|(a, b)| format!("        (\"{a}\", \"{b}\"),")).collect::<Vec<_>>().join("\n");
-    assert_eq!(got_ref, pinned, "outputs changed; the values now are:\n{listing}");
+    assert_pins(&got, pinned);
     std::fs::remove_dir_all(dir).unwrap();
 }
