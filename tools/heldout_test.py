@@ -2,8 +2,8 @@
 """Held-out discriminator scores of an exported grid, method against
 GAIL (issue #20's classification claim): per cell, the mean of
 `heldout_acc` and `heldout_logloss` over the final-return window (the
-evaluations after the last 5 % of the iterations, as the report's
-held-out tables), then per method and non-expert set the mean over seeds
+evaluations after summary.json's `final_return.after_iteration`, as the
+report's held-out tables), then per method and non-expert set the mean over seeds
 and the exact two-sided permutation p of equal means against GAIL's
 seeds (every relabelling; the report's test, here on these columns).
 
@@ -11,19 +11,22 @@ seeds (every relabelling; the report's test, here on these columns).
 """
 import csv
 import itertools
+import json
 import re
 import statistics
 import sys
 from pathlib import Path
 
 
-def window_means(progress):
-    rows = [r for r in csv.DictReader(open(progress, newline="")) if r.get("heldout_acc")]
+def window_means(cell):
+    """The cell's held-out scores averaged over its final-return window,
+    the evaluations after `final_return.after_iteration` of its
+    summary.json (the rule the report uses; not recomputed here)."""
+    rows = [r for r in csv.DictReader(open(cell / "progress.csv", newline="")) if r.get("heldout_acc")]
     if not rows:
         return None
-    last = int(rows[-1]["iteration"])
-    start = last - last // 20
-    w = [r for r in rows if int(r["iteration"]) > start] or rows[-1:]
+    after = json.loads((cell / "summary.json").read_text())["final_return"]["after_iteration"]
+    w = [r for r in rows if int(r["iteration"]) > after] or rows[-1:]
     return tuple(statistics.mean(float(r[c]) for r in w) for c in ("heldout_acc", "heldout_logloss"))
 
 
@@ -44,7 +47,7 @@ def main():
     cells = {}
     for cell in sorted((export / "cells").iterdir()):
         m = re.match(r".*_ne(\d+)_n\d+_k\d+_([a-z]+(?:_l[0-9.]+)?(?:_w[0-9.]+)?)_s(\d+)_", cell.name)
-        scores = window_means(cell / "progress.csv") if m else None
+        scores = window_means(cell) if m and (cell / "summary.json").is_file() else None
         if scores:
             cells.setdefault((m.group(2), m.group(1)), []).append(scores)
     gail = next((v for (meth, _), v in cells.items() if meth == "gail"), None)
