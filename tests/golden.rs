@@ -104,6 +104,12 @@ fn build(name: &str) -> (PathBuf, PathBuf) {
 /// evaluation interval) and the config file `config` of `dir`, into
 /// `dir/METHOD`; returns the digest of its progress.csv without timings.
 fn train(dir: &Path, data: &Path, method: &str, budget: &[&str], config: &str) -> String {
+    let out = train_into(dir, data, method, budget, config);
+    digest(without_timings(&out.join("progress.csv")).as_bytes())
+}
+
+/// The run of [`train`]; returns its directory.
+fn train_into(dir: &Path, data: &Path, method: &str, budget: &[&str], config: &str) -> PathBuf {
     let out = dir.join(method);
     run(mgail()
         .args(["train", "--method", method, "--env", "Pendulum-v1"])
@@ -116,7 +122,7 @@ fn train(dir: &Path, data: &Path, method: &str, budget: &[&str], config: &str) -
         .arg(dir.join(config))
         .arg("--out")
         .arg(&out));
-    digest(without_timings(&out.join("progress.csv")).as_bytes())
+    out
 }
 
 /// `got` equals `pinned`, or the failure lists the values now, ready to
@@ -180,16 +186,27 @@ fn pendulum_baselines_keep_their_numbers() {
     let mut got: Vec<(String, String)> = Vec::new();
     let offline = ["--iterations", "2", "--steps-per-iteration", "150", "--eval-every", "1"];
     for method in ["bc", "bc-all", "dwbc", "isw-bc", "demodice"] {
-        got.push((format!("{method} progress.csv"), train(&dir, &data, method, &offline, "offline.toml")));
+        let log = train_into(&dir, &data, method, &offline, "offline.toml").join("progress.csv");
+        // The pins predate the `nonexpert_weight` column: they digest the
+        // other columns, and the new column has pins of its own.
+        let earlier = common::without_columns(&log, &["samples_per_sec", "wall_sec", "nonexpert_weight"]).join("\n");
+        got.push((format!("{method} progress.csv"), digest(earlier.as_bytes())));
+        let weights: Vec<String> = common::column(&log, "nonexpert_weight").iter().map(|w| format!("{w:?}")).collect();
+        got.push((format!("{method} nonexpert_weight"), digest(weights.join("\n").as_bytes())));
     }
     got.push(("pu-gail progress.csv".into(), train(&dir, &data, "pu-gail", ONLINE, "imitation.toml")));
 
     let pinned: &[(&str, &str)] = &[
         ("bc progress.csv", "63800ab61ba55a80"),
+        ("bc nonexpert_weight", "759414f038f5e2d0"),
         ("bc-all progress.csv", "d43c0d309fc11121"),
+        ("bc-all nonexpert_weight", "604b1c47c85271d7"),
         ("dwbc progress.csv", "91477e8e264a2210"),
+        ("dwbc nonexpert_weight", "94e3659ee4bf0c5e"),
         ("isw-bc progress.csv", "dddcf2f450284573"),
+        ("isw-bc nonexpert_weight", "62a7b1c167674c55"),
         ("demodice progress.csv", "be091f3c495238d4"),
+        ("demodice nonexpert_weight", "c3ed10730844a236"),
         ("pu-gail progress.csv", "321631f9f5ab791d"),
     ];
     assert_pins(&got, pinned);

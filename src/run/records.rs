@@ -85,12 +85,35 @@ pub struct Appender {
 
 impl Appender {
     /// Opens `path` for appending; a missing file is created with `header`.
+    /// An existing file must have exactly these columns: a log written by
+    /// another version of mgail (whose rows have other columns) is refused
+    /// rather than continued with rows that do not line up.
     pub fn open<S: AsRef<str>>(path: &Path, header: &[S]) -> Result<Self, RunError> {
         let io = |source| RunError::Io { path: path.to_owned(), source };
-        if !path.exists() {
-            let mut text = header.iter().map(|h| h.as_ref()).collect::<Vec<_>>().join(",");
-            text.push('\n');
-            crate::io::write_atomic(path, text.as_bytes()).map_err(io)?;
+        let mut line = header.iter().map(|h| h.as_ref()).collect::<Vec<_>>().join(",");
+        line.push('\n');
+        // The first line only: a log can be long.
+        let first = std::fs::File::open(path).and_then(|f| {
+            let mut first = String::new();
+            std::io::BufRead::read_line(&mut std::io::BufReader::new(f), &mut first).map(|_| first)
+        });
+        match first {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => crate::io::write_atomic(path, line.as_bytes()).map_err(io)?,
+            Err(e) => return Err(io(e)),
+            Ok(first) if first.is_empty() => crate::io::write_atomic(path, line.as_bytes()).map_err(io)?,
+            Ok(first) => {
+                let found = first.trim_end_matches(['\n', '\r']);
+                if found != line.trim_end() {
+                    return Err(RunError::Resume {
+                        path: path.to_owned(),
+                        message: format!(
+                            "has the columns {found:?}, this mgail writes {:?} (the log of another version); \
+                             continue it with that version or choose another --out",
+                            line.trim_end()
+                        ),
+                    });
+                }
+            }
         }
         let file = std::fs::OpenOptions::new().append(true).open(path).map_err(io)?;
         let writer = csv::WriterBuilder::new().has_headers(false).from_writer(file);
@@ -180,6 +203,16 @@ mod tests {
             .unwrap();
         a.flush().unwrap();
         assert_eq!(read_curve(&path).unwrap(), vec![(0, -1.0), (2, 3.5)]);
+        // A log with other columns is not continued: nothing is appended.
+        let other = ["iteration", "eval_return", "p1", "samples_per_sec", "wall_sec"];
+        let before = std::fs::read_to_string(&path).unwrap();
+        let e = Appender::open(&path, &other).err().expect("other columns are refused").to_string();
+        assert!(e.contains("progress.csv") && e.contains("p2") && e.contains("another version"), "{e}");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), before);
+        // An empty file gets the header.
+        std::fs::write(&path, "").unwrap();
+        drop(Appender::open(&path, &header).unwrap());
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{}\n", header.join(",")));
         std::fs::write(&path, "iteration,eval_return\n0,1\nx,2\n").unwrap();
         let e = read_curve(&path).unwrap_err().to_string();
         assert!(e.contains("progress.csv") && e.contains("line 3"), "{e}");

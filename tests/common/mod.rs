@@ -45,10 +45,15 @@ impl Drop for TempDir {
 /// `wall_sec`, found by name): every value left is a function of the config
 /// and seeds, so two runs that must agree give equal rows.
 pub fn without_timings(path: &Path) -> Vec<String> {
+    without_columns(path, &["samples_per_sec", "wall_sec"])
+}
+
+/// The lines of a CSV file (header included) without the columns `drop`.
+pub fn without_columns(path: &Path, drop: &[&str]) -> Vec<String> {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let keep: Vec<usize> = (0..header.len()).filter(|&i| !matches!(header[i], "samples_per_sec" | "wall_sec")).collect();
+    let keep: Vec<usize> = (0..header.len()).filter(|&i| !drop.contains(&header[i])).collect();
     let pick = |l: &str| {
         let f: Vec<&str> = l.split(',').collect();
         keep.iter().map(|&i| f.get(i).copied().unwrap_or("?")).collect::<Vec<_>>().join(",")

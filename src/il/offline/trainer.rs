@@ -84,18 +84,47 @@ impl Rows {
         self.actions.len() / self.act_dim
     }
 
-    /// `count` rows drawn uniformly with replacement: (obs, actions, next obs).
-    fn draw(&self, count: usize, rng: &mut SeededRng) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    /// `count` rows drawn uniformly with replacement.
+    fn draw(&self, count: usize, rng: &mut SeededRng) -> Minibatch {
         let (d, k, n) = (self.obs_dim, self.act_dim, self.len());
-        let (mut o, mut a, mut s) = (Vec::with_capacity(count * d), Vec::with_capacity(count * k), Vec::with_capacity(count * d));
+        let mut m = Minibatch {
+            obs: Vec::with_capacity(count * d),
+            actions: Vec::with_capacity(count * k),
+            next_obs: Vec::with_capacity(count * d),
+            rows: Vec::with_capacity(count),
+        };
         for _ in 0..count {
             let i = rng.random_range(0..n);
-            o.extend_from_slice(&self.obs[i * d..(i + 1) * d]);
-            a.extend_from_slice(&self.actions[i * k..(i + 1) * k]);
-            s.extend_from_slice(&self.next_obs[i * d..(i + 1) * d]);
+            m.obs.extend_from_slice(&self.obs[i * d..(i + 1) * d]);
+            m.actions.extend_from_slice(&self.actions[i * k..(i + 1) * k]);
+            m.next_obs.extend_from_slice(&self.next_obs[i * d..(i + 1) * d]);
+            m.rows.push(i);
         }
-        (o, a, s)
+        m
     }
+}
+
+/// Rows drawn from [`Rows`]: observations and next observations (`B × d`),
+/// actions (`B × k`) and the index of each row in its set.
+struct Minibatch {
+    obs: Vec<f32>,
+    actions: Vec<f32>,
+    next_obs: Vec<f32>,
+    rows: Vec<usize>,
+}
+
+/// What one gradient step reports. `d_n_weight` and `weight` are the sums
+/// of the policy loss's row coefficients c_i over the rows from D_N and
+/// over all rows (whose ratio is `nonexpert_weight`).
+#[derive(Debug, Clone, Copy, Default)]
+struct StepStats {
+    policy_loss: f64,
+    nll: f64,
+    disc_loss: Option<f64>,
+    penalty: Option<f64>,
+    nu_loss: Option<f64>,
+    d_n_weight: f64,
+    weight: f64,
 }
 
 /// `[s, a]` rows (`n × (d + k)`).
@@ -130,6 +159,11 @@ pub struct OfflineStats {
     pub penalty: Option<f64>,
     /// DemoDICE's ν loss.
     pub nu_loss: Option<f64>,
+    /// The share of the policy loss's weight on rows from D_N, Σ_{D_N} c_i
+    /// / Σ c_i over the iteration's steps (`None` for BC, which has no
+    /// D_N rows, or where the weights sum to 0). BC-all's is D_N's share of
+    /// the rows it drew; a weighting method below that share leans on D_E.
+    pub nonexpert_weight: Option<f64>,
 }
 
 /// A `progress.csv` row (before the timings).
@@ -144,10 +178,11 @@ pub struct OfflineRecord {
     penalty: Option<Decimal>,
     nu_loss: Option<Decimal>,
     log_std: Decimal,
+    nonexpert_weight: Option<Decimal>,
 }
 
-const HEADER: [&str; 9] =
-    ["iteration", "gradient_steps", "eval_return", "policy_loss", "nll", "disc_loss", "penalty", "nu_loss", "log_std"];
+const HEADER: [&str; 10] =
+    ["iteration", "gradient_steps", "eval_return", "policy_loss", "nll", "disc_loss", "penalty", "nu_loss", "log_std", "nonexpert_weight"];
 
 /// The non-tensor part of a saved state.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -263,17 +298,28 @@ impl OfflineTrainer {
         }
     }
 
-    /// One gradient step; returns `(policy loss, nll, disc loss, penalty, ν loss)`.
-    fn step(&mut self) -> (f64, f64, Option<f64>, Option<f64>, Option<f64>) {
+    /// The sums of `coef` over the rows of `union` that come from D_N (the
+    /// union holds D_E's rows first) and over all of them.
+    fn weight_sums(&self, union: &Minibatch, coef: &[f64]) -> (f64, f64) {
+        let n_e = self.expert.len();
+        let d_n = union.rows.iter().zip(coef).filter(|&(&i, _)| i >= n_e).map(|(_, c)| c).sum();
+        (d_n, coef.iter().sum())
+    }
+
+    /// One gradient step.
+    fn step(&mut self) -> StepStats {
         let b = self.config.minibatch;
         let [first, union_rng, init_rng, mix] = &mut self.rngs;
         let mut grad = vec![0.0f32; self.policy.n_params()];
         let out = match self.config.method {
             OfflineMethod::Bc | OfflineMethod::BcAll => {
-                let rows = if self.config.method == OfflineMethod::Bc { &self.expert } else { &self.union };
-                let (o, a, _) = rows.draw(b, first);
-                let (loss, nll) = weighted_nll(&self.policy, &o, &a, &vec![1.0 / b as f64; b], &mut grad);
-                (loss, nll, None, None, None)
+                let bc = self.config.method == OfflineMethod::Bc;
+                let m = if bc { &self.expert } else { &self.union }.draw(b, first);
+                let coef = vec![1.0 / b as f64; b];
+                let (policy_loss, nll) = weighted_nll(&self.policy, &m.obs, &m.actions, &coef, &mut grad);
+                // BC's rows are D_E's: no D_N weight.
+                let (d_n_weight, weight) = if bc { (0.0, 1.0) } else { self.weight_sums(&m, &coef) };
+                StepStats { policy_loss, nll, d_n_weight, weight, ..StepStats::default() }
             }
             OfflineMethod::Dwbc => {
                 let e = self.expert.draw(b, first);
@@ -308,15 +354,11 @@ impl OfflineTrainer {
 
     /// DWBC: the discriminator step, then the policy's gradient with the
     /// weights of the discriminator before its step (as the code).
-    fn dwbc_step(
-        &mut self,
-        e: &(Vec<f32>, Vec<f32>, Vec<f32>),
-        u: &(Vec<f32>, Vec<f32>, Vec<f32>),
-        grad: &mut [f32],
-    ) -> (f64, f64, Option<f64>, Option<f64>, Option<f64>) {
+    fn dwbc_step(&mut self, e: &Minibatch, u: &Minibatch, grad: &mut [f32]) -> StepStats {
         let c = self.config.dwbc;
         let (d, k) = (self.expert.obs_dim, self.expert.act_dim);
-        let inputs = |(o, a, _): &(Vec<f32>, Vec<f32>, Vec<f32>)| -> Vec<f32> {
+        let inputs = |m: &Minibatch| -> Vec<f32> {
+            let (o, a) = (&m.obs, &m.actions);
             let mut lp = log_density(&self.policy, o, a, c.log_pi_min, c.log_pi_max);
             if c.normalize_log_pi {
                 let (lo, span) = (c.log_pi_min as f32, (c.log_pi_max - c.log_pi_min) as f32);
@@ -343,28 +385,24 @@ impl OfflineTrainer {
         let (we, wo) = dwbc::policy_weights(&dwbc::outputs(&le, &c), &dwbc::outputs(&lo, &c), &c);
         let b = we.len() as f64;
         let coef: Vec<f64> = we.iter().chain(&wo).map(|w| w / b).collect();
-        let obs: Vec<f32> = e.0.iter().chain(&u.0).copied().collect();
-        let act: Vec<f32> = e.1.iter().chain(&u.1).copied().collect();
-        let (pl, nll) = weighted_nll(&self.policy, &obs, &act, &coef, grad);
-        (pl, nll, Some(loss), None, None)
+        let obs: Vec<f32> = e.obs.iter().chain(&u.obs).copied().collect();
+        let act: Vec<f32> = e.actions.iter().chain(&u.actions).copied().collect();
+        let (policy_loss, nll) = weighted_nll(&self.policy, &obs, &act, &coef, grad);
+        // The expert minibatch's rows are all D_E's.
+        let (d_n_weight, union_weight) = self.weight_sums(u, &coef[we.len()..]);
+        let weight = union_weight + coef[..we.len()].iter().sum::<f64>();
+        StepStats { policy_loss, nll, disc_loss: Some(loss), d_n_weight, weight, ..StepStats::default() }
     }
 
     /// ISW-BC and DemoDICE: the cost step (minimax loss + gradient
     /// penalty), DemoDICE's ν step, and the policy's gradient with the
     /// weights of the networks before their steps (as the code).
-    fn weighted_step(
-        &mut self,
-        e: &(Vec<f32>, Vec<f32>, Vec<f32>),
-        u: &(Vec<f32>, Vec<f32>, Vec<f32>),
-        init: &[f32],
-        mixing: &Mixing,
-        grad: &mut [f32],
-    ) -> (f64, f64, Option<f64>, Option<f64>, Option<f64>) {
+    fn weighted_step(&mut self, e: &Minibatch, u: &Minibatch, init: &[f32], mixing: &Mixing, grad: &mut [f32]) -> StepStats {
         let (d, k) = (self.expert.obs_dim, self.expert.act_dim);
-        let b = u.1.len() / k;
+        let b = u.rows.len();
         let demodice = self.config.method == OfflineMethod::Demodice;
         let gp = if demodice { self.config.demodice.cost_penalty } else { self.config.isw_bc.cost_penalty };
-        let (xe, xu) = (pairs(&e.0, &e.1, d, k), pairs(&u.0, &u.1, d, k));
+        let (xe, xu) = (pairs(&e.obs, &e.actions, d, k), pairs(&u.obs, &u.actions, d, k));
         let w = d + k;
         // Interpolates: r·x_E + (1−r)·x_U and r·x_U[perm] + (1−r)·x_U.
         let (r, perm) = (&mixing.r, &mixing.perm);
@@ -391,7 +429,7 @@ impl OfflineTrainer {
             let c = self.config.demodice;
             let nu = self.nu.as_mut().expect("DemoDICE has ν");
             let rewards: Vec<f64> = lu.iter().map(|&x| -cost_transform(x).0).collect();
-            let ((t0, n0), (ts, ns), (tn, nn)) = (nu.forward(init), nu.forward(&u.0), nu.forward(&u.2));
+            let ((t0, n0), (ts, ns), (tn, nn)) = (nu.forward(init), nu.forward(&u.obs), nu.forward(&u.next_obs));
             let l = demodice::nu_loss(&n0, &ns, &nn, &rewards, &c);
             let mut g = vec![0.0f32; nu.params.len()];
             nu.backprop(&t0, &l.d_init, &mut g);
@@ -400,8 +438,8 @@ impl OfflineTrainer {
             if c.nu_penalty > 0.0 {
                 // On s_U and on interpolates of (s_E, s_U) and (s'_E, s'_U).
                 let r2 = &mixing.r2;
-                let mut rows = u.0.clone();
-                for (src_e, src_u) in [(&e.0, &u.0), (&e.2, &u.2)] {
+                let mut rows = u.obs.clone();
+                for (src_e, src_u) in [(&e.obs, &u.obs), (&e.next_obs, &u.next_obs)] {
                     for i in 0..b {
                         rows.extend((0..d).map(|j| r2[i] * src_e[i * d + j] + (1.0 - r2[i]) * src_u[i * d + j]));
                     }
@@ -425,8 +463,9 @@ impl OfflineTrainer {
                 .collect();
             (coef, None)
         };
-        let (pl, nll) = weighted_nll(&self.policy, &u.0, &u.1, &coef, grad);
-        (pl, nll, Some(loss), Some(pen), nu_loss)
+        let (policy_loss, nll) = weighted_nll(&self.policy, &u.obs, &u.actions, &coef, grad);
+        let (d_n_weight, weight) = self.weight_sums(u, &coef);
+        StepStats { policy_loss, nll, disc_loss: Some(loss), penalty: Some(pen), nu_loss, d_n_weight, weight }
     }
 }
 
@@ -473,16 +512,19 @@ impl Trainer for OfflineTrainer {
         let n = self.config.steps_per_iteration;
         let mut sums = [0.0f64; 5];
         let mut seen = [false; 3];
+        let (mut d_n_weight, mut weight) = (0.0, 0.0);
         for _ in 0..n {
-            let (pl, nll, dl, pen, nu) = self.step();
-            sums[0] += pl;
-            sums[1] += nll;
-            for (j, x) in [dl, pen, nu].into_iter().enumerate() {
+            let s = self.step();
+            sums[0] += s.policy_loss;
+            sums[1] += s.nll;
+            for (j, x) in [s.disc_loss, s.penalty, s.nu_loss].into_iter().enumerate() {
                 if let Some(x) = x {
                     sums[2 + j] += x;
                     seen[j] = true;
                 }
             }
+            d_n_weight += s.d_n_weight;
+            weight += s.weight;
         }
         self.iteration += 1;
         let mean = |j: usize| sums[j] / n as f64;
@@ -494,6 +536,7 @@ impl Trainer for OfflineTrainer {
             disc_loss: seen[0].then(|| mean(2)),
             penalty: seen[1].then(|| mean(3)),
             nu_loss: seen[2].then(|| mean(4)),
+            nonexpert_weight: (self.config.method != OfflineMethod::Bc && weight != 0.0).then(|| d_n_weight / weight),
         })
     }
 
@@ -512,6 +555,7 @@ impl Trainer for OfflineTrainer {
             penalty: opt(s.penalty),
             nu_loss: opt(s.nu_loss),
             log_std: Decimal(self.mean_log_std()),
+            nonexpert_weight: opt(s.nonexpert_weight),
         }
     }
 
@@ -526,6 +570,7 @@ impl Trainer for OfflineTrainer {
             penalty: None,
             nu_loss: None,
             log_std: Decimal(self.mean_log_std()),
+            nonexpert_weight: None,
         })
     }
 
@@ -624,7 +669,10 @@ mod tests {
         let mut bc = OfflineTrainer::new(config(OfflineMethod::Bc), &e, &[]).unwrap();
         let mut all = OfflineTrainer::new(config(OfflineMethod::BcAll), &e, &[]).unwrap();
         for _ in 0..3 {
-            assert_eq!(bc.iterate().unwrap(), all.iterate().unwrap());
+            // The same numbers; BC-all reports its (empty) D_N share.
+            let (b, a) = (bc.iterate().unwrap(), all.iterate().unwrap());
+            assert_eq!((b.nonexpert_weight, a.nonexpert_weight), (None, Some(0.0)));
+            assert_eq!(b, OfflineStats { nonexpert_weight: None, ..a });
         }
         assert_eq!(bc.policy.params, all.policy.params);
         // With a non-expert set, BC-all fits other rows.
@@ -669,6 +717,37 @@ mod tests {
         let err = bc.restore_state(&dir.join("bc.safetensors")).unwrap_err().to_string();
         assert!(err.contains("bc.safetensors") && err.contains("critic"), "{err}");
         std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn the_non_expert_weight_is_the_share_of_the_loss_weight_on_d_n_rows() {
+        let (e, n) = (data(5, 200), data(6, 300));
+        // By hand: union rows 0 and 2 are D_E's (3 rows), 5 and 7 D_N's.
+        let t = OfflineTrainer::new(config(OfflineMethod::Dwbc), &data(7, 3), std::slice::from_ref(&n)).unwrap();
+        let m = Minibatch { obs: vec![], actions: vec![], next_obs: vec![], rows: vec![0, 5, 2, 7] };
+        let (d_n, all) = t.weight_sums(&m, &[0.1, 0.2, 0.3, 0.4]);
+        assert!((d_n - 0.6).abs() < 1e-12 && (all - 1.0).abs() < 1e-12, "{d_n} {all}");
+        // BC has none; BC-all's is the share of D_N rows among those drawn,
+        // counted here from the same generator's draws.
+        let mut bc = OfflineTrainer::new(config(OfflineMethod::Bc), &e, std::slice::from_ref(&n)).unwrap();
+        assert_eq!(bc.iterate().unwrap().nonexpert_weight, None);
+        let c = config(OfflineMethod::BcAll);
+        let (steps, b) = (c.steps_per_iteration as usize, c.minibatch);
+        let mut all = OfflineTrainer::new(c, &e, std::slice::from_ref(&n)).unwrap();
+        let mut replay = all.rngs[0].clone();
+        let drawn: usize = (0..steps).map(|_| all.union.draw(b, &mut replay).rows.iter().filter(|&&i| i >= 200).count()).sum();
+        let got = all.iterate().unwrap().nonexpert_weight.unwrap();
+        assert_eq!(got, drawn as f64 / (steps * b) as f64);
+        assert!(drawn > 0 && drawn < steps * b, "{drawn}");
+        // The weighting methods: a share in [0, 1], in the log as a column.
+        for m in [OfflineMethod::Dwbc, OfflineMethod::IswBc, OfflineMethod::Demodice] {
+            let mut t = OfflineTrainer::new(config(m), &e, std::slice::from_ref(&n)).unwrap();
+            let s = t.iterate().unwrap();
+            let w = s.nonexpert_weight.unwrap();
+            assert!((0.0..=1.0).contains(&w), "{m}: {w}");
+            let row = t.record(&s, None);
+            assert_eq!(row.nonexpert_weight, Some(Decimal(w)));
+        }
     }
 
     #[test]
