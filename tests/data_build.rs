@@ -33,13 +33,13 @@ fn python() -> String {
 fn pendulum_build_has_the_papers_invariants() {
     let tmp = TempDir::new("build");
     let out = tmp.path();
-    let s = build(&config(), &out, &mut |_| {}).unwrap();
+    let s = build(&config(), out, &mut |_| {}).unwrap();
 
     // Built: a second build with the same config returns the summary
     // without measuring or collecting again; another config, or a missing
     // data file, builds again.
     let mut stages = Vec::new();
-    let again = build(&config(), &out, &mut |e| {
+    let again = build(&config(), out, &mut |e| {
         if let mgail::data::build::BuildEvent::Stage { name, .. } = e {
             stages.push(name);
         }
@@ -50,7 +50,7 @@ fn pendulum_build_has_the_papers_invariants() {
     let demo = out.join(s.demos.values().next().unwrap());
     let bytes = std::fs::read(&demo).unwrap();
     std::fs::remove_file(&demo).unwrap();
-    let rebuilt = build(&config(), &out, &mut |_| {}).unwrap();
+    let rebuilt = build(&config(), out, &mut |_| {}).unwrap();
     assert_eq!(rebuilt, s);
     assert_eq!(std::fs::read(&demo).unwrap(), bytes, "rebuilt to the same bytes");
 

@@ -213,9 +213,9 @@ fn the_users_model_file_is_part_of_every_identity_that_records_its_id() {
     // The same id, another model content.
     std::fs::write(&path, asset("swimmer.xml") + "<!-- edited -->\n").unwrap();
     assert_ne!(env::xml_file_sha256(&id).unwrap().as_deref(), Some(sha.as_str()));
-    let err = Dataset::new(meta, arrays()).err().expect("accepted data of another model file").to_string();
+    let err = Dataset::new(meta, arrays()).expect_err("accepted data of another model file").to_string();
     assert!(err.contains("metadata.model_sha256") && err.contains(&sha), "{err}");
-    let err = expert::run(&ExpertConfig { iterations: 2, ..config }, &out, &mut |_| {}).err().expect("resumed with another model file");
+    let err = expert::run(&ExpertConfig { iterations: 2, ..config }, &out, &mut |_| {}).expect_err("resumed with another model file");
     assert!(err.to_string().contains("run.json") && err.to_string().contains("other data"), "{err}");
 
     // Its folder name is one plain path component.

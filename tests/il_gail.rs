@@ -273,7 +273,7 @@ fn heldout_scores_and_final_evaluation_change_no_training_number() {
     for row in &b[2..] {
         let it: u64 = row[0].parse().unwrap();
         let (acc, loss) = (&row[w - 2], &row[w - 1]);
-        if it % 2 == 0 {
+        if it.is_multiple_of(2) {
             let (acc, loss): (f64, f64) = (acc.parse().unwrap(), loss.parse().unwrap());
             assert!((0.0..=1.0).contains(&acc) && loss.is_finite() && loss > 0.0, "iteration {it}: {acc} {loss}");
         } else {

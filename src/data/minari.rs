@@ -137,23 +137,23 @@ fn read_metadata(dir: &Path) -> Result<(Value, String, usize, usize), DataError>
 /// The episodes (`episode_<id>` groups, in id order) of Minari's
 /// `main_data.hdf5` as our arrays, each checked against the widths.
 fn read_episodes(h5_path: &Path, obs_dim: usize, act_dim: usize) -> Result<Arrays, DataError> {
-    let file = hdf5::File::open(&h5_path).map_err(hdf5_err(&h5_path, "file"))?;
+    let file = hdf5::File::open(h5_path).map_err(hdf5_err(h5_path, "file"))?;
     let mut groups: Vec<(u64, String)> = file
         .member_names()
-        .map_err(hdf5_err(&h5_path, "file"))?
+        .map_err(hdf5_err(h5_path, "file"))?
         .into_iter()
         .filter_map(|n| n.strip_prefix("episode_").and_then(|i| i.parse().ok()).map(|i| (i, n.clone())))
         .collect();
     groups.sort();
     if let Some(w) = groups.windows(2).find(|w| w[0].0 == w[1].0) {
-        return Err(bad(&h5_path, &w[1].1, format!("episode id {} also names {}", w[1].0, w[0].1)));
+        return Err(bad(h5_path, &w[1].1, format!("episode id {} also names {}", w[1].0, w[0].1)));
     }
     if groups.is_empty() {
-        return Err(bad(&h5_path, "episodes", "no episode_* group"));
+        return Err(bad(h5_path, "episodes", "no episode_* group"));
     }
     let mut a = Arrays { obs_dim, act_dim, ..Arrays::default() };
     for (id, name) in &groups {
-        let g = file.group(name).map_err(hdf5_err(&h5_path, name))?;
+        let g = file.group(name).map_err(hdf5_err(h5_path, name))?;
         let field = |f: &str| format!("{name}/{f}");
         let read2 = |f: &str| -> Result<(Vec<usize>, Vec<f64>), DataError> {
             let ds = dataset_of(&g, f, Kind::Float, h5_path, &field(f))?;
@@ -168,11 +168,11 @@ fn read_episodes(h5_path: &Path, obs_dim: usize, act_dim: usize) -> Result<Array
         let trunc: Vec<bool> = read("truncations", Kind::Bool)?.read_raw().map_err(hdf5_err(h5_path, &field("truncations")))?;
         let t = rewards.len();
         if obs_shape != [t + 1, obs_dim] {
-            return Err(bad(&h5_path, &field("observations"), format!("shape {obs_shape:?}, expected [{}, {obs_dim}]", t + 1)));
+            return Err(bad(h5_path, &field("observations"), format!("shape {obs_shape:?}, expected [{}, {obs_dim}]", t + 1)));
         }
         if act_shape != [t, act_dim] || term.len() != t || trunc.len() != t {
             return Err(bad(
-                &h5_path,
+                h5_path,
                 name,
                 format!("actions {act_shape:?}, {} terminations, {} truncations for {t} rewards", term.len(), trunc.len()),
             ));

@@ -62,7 +62,7 @@ pub fn choose_pieces(source: &Dataset, n: usize, config: &SubsampleConfig, seed:
     let mut rng = rng::derive(seed, 0);
     if n < config.whole_trajectories_from {
         let len = config.subtrajectory_length;
-        if len == 0 || n % len != 0 {
+        if len == 0 || !n.is_multiple_of(len) {
             return Err(bad(format!("{n} is not a multiple of the sub-trajectory length {len}")));
         }
         let candidates: Vec<&(i64, std::ops::Range<usize>)> = episodes.iter().filter(|(_, r)| r.len() >= len).collect();

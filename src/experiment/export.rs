@@ -93,7 +93,7 @@ pub fn export(dir: &Path, dest: &Path, options: ExportOptions) -> Result<Exporte
             // The header and the last row as written (read_index parsed them).
             let text = std::fs::read_to_string(&index).map_err(io(&index))?;
             let mut lines = text.lines().filter(|l| !l.is_empty());
-            let one = format!("{}\n{}\n", lines.next().unwrap_or_default(), lines.last().unwrap_or_default());
+            let one = format!("{}\n{}\n", lines.next().unwrap_or_default(), lines.next_back().unwrap_or_default());
             crate::io::write_atomic(&to.join("checkpoints.csv"), one.as_bytes()).map_err(io(&to.join("checkpoints.csv")))?;
         }
         out.cells += 1;

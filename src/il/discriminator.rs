@@ -428,7 +428,7 @@ mod tests {
         }
         let kept = inputs.select(&drawn.iter().map(|d| !d).collect::<Vec<_>>());
         assert_eq!(kept.len(), drawn.iter().filter(|d| !**d).count());
-        assert!(kept.len() > 0 && kept.len() < 50);
+        assert!(!kept.is_empty() && kept.len() < 50);
     }
 
     #[test]

@@ -39,11 +39,11 @@ fn heldout(path: &Path, after: u64) -> Option<(f64, f64)> {
     let (mut accs, mut losses) = (Vec::new(), Vec::new());
     for record in reader.records().flatten() {
         let num = |i: usize| record.get(i).and_then(|v| v.parse::<f64>().ok());
-        if num(it).is_some_and(|i| i > after as f64) {
-            if let (Some(a), Some(l)) = (num(acc), num(loss)) {
-                accs.push(a);
-                losses.push(l);
-            }
+        if num(it).is_some_and(|i| i > after as f64)
+            && let (Some(a), Some(l)) = (num(acc), num(loss))
+        {
+            accs.push(a);
+            losses.push(l);
         }
     }
     (!accs.is_empty()).then(|| (mean_se(&accs).0, mean_se(&losses).0))

@@ -206,10 +206,10 @@ impl Row {
     pub fn leader(&self, metric: Metric) -> Option<(&ColKey, f64)> {
         let mut best: Option<(&ColKey, f64)> = None;
         for c in &self.cells {
-            if let Some(s) = c.stats(metric) {
-                if best.is_none_or(|(_, b)| s.mean > b) {
-                    best = Some((&c.col, s.mean));
-                }
+            if let Some(s) = c.stats(metric)
+                && best.is_none_or(|(_, b)| s.mean > b)
+            {
+                best = Some((&c.col, s.mean));
             }
         }
         best

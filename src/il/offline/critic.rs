@@ -219,17 +219,17 @@ mod tests {
         let lin = MlpShape::new(&[2, 1]);
         let p = vec![3.0, 4.0, 0.0];
         let x = vec![0.2, -0.1, 0.5, 0.5];
-        assert!((penalty(&lin, &p, &x, Penalty::Squared, &mut vec![0.0; 3]) - 25.0).abs() < 1e-12);
+        assert!((penalty(&lin, &p, &x, Penalty::Squared, &mut [0.0; 3]) - 25.0).abs() < 1e-12);
         // s'(f) by hand at f = w·x: −σ(1−σ)/((σ+ε₂)² q).
         let mut want = 0.0;
         for r in x.chunks(2) {
-            let f = 3.0 * r[0] + 4.0 * r[1];
-            let s = 1.0 / (1.0 + (-f as f64).exp());
+            let f: f64 = 3.0 * r[0] + 4.0 * r[1];
+            let s = 1.0 / (1.0 + (-f).exp());
             let q = 1.0 / (s + EPS2) - 1.0 + EPS2;
             let ds = -s * (1.0 - s) / ((s + EPS2) * (s + EPS2) * q);
             want += (ds.abs() * 5.0 - 1.0).powi(2) / 2.0;
         }
-        assert!((penalty(&lin, &p, &x, Penalty::UnitCost, &mut vec![0.0; 3]) - want).abs() < 1e-12);
+        assert!((penalty(&lin, &p, &x, Penalty::UnitCost, &mut [0.0; 3]) - want).abs() < 1e-12);
     }
 
     #[test]
