@@ -598,6 +598,13 @@ fn a_grid_with_an_offline_method_plans_runs_and_reports() {
     let p_gail = dwbc.split('|').map(str::trim).nth(9).unwrap();
     assert!(p_gail.parse::<f64>().is_ok(), "p vs GAIL of DWBC: `{p_gail}` in {dwbc}");
     assert!(!section(&md, "## Total return: 95 % bootstrap interval").contains("DWBC"));
+    // DWBC's share of its policy loss's weight on D_N; none for GAIL.
+    let share = section(&md, "## Share of the policy loss's weight on D_N");
+    let row: Vec<&str> =
+        share.lines().find(|l| l.starts_with("| Pendulum-v1")).unwrap_or_else(|| panic!("{share}")).split('|').map(str::trim).collect();
+    assert_eq!(row[5], "–", "GAIL has no D_N weight: {share}");
+    let w: f64 = row[6].split(' ').next().unwrap().parse().unwrap_or_else(|_| panic!("{share}"));
+    assert!((0.0..=1.0).contains(&w), "{share}");
     assert!(md.contains("(curves-pendulum-v1-ne50-n200-offline.svg)"), "{md}");
     assert!(report.join("curves-pendulum-v1-ne50-n200-offline.svg").exists());
     let svg = std::fs::read_to_string(report.join("curves-pendulum-v1-ne50-n200-offline.svg")).unwrap();

@@ -2,8 +2,10 @@
 //! it (issue #20): each run's dedicated final evaluation
 //! (`summary.json`'s `final_evaluation`), the discriminator's held-out
 //! expert-vs-agent scores (`heldout_acc`, `heldout_logloss` in
-//! progress.csv) over the final-return window, and each task's non-expert
-//! definition (its data build's `summary.json`).
+//! progress.csv) over the final-return window, the offline methods' share
+//! of their policy loss's weight on D_N (`nonexpert_weight`, issue #19)
+//! over the same window, and each task's non-expert definition (its data
+//! build's `summary.json`).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -19,6 +21,9 @@ pub struct RunExtras {
     /// Mean held-out (accuracy, log-loss) over the evaluations after
     /// `after_iteration` (the final-return window).
     pub heldout: Option<(f64, f64)>,
+    /// Mean `nonexpert_weight` over the rows after `after_iteration` (the
+    /// offline methods but BC).
+    pub nonexpert_weight: Option<f64>,
 }
 
 /// The extras of the run in `cell_dir` whose final-return window starts
@@ -28,25 +33,31 @@ pub fn read(cell_dir: &Path, after: u64) -> RunExtras {
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .and_then(|v| v.get("final_evaluation")?.get("mean")?.as_f64());
-    RunExtras { final_eval, heldout: heldout(&cell_dir.join("progress.csv"), after) }
+    let progress = cell_dir.join("progress.csv");
+    let heldout = window_means(&progress, after, &["heldout_acc", "heldout_logloss"]).map(|m| (m[0], m[1]));
+    let nonexpert_weight = window_means(&progress, after, &["nonexpert_weight"]).map(|m| m[0]);
+    RunExtras { final_eval, heldout, nonexpert_weight }
 }
 
-fn heldout(path: &Path, after: u64) -> Option<(f64, f64)> {
+/// The means of the columns `names` of the CSV log at `path` over its rows
+/// after iteration `after` that have all of them (`None` when the log lacks
+/// a column or no row has them all).
+fn window_means(path: &Path, after: u64, names: &[&str]) -> Option<Vec<f64>> {
     let mut reader = csv::Reader::from_path(path).ok()?;
     let header = reader.headers().ok()?.clone();
     let col = |name: &str| header.iter().position(|h| h == name);
-    let (it, acc, loss) = (col("iteration")?, col("heldout_acc")?, col("heldout_logloss")?);
-    let (mut accs, mut losses) = (Vec::new(), Vec::new());
+    let it = col("iteration")?;
+    let cols: Vec<usize> = names.iter().map(|n| col(n)).collect::<Option<_>>()?;
+    let mut values: Vec<Vec<f64>> = vec![Vec::new(); cols.len()];
     for record in reader.records().flatten() {
         let num = |i: usize| record.get(i).and_then(|v| v.parse::<f64>().ok());
         if num(it).is_some_and(|i| i > after as f64)
-            && let (Some(a), Some(l)) = (num(acc), num(loss))
+            && let Some(row) = cols.iter().map(|&c| num(c)).collect::<Option<Vec<f64>>>()
         {
-            accs.push(a);
-            losses.push(l);
+            values.iter_mut().zip(row).for_each(|(v, x)| v.push(x));
         }
     }
-    (!accs.is_empty()).then(|| (mean_se(&accs).0, mean_se(&losses).0))
+    (!values[0].is_empty()).then(|| values.iter().map(|v| mean_se(v).0).collect())
 }
 
 fn table(md: &mut String, model: &ReportModel, title: &str, note: &str, value: impl Fn(&super::model::Entry) -> Vec<f64>, digits: usize) {
@@ -105,6 +116,14 @@ pub fn render(md: &mut String, model: &ReportModel) {
         |e| e.heldout_logloss.clone(),
         3,
     );
+    table(
+        md,
+        model,
+        "Share of the policy loss's weight on D_N, offline methods (mean (SE) over seeds)",
+        "Each offline run's `nonexpert_weight` (Σ over D_N rows of the policy loss's row weights / Σ over all its rows) averaged over the final-return window. BC-all's is D_N's share of the rows (about |D_N| / (N + |D_N|)); a method below it leans on D_E, at 0 it ignores D_N. BC has none.",
+        |e| e.nonexpert_weight.clone(),
+        3,
+    );
 }
 
 /// Each task's non-expert definition, from its data build's summary.json
@@ -159,6 +178,15 @@ mod tests {
         assert_eq!(e.final_eval, Some(812.5));
         let (acc, loss) = e.heldout.unwrap();
         assert!((acc - 0.75).abs() < 1e-12 && (loss - 0.5).abs() < 1e-12, "{e:?}");
+        assert_eq!(e.nonexpert_weight, None);
+        // An offline log: the window's rows that have the column.
+        std::fs::write(
+            dir.join("progress.csv"),
+            "iteration,gradient_steps,eval_return,nonexpert_weight,wall_sec\n0,0,1,,0\n1,10,,0.5,1\n2,20,2,0.25,2\n3,30,3,0.75,3\n",
+        )
+        .unwrap();
+        assert_eq!(read(&dir, 1).nonexpert_weight, Some(0.5));
+        assert_eq!(read(&dir, 3).nonexpert_weight, None);
         std::fs::write(dir.join("summary.json"), r#"{"total_return": 1.0}"#).unwrap();
         std::fs::write(dir.join("progress.csv"), "iteration,eval_return,wall_sec\n0,1,0\n").unwrap();
         assert_eq!(read(&dir, 0), RunExtras::default());

@@ -117,6 +117,10 @@ pub struct Entry {
     pub heldout_acc: Vec<f64>,
     /// The same runs' held-out log-loss.
     pub heldout_logloss: Vec<f64>,
+    /// Share of the policy loss's weight on D_N per seed (final window), of
+    /// the offline runs that logged it.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub nonexpert_weight: Vec<f64>,
 }
 
 impl Entry {
