@@ -26,6 +26,13 @@ def test_offline_run_as_the_cli(pendulum, tmp_path, method) -> None:
     assert rows(tmp_path / "py") == rows(tmp_path / "cli")
     assert [r["iteration"] for r in seen] == [1, 2, 3, 4]
     assert result.progress["gradient_steps"][-1] == 80
+    # The share of the policy loss's weight on D_N: none for BC, a share
+    # for the others (row 0, before training, has none).
+    share = result.progress["nonexpert_weight"]
+    if method == "bc":
+        assert np.isnan(share).all()
+    else:
+        assert np.isnan(share[0]) and ((share[1:] >= 0) & (share[1:] <= 1)).all(), share
     assert result.discriminator is None
     assert np.isfinite(result.final_return) and np.isfinite(result.total_return)
     assert result.policy.obs_dim == 3
