@@ -183,7 +183,7 @@ fn dwbc_ends_no_lower_than_bc_all_on_an_imperfect_set() {
 /// progress.csv without the timing columns.
 fn without_timings(dir: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(dir.join("progress.csv")).unwrap();
-    text.lines().map(|l| l.split(',').take(9).collect::<Vec<_>>().join(",")).collect()
+    text.lines().map(|l| l.split(',').take(10).collect::<Vec<_>>().join(",")).collect()
 }
 
 #[test]
@@ -232,6 +232,33 @@ fn an_interrupted_or_extended_run_resumes_to_the_numbers_of_an_uninterrupted_one
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("run.json") && err.contains("another config"), "{err}");
+
+    // The log of another version (here: without the `nonexpert_weight`
+    // column, as before it) is not continued, and nothing is written.
+    let old = d.dir.join("resume-old-version");
+    offline("dwbc", &d.expert_100, &sets, &old, &with_config(args("6")));
+    let log = old.join("progress.csv");
+    let text = std::fs::read_to_string(&log).unwrap();
+    let cut: String = text
+        .lines()
+        .map(|l| format!("{}\n", l.split(',').enumerate().filter(|&(i, _)| i != 9).map(|(_, f)| f).collect::<Vec<_>>().join(",")))
+        .collect();
+    assert!(text.lines().next().unwrap().split(',').nth(9) == Some("nonexpert_weight"), "{text}");
+    std::fs::write(&log, &cut).unwrap();
+    // As that version's run.json says (a rewrite would name this one).
+    let run_json = std::fs::read_to_string(old.join("run.json")).unwrap();
+    let version = format!("\"mgail_version\": \"{}\"", env!("CARGO_PKG_VERSION"));
+    assert!(run_json.contains(&version), "{run_json}");
+    let run_json = run_json.replace(&version, "\"mgail_version\": \"0.0.1-old\"");
+    std::fs::write(old.join("run.json"), &run_json).unwrap();
+    let mut cmd = mgail();
+    cmd.args(["train", "--method", "dwbc", "--env", "Pendulum-v1", "--expert"]).arg(&d.expert_100).arg("--non-expert").arg(&d.non_expert);
+    let out = cmd.args(with_config(args("12"))).arg("--out").arg(&old).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("progress.csv") && err.contains("another version") && err.contains("nonexpert_weight"), "{err}");
+    assert_eq!(std::fs::read_to_string(&log).unwrap(), cut);
+    assert_eq!(std::fs::read_to_string(old.join("run.json")).unwrap(), run_json);
 }
 
 /// `mgail train` takes either kind of method; a flag of the other kind is

@@ -291,15 +291,23 @@ pub fn drive<T: Trainer>(
 ) -> Result<Driven, T::Error> {
     dir.check_identity(identity)?;
     let (progress_path, index_path, state_path) = (dir.progress(), dir.index(), dir.state());
+    let mut header = trainer.progress_header();
+    header.extend(["samples_per_sec".to_string(), "wall_sec".to_string()]);
+    const INDEX_HEADER: [&str; 3] = ["iteration", "path", "eval_return"];
+    if state_path.exists() {
+        // The logs a resume continues must have this version's columns;
+        // checked before anything is written (without a saved state, the
+        // logs are stale and removed).
+        records::check_columns(&progress_path, &header)?;
+        records::check_columns(&index_path, &INDEX_HEADER)?;
+    }
     restore_or_start(trainer, dir, schedule)?;
     let resumed_from = (trainer.iteration() > 0).then_some(trainer.iteration());
     dir.write("config.toml", config_toml.as_bytes())?;
     dir.write_run_file(identity)?;
 
-    let mut header = trainer.progress_header();
-    header.extend(["samples_per_sec".to_string(), "wall_sec".to_string()]);
     let mut progress = Appender::open(&progress_path, &header)?;
-    let mut index = Appender::open(&index_path, &["iteration", "path", "eval_return"])?;
+    let mut index = Appender::open(&index_path, &INDEX_HEADER)?;
     if trainer.iteration() == 0 {
         // The policy before training, evaluated: the curve's first point,
         // and the "random" policy of the data build's percentages.

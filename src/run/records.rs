@@ -84,36 +84,15 @@ pub struct Appender {
 }
 
 impl Appender {
-    /// Opens `path` for appending; a missing file is created with `header`.
-    /// An existing file must have exactly these columns: a log written by
-    /// another version of mgail (whose rows have other columns) is refused
-    /// rather than continued with rows that do not line up.
+    /// Opens `path` for appending; a missing or empty file is given
+    /// `header`. An existing file must have exactly these columns
+    /// ([`check_columns`]).
     pub fn open<S: AsRef<str>>(path: &Path, header: &[S]) -> Result<Self, RunError> {
         let io = |source| RunError::Io { path: path.to_owned(), source };
-        let mut line = header.iter().map(|h| h.as_ref()).collect::<Vec<_>>().join(",");
-        line.push('\n');
-        // The first line only: a log can be long.
-        let first = std::fs::File::open(path).and_then(|f| {
-            let mut first = String::new();
-            std::io::BufRead::read_line(&mut std::io::BufReader::new(f), &mut first).map(|_| first)
-        });
-        match first {
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => crate::io::write_atomic(path, line.as_bytes()).map_err(io)?,
-            Err(e) => return Err(io(e)),
-            Ok(first) if first.is_empty() => crate::io::write_atomic(path, line.as_bytes()).map_err(io)?,
-            Ok(first) => {
-                let found = first.trim_end_matches(['\n', '\r']);
-                if found != line.trim_end() {
-                    return Err(RunError::Resume {
-                        path: path.to_owned(),
-                        message: format!(
-                            "has the columns {found:?}, this mgail writes {:?} (the log of another version); \
-                             continue it with that version or choose another --out",
-                            line.trim_end()
-                        ),
-                    });
-                }
-            }
+        if !check_columns(path, header)? {
+            let mut line = header.iter().map(|h| h.as_ref()).collect::<Vec<_>>().join(",");
+            line.push('\n');
+            crate::io::write_atomic(path, line.as_bytes()).map_err(io)?;
         }
         let file = std::fs::OpenOptions::new().append(true).open(path).map_err(io)?;
         let writer = csv::WriterBuilder::new().has_headers(false).from_writer(file);
@@ -130,6 +109,38 @@ impl Appender {
     pub fn flush(&mut self) -> Result<(), RunError> {
         // Flushes the csv buffer, then the file.
         self.writer.flush().map_err(|source| RunError::Io { path: self.path.clone(), source })
+    }
+}
+
+/// Whether the CSV file at `path` has a header, which must be `header`:
+/// `Ok(false)` for a missing or empty file, an error naming both column
+/// lists for a log with other columns (the log of another version of
+/// mgail, whose rows would not line up with those this one appends).
+pub fn check_columns<S: AsRef<str>>(path: &Path, header: &[S]) -> Result<bool, RunError> {
+    let want = header.iter().map(|h| h.as_ref()).collect::<Vec<_>>().join(",");
+    // The first line only: a log can be long.
+    let first = std::fs::File::open(path).and_then(|f| {
+        let mut first = String::new();
+        std::io::BufRead::read_line(&mut std::io::BufReader::new(f), &mut first).map(|_| first)
+    });
+    match first {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(source) => Err(RunError::Io { path: path.to_owned(), source }),
+        Ok(first) if first.is_empty() => Ok(false),
+        Ok(first) => {
+            let found = first.trim_end_matches(['\n', '\r']);
+            if found == want {
+                return Ok(true);
+            }
+            Err(RunError::Resume {
+                path: path.to_owned(),
+                message: format!(
+                    "has the columns {found:?}, this mgail writes {want:?}: the log of another version of mgail \
+                     (run.json names the one that ran here). Continue it with that version, or remove the run's \
+                     directory to start it afresh"
+                ),
+            })
+        }
     }
 }
 

@@ -118,7 +118,9 @@ pub struct Entry {
     /// The same runs' held-out log-loss.
     pub heldout_logloss: Vec<f64>,
     /// Share of the policy loss's weight on D_N per seed (final window), of
-    /// the offline runs that logged it.
+    /// the offline runs that logged it. Unlike the other fields, written to
+    /// report.json only when not empty, so that the reports of grids
+    /// without such runs stay as they were.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub nonexpert_weight: Vec<f64>,
 }

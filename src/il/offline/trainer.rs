@@ -163,6 +163,8 @@ pub struct OfflineStats {
     /// / Σ c_i over the iteration's steps (`None` for BC, which has no
     /// D_N rows, or where the weights sum to 0). BC-all's is D_N's share of
     /// the rows it drew; a weighting method below that share leans on D_E.
+    /// (Where row weights can be negative, DWBC with α − 1 < η/(d(1 − d)),
+    /// outside its papers' settings, the ratio is not a share.)
     pub nonexpert_weight: Option<f64>,
 }
 
@@ -722,11 +724,12 @@ mod tests {
     #[test]
     fn the_non_expert_weight_is_the_share_of_the_loss_weight_on_d_n_rows() {
         let (e, n) = (data(5, 200), data(6, 300));
-        // By hand: union rows 0 and 2 are D_E's (3 rows), 5 and 7 D_N's.
+        // By hand: union rows 0 and 2 are D_E's (3 rows), 5, 7 and 3 (the
+        // first) D_N's.
         let t = OfflineTrainer::new(config(OfflineMethod::Dwbc), &data(7, 3), std::slice::from_ref(&n)).unwrap();
-        let m = Minibatch { obs: vec![], actions: vec![], next_obs: vec![], rows: vec![0, 5, 2, 7] };
-        let (d_n, all) = t.weight_sums(&m, &[0.1, 0.2, 0.3, 0.4]);
-        assert!((d_n - 0.6).abs() < 1e-12 && (all - 1.0).abs() < 1e-12, "{d_n} {all}");
+        let m = Minibatch { obs: vec![], actions: vec![], next_obs: vec![], rows: vec![0, 5, 2, 7, 3] };
+        let (d_n, all) = t.weight_sums(&m, &[0.1, 0.2, 0.3, 0.4, 0.5]);
+        assert!((d_n - 1.1).abs() < 1e-12 && (all - 1.5).abs() < 1e-12, "{d_n} {all}");
         // BC has none; BC-all's is the share of D_N rows among those drawn,
         // counted here from the same generator's draws.
         let mut bc = OfflineTrainer::new(config(OfflineMethod::Bc), &e, std::slice::from_ref(&n)).unwrap();
@@ -737,7 +740,7 @@ mod tests {
         let mut replay = all.rngs[0].clone();
         let drawn: usize = (0..steps).map(|_| all.union.draw(b, &mut replay).rows.iter().filter(|&&i| i >= 200).count()).sum();
         let got = all.iterate().unwrap().nonexpert_weight.unwrap();
-        assert_eq!(got, drawn as f64 / (steps * b) as f64);
+        assert!((got - drawn as f64 / (steps * b) as f64).abs() < 1e-12, "{got} vs {drawn}");
         assert!(drawn > 0 && drawn < steps * b, "{drawn}");
         // The weighting methods: a share in [0, 1], in the log as a column.
         for m in [OfflineMethod::Dwbc, OfflineMethod::IswBc, OfflineMethod::Demodice] {
@@ -748,6 +751,14 @@ mod tests {
             let row = t.record(&s, None);
             assert_eq!(row.nonexpert_weight, Some(Decimal(w)));
         }
+        // DWBC with a union threshold above d's clip gives every union row
+        // weight 0: the whole weight is its expert minibatch's, none on D_N
+        // (and without the expert part in the total the share would be
+        // undefined).
+        let mut c = config(OfflineMethod::Dwbc);
+        c.dwbc.union_threshold = 0.95;
+        let mut t = OfflineTrainer::new(c, &e, std::slice::from_ref(&n)).unwrap();
+        assert_eq!(t.iterate().unwrap().nonexpert_weight, Some(0.0));
     }
 
     #[test]
