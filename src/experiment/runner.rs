@@ -588,10 +588,12 @@ pub struct GridStatus {
     /// Cells pending.
     pub pending: usize,
     /// Estimated seconds left with `jobs` parallel cells (None before any
-    /// cell is done): each task's cells left times the median time of its
-    /// finished cells of the same kind (online or offline), or of that
-    /// kind's in every task, or of all finished cells, for a task with none
-    /// yet. A
+    /// cell is done): each task's cells left of each method times the
+    /// median time of the finished cells of that task and method, or else,
+    /// the first of these that has finished cells: the method's in every
+    /// task, the task's of the same kind (online or offline), that kind's
+    /// in every task, all finished cells. (Methods differ: an offline
+    /// DemoDICE cell takes about 17 times a BC cell.) A
     /// cell's time is its CPU seconds where `usage.csv` has them (a cell
     /// keeps about one core busy; its wall time runs long whenever the
     /// machine was shared; attempts killed from outside are not counted),
@@ -670,17 +672,19 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
     let data =
         plan.grid.envs.iter().map(|env| plan.data.get(env).map_or(DataState::NotStarted, |config| data_state(dir, env, config))).collect();
     let mut s = GridStatus { done: 0, running: 0, failed: Vec::new(), pending: 0, eta_secs: None, per_env: Vec::new(), data };
-    let mut walls: Vec<(usize, f64)> = Vec::new();
-    // Cells left and finished cells' times per group: task × kind (online
-    // or offline, whose cells take minutes where the others take hours).
-    let mut left = vec![0usize; 2 * plan.grid.envs.len()];
+    // Finished cells' times and cells left per group: (task, method,
+    // offline).
+    type Group = (usize, &'static str, bool);
+    let mut walls: Vec<(Group, f64)> = Vec::new();
+    let mut left: std::collections::BTreeMap<Group, usize> = std::collections::BTreeMap::new();
     for env in &plan.grid.envs {
         s.per_env.push((env.clone(), 0, 0, 0, 0));
     }
     for c in &plan.cells {
         let e = plan.grid.envs.iter().position(|x| *x == c.env_id).unwrap_or(0);
         let row = &mut s.per_env[e];
-        let g = 2 * e + usize::from(c.config.method().is_offline());
+        let m = c.config.method();
+        let g: Group = (e, m.name(), m.is_offline());
         match cell_status(dir, &c.id) {
             CellStatus::Done => {
                 s.done += 1;
@@ -693,37 +697,33 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
             CellStatus::Running => {
                 s.running += 1;
                 row.2 += 1;
-                left[g] += 1;
+                *left.entry(g).or_default() += 1;
             }
             CellStatus::Failed => {
                 s.failed.push(c.id.clone());
                 row.3 += 1;
-                left[g] += 1;
+                *left.entry(g).or_default() += 1;
             }
             CellStatus::Pending => {
                 s.pending += 1;
                 row.4 += 1;
-                left[g] += 1;
+                *left.entry(g).or_default() += 1;
             }
         }
     }
     if !walls.is_empty() {
         use crate::eval::median;
-        let all = median(walls.iter().map(|w| w.1).collect());
         let total: f64 = left
             .iter()
-            .enumerate()
-            .map(|(g, &n)| {
-                let own: Vec<f64> = walls.iter().filter(|w| w.0 == g).map(|w| w.1).collect();
-                let kind: Vec<f64> = walls.iter().filter(|w| w.0 % 2 == g % 2).map(|w| w.1).collect();
-                n as f64
-                    * if !own.is_empty() {
-                        median(own)
-                    } else if !kind.is_empty() {
-                        median(kind)
-                    } else {
-                        all
-                    }
+            .map(|(&(e, m, off), &n)| {
+                let like: [&dyn Fn(&Group) -> bool; 5] =
+                    [&|g| g.0 == e && g.1 == m, &|g| g.1 == m, &|g| g.0 == e && g.2 == off, &|g| g.2 == off, &|_| true];
+                let t = like
+                    .iter()
+                    .map(|keep| walls.iter().filter(|w| keep(&w.0)).map(|w| w.1).collect::<Vec<f64>>())
+                    .find(|v| !v.is_empty())
+                    .map_or(0.0, median);
+                n as f64 * t
             })
             .sum();
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -737,9 +737,79 @@ mod tests {
     use super::*;
 
     fn reproduction_plan() -> Plan {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("grids/reproduction.toml");
+        committed_plan("reproduction")
+    }
+
+    fn committed_plan(name: &str) -> Plan {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("grids/{name}.toml"));
         let grid: super::super::grid::Grid = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
         grid.plan().unwrap()
+    }
+
+    /// Marks `cells` finished in `dir`, each with its CPU seconds.
+    fn finish(dir: &Path, cells: &[(&Cell, f64)]) {
+        for (c, cpu) in cells {
+            let cd = dir.join("cells").join(&c.id);
+            std::fs::create_dir_all(&cd).unwrap();
+            std::fs::write(cd.join("summary.json"), "{}").unwrap();
+            std::fs::write(cd.join("progress.csv"), "iteration,wall_sec\n1,900\n").unwrap();
+            std::fs::write(cd.join("usage.csv"), format!("cpu_secs,wall_secs,ok\n{cpu},900,true\n")).unwrap();
+        }
+    }
+
+    /// Methods differ in cost: each method's cells left take its own
+    /// finished cells' median, in the task or else in any task, before the
+    /// task's cells of the same kind and then that kind's anywhere.
+    #[test]
+    fn time_left_is_per_method() {
+        let dir = std::env::temp_dir().join(format!("mgail-eta-methods-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let plan = committed_plan("baselines");
+        std::fs::write(dir.join("plan.json"), serde_json::to_string(&plan).unwrap()).unwrap();
+        let method = |c: &Cell| c.config.method().name();
+        let first = |env: &str, m: &str| plan.cells.iter().find(|c| c.env_id == env && method(c) == m).unwrap();
+        let finished = [(first("Hopper-v5", "bc"), 50.0), (first("Hopper-v5", "demodice"), 900.0), (first("Hopper-v5", "gail"), 200.0)];
+        finish(&dir, &finished);
+        let s = status(&dir, 1).unwrap();
+        assert_eq!(s.done, 3);
+        let expected: f64 = plan
+            .cells
+            .iter()
+            .filter(|c| !finished.iter().any(|(f, _)| f.id == c.id))
+            .map(|c| match (method(c), c.config.method().is_offline(), c.env_id.as_str()) {
+                ("bc", ..) => 50.0,
+                ("demodice", ..) => 900.0,
+                // BC-all, DWBC, ISW-BC: the offline cells' median.
+                (_, true, _) => 475.0,
+                // The online methods: GAIL's one cell.
+                (_, false, _) => 200.0,
+            })
+            .sum();
+        assert_eq!(s.eta_secs, Some(expected));
+        // A method's own cells in the task come before its cells elsewhere,
+        // and a task's offline cells before those of other tasks.
+        let walker = first("Walker2d-v5", "demodice");
+        finish(&dir, &[(walker, 1500.0)]);
+        let expected: f64 = plan
+            .cells
+            .iter()
+            .filter(|c| !finished.iter().any(|(f, _)| f.id == c.id) && c.id != walker.id)
+            .map(|c| match (method(c), c.config.method().is_offline(), c.env_id.as_str()) {
+                ("bc", ..) => 50.0,
+                ("demodice", _, "Hopper-v5") => 900.0,
+                ("demodice", _, "Walker2d-v5") => 1500.0,
+                // HalfCheetah's: DemoDICE's median in the other tasks.
+                ("demodice", ..) => 1200.0,
+                (_, true, "Hopper-v5") => 475.0,
+                (_, true, "Walker2d-v5") => 1500.0,
+                // HalfCheetah's other offline cells: all offline cells'.
+                (_, true, _) => 900.0,
+                (_, false, _) => 200.0,
+            })
+            .sum();
+        assert_eq!(status(&dir, 1).unwrap().eta_secs, Some(expected));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
