@@ -131,7 +131,8 @@ fn grid_run(
 }
 
 /// The grid's state: `{"done", "running", "failed": [ids], "pending",
-/// "eta_secs", "per_env": [[env, done, running, failed, pending], …],
+/// "eta_secs", "eta_guessed": [kinds], "per_env": [[env, done, running,
+/// failed, pending], …],
 /// "data": [state per env]}`, the estimate for `jobs` cells at a time.
 #[pyfunction]
 #[pyo3(signature = (dir, jobs=1))]

@@ -59,6 +59,7 @@ def test_run_status_results_report_export(grid, binary, tmp_path) -> None:
     assert mgail.grid_run(d, jobs=2, mgail_bin=binary) == []
     status = mgail.grid_status(d, jobs=2)
     assert (status["done"], status["running"], status["pending"]) == (4, 0, 0) and status["eta_secs"] is not None
+    assert status["eta_guessed"] == []
 
     # The results are the cells' own numbers, seed by seed.
     results = mgail.grid_results(d)

@@ -389,7 +389,11 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Resu
 
 fn grid_status(dir: &std::path::Path, jobs: usize) -> Result<()> {
     let s = mgail::experiment::runner::status(dir, jobs)?;
-    let eta = s.eta_secs.map(|e| format!(", about {:.0} min left at {jobs} at a time", e / 60.0)).unwrap_or_default();
+    let guess = match s.eta_guessed.as_slice() {
+        [] => String::new(),
+        kinds => format!(" (a guess for the {} cells: none has finished yet)", kinds.join(" and ")),
+    };
+    let eta = s.eta_secs.map(|e| format!(", about {:.0} min left at {jobs} at a time{guess}", e / 60.0)).unwrap_or_default();
     println!("{} done, {} running, {} failed, {} pending{eta}", s.done, s.running, s.failed.len(), s.pending);
     for ((env, done, running, failed, pending), data) in s.per_env.iter().zip(&s.data) {
         println!("  {env}: {done} done, {running} running, {failed} failed, {pending} pending; {data}");

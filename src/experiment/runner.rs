@@ -600,6 +600,10 @@ pub struct GridStatus {
     /// else its wall time. Cells beyond the machine's cores share them, so
     /// the divisor is `jobs`, at most the cores.
     pub eta_secs: Option<f64>,
+    /// The kinds (`"online"`, `"offline"`) of cells left whose time
+    /// [`GridStatus::eta_secs`] took from the other kind's cells, none of
+    /// their own having finished: that part of the estimate is a guess.
+    pub eta_guessed: Vec<&'static str>,
     /// The same counts per task, in the grid's order: (task, done, running,
     /// failed, pending).
     pub per_env: Vec<(String, usize, usize, usize, usize)>,
@@ -671,7 +675,16 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
     let plan = load_plan(dir)?;
     let data =
         plan.grid.envs.iter().map(|env| plan.data.get(env).map_or(DataState::NotStarted, |config| data_state(dir, env, config))).collect();
-    let mut s = GridStatus { done: 0, running: 0, failed: Vec::new(), pending: 0, eta_secs: None, per_env: Vec::new(), data };
+    let mut s = GridStatus {
+        done: 0,
+        running: 0,
+        failed: Vec::new(),
+        pending: 0,
+        eta_secs: None,
+        eta_guessed: Vec::new(),
+        per_env: Vec::new(),
+        data,
+    };
     // Finished cells' times and cells left per group: (task, method,
     // offline).
     type Group = (usize, &'static str, bool);
@@ -713,6 +726,7 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
     }
     if !walls.is_empty() {
         use crate::eval::median;
+        let mut guessed = Vec::new();
         let total: f64 = left
             .iter()
             .map(|(&(e, m, off), &n)| {
@@ -723,9 +737,14 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
                     .map(|keep| walls.iter().filter(|w| keep(&w.0)).map(|w| w.1).collect::<Vec<f64>>())
                     .find(|v| !v.is_empty())
                     .map_or(0.0, median);
+                let kind = if off { "offline" } else { "online" };
+                if !walls.iter().any(|w| w.0.2 == off) && !guessed.contains(&kind) {
+                    guessed.push(kind);
+                }
                 n as f64 * t
             })
             .sum();
+        s.eta_guessed = guessed;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         s.eta_secs = Some(total / jobs.clamp(1, cores.max(1)) as f64);
     }
@@ -770,9 +789,14 @@ mod tests {
         let method = |c: &Cell| c.config.method().name();
         let first = |env: &str, m: &str| plan.cells.iter().find(|c| c.env_id == env && method(c) == m).unwrap();
         let finished = [(first("Hopper-v5", "bc"), 50.0), (first("Hopper-v5", "demodice"), 900.0), (first("Hopper-v5", "gail"), 200.0)];
+        // With only an online cell finished, the offline cells' time is a
+        // guess, and said to be.
+        finish(&dir, &finished[2..]);
+        assert_eq!(status(&dir, 1).unwrap().eta_guessed, vec!["offline"]);
         finish(&dir, &finished);
         let s = status(&dir, 1).unwrap();
         assert_eq!(s.done, 3);
+        assert!(s.eta_guessed.is_empty());
         let expected: f64 = plan
             .cells
             .iter()
