@@ -40,6 +40,11 @@ pub trait TaskDef {
     }
 }
 
+/// A task's keyword arguments that differ from their defaults, by name.
+type NonDefaultFn = fn(&ParsedId) -> Result<Vec<(&'static str, Literal)>, EnvError>;
+/// Makes a task's environment from its parsed id and its canonical id.
+type MakeFn = fn(&ParsedId, String) -> Result<Box<dyn Env>, EnvError>;
+
 /// A task in the registry: its [`TaskDef`] as values.
 pub struct Registration {
     /// Gymnasium's id.
@@ -49,8 +54,8 @@ pub struct Registration {
     /// A few words on the task.
     pub summary: &'static str,
     describe: fn() -> Vec<ArgInfo>,
-    non_default: fn(&ParsedId) -> Result<Vec<(&'static str, Literal)>, EnvError>,
-    make: fn(&ParsedId, String) -> Result<Box<dyn Env>, EnvError>,
+    non_default: NonDefaultFn,
+    make: MakeFn,
     xml_file: fn(&ParsedId) -> Result<Option<String>, EnvError>,
 }
 

@@ -495,8 +495,8 @@ pub enum PlanFileError {
     Grid {
         /// The file.
         path: std::path::PathBuf,
-        /// Why.
-        source: GridError,
+        /// Why (boxed: a grid error is large, and this one is rare).
+        source: Box<GridError>,
     },
 }
 
@@ -510,7 +510,7 @@ pub fn plan_file(grid: &std::path::Path, out: &std::path::Path) -> Result<(Grid,
     };
     let text = std::fs::read_to_string(grid).map_err(io(grid))?;
     let g: Grid = toml::from_str(&text).map_err(|e| PlanFileError::Parse { path: grid.to_owned(), message: e.to_string() })?;
-    let plan = g.plan().map_err(|source| PlanFileError::Grid { path: grid.to_owned(), source })?;
+    let plan = g.plan().map_err(|source| PlanFileError::Grid { path: grid.to_owned(), source: Box::new(source) })?;
     std::fs::create_dir_all(out).map_err(io(out))?;
     let path = super::layout::GridDir::new(out).plan();
     let json = serde_json::to_string_pretty(&plan).expect("a plan serialises");
