@@ -590,10 +590,12 @@ pub struct GridStatus {
     /// Estimated seconds left with `jobs` parallel cells (None before any
     /// cell is done): each task's cells left of each method times the
     /// median time of the finished cells of that task and method, or else,
-    /// the first of these that has finished cells: the method's in every
-    /// task, the task's of the same kind (online or offline), that kind's
-    /// in every task, all finished cells. (Methods differ: an offline
-    /// DemoDICE cell takes about 17 times a BC cell.) A
+    /// the first of these that has finished cells: for an offline method,
+    /// the method's in every task, then the task's offline cells (offline
+    /// methods differ: a DemoDICE cell takes about 17 times a BC cell); for
+    /// an online one, the task's online cells, then the method's in every
+    /// task (the simulator's cost is the task's); then that kind's in every
+    /// task, all finished cells. A
     /// cell's time is its CPU seconds where `usage.csv` has them (a cell
     /// keeps about one core busy; its wall time runs long whenever the
     /// machine was shared; attempts killed from outside are not counted),
@@ -730,8 +732,12 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
         let total: f64 = left
             .iter()
             .map(|(&(e, m, off), &n)| {
-                let like: [&dyn Fn(&Group) -> bool; 5] =
-                    [&|g| g.0 == e && g.1 == m, &|g| g.1 == m, &|g| g.0 == e && g.2 == off, &|g| g.2 == off, &|_| true];
+                let (method, task): (&dyn Fn(&Group) -> bool, &dyn Fn(&Group) -> bool) = (&|g| g.1 == m, &|g| g.0 == e && g.2 == off);
+                // Offline methods differ more than tasks do (BC to DemoDICE
+                // 17-fold); online methods less (the simulator's cost is
+                // the task's), so their task comes first.
+                let (second, third) = if off { (method, task) } else { (task, method) };
+                let like: [&dyn Fn(&Group) -> bool; 5] = [&|g| g.0 == e && g.1 == m, second, third, &|g| g.2 == off, &|_| true];
                 let t = like
                     .iter()
                     .map(|keep| walls.iter().filter(|w| keep(&w.0)).map(|w| w.1).collect::<Vec<f64>>())
@@ -833,6 +839,31 @@ mod tests {
             })
             .sum();
         assert_eq!(status(&dir, 1).unwrap().eta_secs, Some(expected));
+        // Online cells: the task's online cells before the method's in
+        // other tasks.
+        let (walker_gail, hopper_ugail) = (first("Walker2d-v5", "gail"), first("Hopper-v5", "u-gail"));
+        finish(&dir, &[(walker_gail, 1000.0), (hopper_ugail, 250.0)]);
+        let done = [finished[0].0, finished[1].0, finished[2].0, walker, walker_gail, hopper_ugail];
+        let online: f64 = plan
+            .cells
+            .iter()
+            .filter(|c| !c.config.method().is_offline() && !done.iter().any(|d| d.id == c.id))
+            .map(|c| match (method(c), c.env_id.as_str()) {
+                ("gail", "Hopper-v5") => 200.0,
+                ("u-gail", "Hopper-v5") => 250.0,
+                (_, "Hopper-v5") => 225.0,
+                // Walker2d's U-GAIL: the task's GAIL cell, not Hopper's U-GAIL.
+                (_, "Walker2d-v5") => 1000.0,
+                // HalfCheetah has none: the method's elsewhere, else all online.
+                ("gail", _) => 600.0,
+                ("u-gail", _) => 250.0,
+                _ => 250.0,
+            })
+            .sum();
+        let offline_before: f64 = expected
+            - plan.cells.iter().filter(|c| !c.config.method().is_offline() && !done[..4].iter().any(|d| d.id == c.id)).count() as f64
+                * 200.0;
+        assert_eq!(status(&dir, 1).unwrap().eta_secs, Some(offline_before + online));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
