@@ -8,7 +8,7 @@
 #
 # First call: makes the worktree at COMMIT (default HEAD) in RUN_DIR/src,
 # builds it, plans the grid into RUN_DIR/grid. Every call (rerun it after a
-# stop, a reboot or a new session): `grid run --jobs 2` at nice 19, which
+# stop, a reboot or a new session): `grid run --jobs 2` (JOBS) at nice 19, which
 # resumes every cell from its checkpoints. On a new machine, each task's
 # data comes from a committed data build (DATA_FROM/data/ENV, default
 # docs/results/NAME): recollected from its chosen policies (`mgail data
@@ -19,6 +19,8 @@
 # has are copied in, so they count as done. E.g. the Ant grids on the
 # reproduction's data:
 #   DATA_FROM=docs/results/reproduction bash tools/long-grid.sh grids/ant-3m.toml /work/ant-3m
+# JOBS=N runs N cells at a time (default 2; e.g. JOBS=1 beside the last cell
+# of another grid).
 # ONLY="PATTERN ..." restricts the run to the cells matching a pattern, e.g.
 #   ONLY="*_bc_* *_bcall_* *_pugail_* *_dwbc_*" bash tools/long-grid.sh grids/baselines.toml /work/baselines
 # The commit used is in RUN_DIR/src (git -C RUN_DIR/src log -1); export with
@@ -73,4 +75,5 @@ done
 ONLY_ARGS=()
 read -ra PATTERNS <<< "${ONLY:-}"  # split on spaces, no glob expansion
 for p in "${PATTERNS[@]}"; do ONLY_ARGS+=(--only "$p"); done
-exec nice -n 19 "$BIN" grid run "$RUN/grid" --jobs 2 "${ONLY_ARGS[@]}"
+JOBS=${JOBS:-2}
+exec nice -n 19 "$BIN" grid run "$RUN/grid" --jobs "$JOBS" "${ONLY_ARGS[@]}"
