@@ -562,11 +562,6 @@ fn section<'a>(md: &'a str, heading: &str) -> &'a str {
     &rest[..rest.find("\n## ").unwrap_or(rest.len())]
 }
 
-/// A grid with an offline method beside a GAIL-family one: the offline
-/// cells are the runs `mgail train --method dwbc` makes from the same data
-/// and config; the report puts them in the final-return tables with their
-/// tests against GAIL, leaves them out of the total-return tables, and
-/// draws their curves over gradient steps; the export reports the same.
 /// PU-GAIL's cells in a grid: the report shows their share of clamped
 /// discriminator steps, and none for GAIL.
 #[test]
@@ -591,6 +586,11 @@ fn a_grid_with_pu_gail_reports_its_clamped_steps() {
     assert!(!md.contains("## Share of the policy loss's weight"), "no offline method here");
 }
 
+/// A grid with an offline method beside a GAIL-family one: the offline
+/// cells are the runs `mgail train --method dwbc` makes from the same data
+/// and config; the report puts them in the final-return tables with their
+/// tests against GAIL, leaves them out of the total-return tables, and
+/// draws their curves over gradient steps; the export reports the same.
 #[test]
 fn a_grid_with_an_offline_method_plans_runs_and_reports() {
     let root = TempDir::new("grid-offline");

@@ -8,8 +8,8 @@
 #
 # First call: makes the worktree at COMMIT (default HEAD) in RUN_DIR/src,
 # builds it, plans the grid into RUN_DIR/grid. Every call (rerun it after a
-# stop, a reboot or a new session): `grid run --jobs 2` (JOBS) at nice 19, which
-# resumes every cell from its checkpoints. On a new machine, each task's
+# stop, a reboot or a new session): `grid run --jobs $JOBS` (default 2) at
+# nice 19, which resumes every cell from its checkpoints. On a new machine, each task's
 # data comes from a committed data build (DATA_FROM/data/ENV, default
 # docs/results/NAME): recollected from its chosen policies (`mgail data
 # recollect --train-expert`: minutes; where the folder kept only the

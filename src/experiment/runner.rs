@@ -165,10 +165,9 @@ pub fn load_plan(dir: &Path) -> Result<Plan, RunnerError> {
 /// in `usage-live-PID-T.json` (T: its start, in ns since the epoch, since
 /// pids repeat across machines and boots; after its first iteration, then
 /// at most every [`LIVE_USAGE_EVERY`]); an attempt killed from outside
-/// leaves that file,
-/// and the next attempt to end appends it to `usage.csv` as an attempt
-/// that did not finish (`ok` = false), so that the cell's compute counts
-/// every attempt up to its last record.
+/// leaves that file, and the next attempt to end appends it to `usage.csv`
+/// as an attempt that did not finish (`ok` = false), so that the cell's
+/// compute counts every attempt up to its last record.
 pub fn run_cell(dir: &Path, id: &str) -> Result<(), RunnerError> {
     let grid = GridDir::new(dir);
     let plan = load_plan(dir)?;
