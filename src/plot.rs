@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::io::write_atomic;
 
@@ -49,12 +50,30 @@ pub struct Marker {
     pub at: (f64, f64),
 }
 
-/// Draws `series` as lines and `markers` as labelled dots into the SVG file
-/// `path`, and the same figure into the PNG beside it (`path` with the
-/// extension `png`), at twice the SVG's size.
-pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series], markers: &[Marker]) -> Result<(), PlotError> {
+/// A labelled horizontal line under the series (a reference return, such
+/// as the expert's), dashed, its label above its left end.
+pub struct Level {
+    /// Label written above it.
+    pub label: String,
+    /// Height.
+    pub y: f64,
+}
+
+/// Draws `series` as lines, `markers` as labelled dots and `levels` as
+/// dashed horizontal lines into the SVG file `path`, and the same figure
+/// into the PNG beside it (`path` with the extension `png`), at twice the
+/// SVG's size.
+pub fn line_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    markers: &[Marker],
+    levels: &[Level],
+) -> Result<(), PlotError> {
     let mut svg = String::new();
-    draw(&mut svg, title, x_label, y_label, series, markers)
+    draw(&mut svg, title, x_label, y_label, series, markers, levels)
         .map_err(|e| PlotError::Draw { path: path.to_owned(), message: e.to_string() })?;
     write_atomic(path, svg.as_bytes()).map_err(|source| PlotError::Write { path: path.to_owned(), source })?;
     let png_path = path.with_extension("png");
@@ -180,7 +199,15 @@ fn trim(v: f64) -> String {
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
-fn draw(svg: &mut String, title: &str, x_label: &str, y_label: &str, series: &[Series], markers: &[Marker]) -> DrawResult {
+fn draw(
+    svg: &mut String,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    markers: &[Marker],
+    levels: &[Level],
+) -> DrawResult {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     let mut extend = |x: f64, y: f64| {
         if x.is_finite() && y.is_finite() {
@@ -197,6 +224,12 @@ fn draw(svg: &mut String, title: &str, x_label: &str, y_label: &str, series: &[S
     for m in markers {
         extend(m.at.0, m.at.1);
     }
+    // A level spans the x range of the rest; it widens only the y range.
+    if x0 <= x1 {
+        for y in levels.iter().map(|l| l.y).filter(|y| y.is_finite()) {
+            (y0, y1) = (y0.min(y), y1.max(y));
+        }
+    }
     if !(x0 < x1) {
         (x0, x1) = (x0.min(0.0), x0.max(0.0) + 1.0);
     }
@@ -205,6 +238,7 @@ fn draw(svg: &mut String, title: &str, x_label: &str, y_label: &str, series: &[S
     }
     let pad = (y1 - y0) * 0.05;
     // Room on the right for the labels of markers at the last x.
+    let x_end = x1;
     let x1 = x1 + (x1 - x0) * 0.12;
     let root = SVGBackend::with_string(svg, (800, 480)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -224,6 +258,14 @@ fn draw(svg: &mut String, title: &str, x_label: &str, y_label: &str, series: &[S
         .x_label_formatter(&|x| tick(*x, x_span, x0.abs().max(x1.abs())))
         .y_label_formatter(&|y| tick(*y, y_span, y0.abs().max(y1.abs())))
         .draw()?;
+    // The levels end where the data do, left of the markers' label room.
+    let grey = BLACK.mix(0.7);
+    for l in levels.iter().filter(|l| l.y.is_finite()) {
+        let style = BLACK.mix(0.55).stroke_width(1);
+        chart.draw_series(DashedLineSeries::new([(x0, l.y), (x_end, l.y)], 6, 4, style))?;
+        let font = TextStyle::from(("sans-serif", 13).into_font()).color(&grey).pos(Pos::new(HPos::Left, VPos::Bottom));
+        chart.draw_series(std::iter::once(Text::new(format!(" {}", l.label), (x0, l.y), font)))?;
+    }
     for (i, s) in series.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         if let Some(band) = &s.band {
@@ -274,7 +316,7 @@ mod tests {
             Series::line("seed 0", vec![(0.0, 1.0), (1.0, 3.0)]),
             Series::mean_se("mean", &[(0.0, vec![1.0, 2.0]), (1.0, vec![2.0, 4.0])]),
         ];
-        line_chart(&path, "Title", "x", "y", &series, &[Marker { label: "50 %".into(), at: (0.5, 2.0) }]).unwrap();
+        line_chart(&path, "Title", "x", "y", &series, &[Marker { label: "50 %".into(), at: (0.5, 2.0) }], &[]).unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
         assert!(svg.starts_with("<svg") && svg.contains("Title") && svg.contains("seed 0") && svg.contains("50 %"));
         assert!(svg.contains("<polygon"), "the ± SE band is drawn");
@@ -296,5 +338,39 @@ mod tests {
         assert_eq!(m.points, vec![(0.0, 2.0)]);
         assert_eq!(m.band, Some(vec![1.0]));
         std::fs::remove_file(path).unwrap();
+    }
+
+    /// A level is a dashed line with its label, over the data's x range,
+    /// and the y axis grows to hold it.
+    #[test]
+    fn levels_are_dashed_lines_inside_the_y_range() {
+        let path = std::env::temp_dir().join(format!("mgail-plot-levels-{}.svg", std::process::id()));
+        let series = [Series::line("run", vec![(0.0, 1.0), (10.0, 3.0)])];
+        let levels = [Level { label: "expert 40".into(), y: 40.0 }, Level { label: "ignored".into(), y: f64::NAN }];
+        line_chart(&path, "T", "x", "y", &series, &[], &levels).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        let without = std::env::temp_dir().join(format!("mgail-plot-levels-none-{}.svg", std::process::id()));
+        line_chart(&without, "T", "x", "y", &series, &[], &[]).unwrap();
+        let plain = std::fs::read_to_string(&without).unwrap();
+        assert!(svg.contains("expert 40") && !svg.contains("ignored"));
+        // The y ticks (right-aligned labels, their text on the next line)
+        // reach the level; they stop at 3 without it.
+        let top_tick = |s: &str| {
+            let lines: Vec<&str> = s.lines().collect();
+            lines
+                .windows(2)
+                .filter(|w| w[0].contains("text-anchor=\"end\""))
+                .filter_map(|w| w[1].trim().parse::<f64>().ok())
+                .fold(f64::MIN, f64::max)
+        };
+        assert!(top_tick(&svg) >= 35.0, "top y tick {}", top_tick(&svg));
+        assert!((3.0..10.0).contains(&top_tick(&plain)), "top y tick {}", top_tick(&plain));
+        // Dashes: one line of 2 points becomes many short segments.
+        let lines = |s: &str| s.matches("<line").count() + s.matches("<polyline").count();
+        assert!(lines(&svg) > lines(&plain) + 5, "{} vs {}", lines(&svg), lines(&plain));
+        for p in [&path, &without] {
+            std::fs::remove_file(p).unwrap();
+            std::fs::remove_file(p.with_extension("png")).unwrap();
+        }
     }
 }

@@ -189,7 +189,7 @@ pub fn plot(args: PlotArgs) -> Result<()> {
         );
     }
     let x_label = units.into_iter().next().unwrap_or("agent samples");
-    mgail::plot::line_chart(&args.out, &args.title, x_label, "evaluation return", &series, &[])?;
+    mgail::plot::line_chart(&args.out, &args.title, x_label, "evaluation return", &series, &[], &[])?;
     println!("{} (and .png)", args.out.display());
     Ok(())
 }

@@ -786,7 +786,8 @@ fn draw_figure(
         measured.iter().map(|m| (m.iteration as f64, m.mean)).collect(),
     ));
     let title = format!("{}: TRPO experts, returns with exploration noise", config.env_id);
-    line_chart(&out.join("figure3.svg"), &title, "iteration", "return", &series, markers).map_err(|e| BuildError::Config(e.to_string()))
+    line_chart(&out.join("figure3.svg"), &title, "iteration", "return", &series, markers, &[])
+        .map_err(|e| BuildError::Config(e.to_string()))
 }
 
 /// An expert's training return, as its `progress.csv` logs it.

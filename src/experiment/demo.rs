@@ -159,7 +159,9 @@ pub fn demo(config: &DemoConfig, out: &Path, observer: &mut dyn FnMut(DemoEvent<
     let figure = out.join("learning-curves.svg");
     let title = format!("{}: mean evaluation return ± SE over {} seeds", config.env_id, config.seeds.len());
     let y_label = format!("return (mean action, {} episodes)", config.imitation.eval_episodes);
-    line_chart(&figure, &title, "agent samples", &y_label, &curves, &[]).map_err(|e| DemoError::Other(e.to_string()))?;
+    let levels =
+        super::report::figures::reference_levels(summary.expert_deterministic_return, Some(summary.non_experts[0].checkpoint.mean));
+    line_chart(&figure, &title, "agent samples", &y_label, &curves, &[], &levels).map_err(|e| DemoError::Other(e.to_string()))?;
     let report = out.join("report.md");
     write_atomic(&report, report_text(config, &summary, &results).as_bytes())
         .map_err(|e| DemoError::Other(format!("{}: {e}", report.display())))?;

@@ -40,6 +40,11 @@ pub struct Reference {
     /// The chosen expert's deterministic return
     /// (`expert_deterministic_return` of the data build's summary.json).
     pub expert: f64,
+    /// Each non-expert set's policy's return under its exploration noise,
+    /// the policy that collected the set (the build's `non_experts[].
+    /// checkpoint.mean`), by target percent; for the figures, not the
+    /// normalised scores.
+    pub non_experts: BTreeMap<u32, f64>,
 }
 
 impl Reference {
@@ -58,12 +63,20 @@ impl Reference {
 #[derive(Deserialize)]
 struct BuildReturns {
     expert_deterministic_return: f64,
-    random: RandomReturn,
+    random: MeanReturn,
+    #[serde(default)]
+    non_experts: Vec<NonExpertReturn>,
 }
 
 #[derive(Deserialize)]
-struct RandomReturn {
+struct MeanReturn {
     mean: f64,
+}
+
+#[derive(Deserialize)]
+struct NonExpertReturn {
+    target: f64,
+    checkpoint: MeanReturn,
 }
 
 /// The references of the tasks with a readable `data/ENV/summary.json`
@@ -87,7 +100,8 @@ pub(super) fn references(dir: &Path, initial: &BTreeMap<String, Vec<f64>>, envs:
             Some(v) => (crate::eval::stats::mean(v), RandomSource::InitialEvaluations(v.len())),
             None => (b.random.mean, RandomSource::StochasticRandomPolicy),
         };
-        let r = Reference { random, random_source, expert: b.expert_deterministic_return };
+        let non_experts = b.non_experts.iter().map(|n| ((n.target * 100.0).round() as u32, n.checkpoint.mean)).collect();
+        let r = Reference { random, random_source, expert: b.expert_deterministic_return, non_experts };
         if r.span() > 0.0 {
             out.insert(env.clone(), r);
         }

@@ -2,18 +2,37 @@
 //! evaluation return of every online column against agent samples
 //! (iteration × K), with a ±SE band over seeds, and one of the row's
 //! offline columns against gradient steps (an offline run steps no
-//! environment to learn); SVG and a PNG beside each.
+//! environment to learn); SVG and a PNG beside each. Both have the task's
+//! expert return and the return of the policy that collected the row's
+//! D_N as dashed levels, where the data build's summary.json has them.
 
 use std::path::{Path, PathBuf};
 
 use super::ReportError;
-use super::model::{Cell, ReportModel};
-use crate::plot::{Series, line_chart};
+use super::model::{Cell, ReportModel, Row};
+use crate::plot::{Level, Series, line_chart};
 
 /// A column's mean curve, each iteration at `x_per_iteration` on the x axis.
 fn series(cell: &Cell, x_per_iteration: u64) -> Series {
     let values: Vec<(f64, Vec<f64>)> = cell.runs.curve.iter().map(|(&it, v)| ((it * x_per_iteration) as f64, v.clone())).collect();
     Series::mean_se(cell.col.label(), &values)
+}
+
+/// The reference levels of a figure: the expert's deterministic return
+/// (the scale of the evaluations) and, if known, the return of the policy
+/// that collected D_N under its exploration noise (the data's own quality).
+pub(crate) fn reference_levels(expert: f64, non_expert: Option<f64>) -> Vec<Level> {
+    let mut out = vec![Level { label: format!("expert, mean action: {expert:.0}"), y: expert }];
+    if let Some(y) = non_expert {
+        out.push(Level { label: format!("D_N's policy, with its noise: {y:.0}"), y });
+    }
+    out
+}
+
+/// A row's [`reference_levels`], from its task's reference returns.
+fn levels(model: &ReportModel, row: &Row) -> Vec<Level> {
+    let Some(r) = model.references.get(&row.key.env_id) else { return Vec::new() };
+    reference_levels(r.expert, r.non_experts.get(&row.key.non_expert_pct).copied())
 }
 
 /// Draws the figures of every row with curves into `out`; returns the SVG
@@ -34,7 +53,7 @@ pub fn render(model: &ReportModel, out: &Path) -> Result<Vec<PathBuf>, ReportErr
                 .map(|c| series(c, if offline { c.runs.gradient_steps.unwrap_or(1) } else { row.key.k as u64 }))
                 .collect();
             let path = out.join(name);
-            line_chart(&path, &title, x_label, "evaluation return", &lines, &[])
+            line_chart(&path, &title, x_label, "evaluation return", &lines, &[], &levels(model, row))
                 .map_err(|e| ReportError::Figure { message: e.to_string() })?;
             files.push(path);
         }

@@ -37,6 +37,14 @@ pub fn render(model: &ReportModel, figures: bool) -> String {
     super::extras::render(&mut md, model);
     super::markdown_against::render(&mut md, model);
     let _ = writeln!(md, "## Learning curves (mean ± SE over seeds)\n");
+    if figures && !model.references.is_empty() {
+        let _ = writeln!(
+            md,
+            "Dashed: the task's expert return with its mean action (the evaluations' own protocol) and the return of the policy \
+             that collected the row's D_N, with its exploration noise (as its data were collected), from the data build's \
+             summary.json.\n"
+        );
+    }
     if figures {
         for row in model.rows.iter().filter(|r| r.has_curves()) {
             let _ = writeln!(md, "![{}]({})\n", row.figure_title(), row.figure_name());

@@ -123,7 +123,8 @@ fn comparisons_with_gail_in_the_model() {
     std::fs::create_dir_all(dir.join("data/Hopper-v5")).unwrap();
     std::fs::write(
         dir.join("data/Hopper-v5/summary.json"),
-        r#"{"expert_deterministic_return": 1010.0, "random": {"mean": -50.0}, "other": 1}"#,
+        r#"{"expert_deterministic_return": 1010.0, "random": {"mean": -50.0}, "other": 1,
+            "non_experts": [{"target": 0.5, "checkpoint": {"mean": 400.0, "iteration": 3}}, {"target": 0.7, "checkpoint": {"mean": 600.0}}]}"#,
     )
     .unwrap();
     // GAIL's seeds end at 100..104, M-GAIL's at 200..204; all start at 10.
@@ -141,6 +142,7 @@ fn comparisons_with_gail_in_the_model() {
     let m = load(&dir, &plan).unwrap();
     let r = &m.references["Hopper-v5"];
     assert_eq!((r.random, r.expert, r.random_source), (10.0, 1010.0, RandomSource::InitialEvaluations(10)));
+    assert_eq!(r.non_experts, [(50, 400.0), (70, 600.0)].into_iter().collect());
     let cell = &m.rows[0].cells[1];
     let a = cell.against_gail(Metric::Final).unwrap();
     assert_eq!(a.comparison.diff, 100.0);
@@ -178,6 +180,12 @@ fn comparisons_with_gail_in_the_model() {
     assert!(md.contains("| Hopper-v5 | 10.0 | 1010.0 | iteration-0 evaluations of 10 runs |"), "{md}");
     let tex = std::fs::read_to_string(dir.join("out/tables.tex")).unwrap();
     assert!(tex.contains("Final return against GAIL"), "{tex}");
+    // The row's figure has the expert's level and its own D_N's (50 %), not
+    // the other set's.
+    let svg = std::fs::read_to_string(dir.join("out").join(m.rows[0].figure_name())).unwrap();
+    assert!(svg.contains("expert, mean action: 1010") && svg.contains("D_N&apos;s policy, with its noise: 400"), "{svg}");
+    assert!(!svg.contains(": 600"));
+    assert!(md.contains("Dashed: the task's expert return"), "{md}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
