@@ -1,7 +1,8 @@
-//! Figures, drawn with plotters as SVG and rasterised by resvg into a PNG
-//! beside it (for viewers and documents that do not show SVG). The PNG's
-//! text uses the system's fonts (DejaVu Sans where installed, as `cargo
-//! xtask` does); both files are written atomically.
+//! Figures (line charts of curves, interval charts of estimates), drawn
+//! with plotters as SVG and rasterised by resvg into a PNG beside it (for
+//! viewers and documents that do not show SVG). The PNG's text uses the
+//! system's fonts (DejaVu Sans where installed, as `cargo xtask` does);
+//! both files are written atomically.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
@@ -50,13 +51,15 @@ pub struct Marker {
     pub at: (f64, f64),
 }
 
-/// A labelled horizontal line under the series (a reference return, such
-/// as the expert's), dashed, its label above its left end.
+/// A labelled dashed line across a chart at a reference value (such as
+/// the expert's return): horizontal in [`line_chart`], under the series,
+/// its label above its left end; vertical in [`interval_chart`].
 pub struct Level {
-    /// Label written above it.
+    /// Label written beside it.
     pub label: String,
-    /// Height.
-    pub y: f64,
+    /// Its value on the chart's value axis (y of a line chart, x of an
+    /// interval chart).
+    pub at: f64,
 }
 
 /// Draws `series` as lines, `markers` as labelled dots and `levels` as
@@ -74,6 +77,40 @@ pub fn line_chart(
 ) -> Result<(), PlotError> {
     let mut svg = String::new();
     draw(&mut svg, title, x_label, y_label, series, markers, levels)
+        .map_err(|e| PlotError::Draw { path: path.to_owned(), message: e.to_string() })?;
+    write_atomic(path, svg.as_bytes()).map_err(|source| PlotError::Write { path: path.to_owned(), source })?;
+    let png_path = path.with_extension("png");
+    let png = rasterise(&svg, 2.0).map_err(|source| PlotError::Rasterise { path: png_path.clone(), source })?;
+    write_atomic(&png_path, &png).map_err(|source| PlotError::Write { path: png_path, source })
+}
+
+/// One row of an [`interval_chart`]: a value with its interval, in colour,
+/// and a reference's value and interval under it, in grey.
+pub struct Interval {
+    /// Label written above the row.
+    pub label: String,
+    /// The value (a dot).
+    pub value: f64,
+    /// Its interval (a bar), if any.
+    pub ci: Option<(f64, f64)>,
+    /// The reference's value and interval (an open dot and a bar), if any.
+    pub reference: Option<(f64, Option<(f64, f64)>)>,
+}
+
+/// Draws `rows` top to bottom as dots with interval bars (a forest plot),
+/// each with its reference under it and `levels` as dashed vertical lines,
+/// into the SVG file `path` and the PNG beside it; `reference_name` says in
+/// the axis label what the grey rows are.
+pub fn interval_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    reference_name: &str,
+    rows: &[Interval],
+    levels: &[Level],
+) -> Result<(), PlotError> {
+    let mut svg = String::new();
+    draw_intervals(&mut svg, title, x_label, reference_name, rows, levels)
         .map_err(|e| PlotError::Draw { path: path.to_owned(), message: e.to_string() })?;
     write_atomic(path, svg.as_bytes()).map_err(|source| PlotError::Write { path: path.to_owned(), source })?;
     let png_path = path.with_extension("png");
@@ -226,7 +263,7 @@ fn draw(
     }
     // A level spans the x range of the rest; it widens only the y range.
     if x0 <= x1 {
-        for y in levels.iter().map(|l| l.y).filter(|y| y.is_finite()) {
+        for y in levels.iter().map(|l| l.at).filter(|y| y.is_finite()) {
             (y0, y1) = (y0.min(y), y1.max(y));
         }
     }
@@ -260,11 +297,11 @@ fn draw(
         .draw()?;
     // The levels end where the data do, left of the markers' label room.
     let grey = BLACK.mix(0.7);
-    for l in levels.iter().filter(|l| l.y.is_finite()) {
+    for l in levels.iter().filter(|l| l.at.is_finite()) {
         let style = BLACK.mix(0.55).stroke_width(1);
-        chart.draw_series(DashedLineSeries::new([(x0, l.y), (x_end, l.y)], 6, 4, style))?;
+        chart.draw_series(DashedLineSeries::new([(x0, l.at), (x_end, l.at)], 6, 4, style))?;
         let font = TextStyle::from(("sans-serif", 13).into_font()).color(&grey).pos(Pos::new(HPos::Left, VPos::Bottom));
-        chart.draw_series(std::iter::once(Text::new(format!(" {}", l.label), (x0, l.y), font)))?;
+        chart.draw_series(std::iter::once(Text::new(format!(" {}", l.label), (x0, l.at), font)))?;
     }
     for (i, s) in series.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
@@ -289,6 +326,78 @@ fn draw(
         .border_style(BLACK)
         .background_style(WHITE.mix(0.8))
         .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+fn draw_intervals(svg: &mut String, title: &str, x_label: &str, reference_name: &str, rows: &[Interval], levels: &[Level]) -> DrawResult {
+    let finite = |v: &f64| v.is_finite();
+    let mut xs: Vec<f64> = levels.iter().map(|l| l.at).filter(finite).collect();
+    for r in rows {
+        let (rv, rci) = r.reference.unwrap_or((f64::NAN, None));
+        let cis = [r.ci, rci].into_iter().flatten().flat_map(|(a, b)| [a, b]);
+        xs.extend([r.value, rv].into_iter().chain(cis).filter(finite));
+    }
+    let (mut x0, mut x1) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    if !(x0 < x1) {
+        (x0, x1) = if x0.is_finite() { (x0 - 1.0, x0 + 1.0) } else { (0.0, 1.0) };
+    }
+    let pad = (x1 - x0) * 0.05;
+    let n = rows.len();
+    // One unit of y per row, the first row on top: its label above the
+    // line, its own dot and bar at +0.1, the reference's at −0.15.
+    let height = 110 + 48 * n as u32;
+    let root = SVGBackend::with_string(svg, (800, height)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(12)
+        .build_cartesian_2d((x0 - pad)..(x1 + pad), -0.5..(n as f64 - 0.35))?;
+    let x_span = x1 - x0;
+    chart
+        .configure_mesh()
+        .light_line_style(WHITE)
+        .disable_y_mesh()
+        .y_labels(0)
+        .x_desc(format!("{x_label}; open, grey: {reference_name}"))
+        .x_label_formatter(&|x| tick(*x, x_span, x0.abs().max(x1.abs())))
+        .draw()?;
+    let grey = BLACK.mix(0.7);
+    for l in levels.iter().filter(|l| l.at.is_finite()) {
+        chart.draw_series(DashedLineSeries::new([(l.at, -0.5), (l.at, n as f64 - 0.35)], 6, 4, BLACK.mix(0.55).stroke_width(1)))?;
+        let font = TextStyle::from(("sans-serif", 13).into_font()).color(&grey).pos(Pos::new(HPos::Center, VPos::Bottom));
+        chart.draw_series(std::iter::once(Text::new(l.label.clone(), (l.at, n as f64 - 0.35), font)))?;
+    }
+    let whisker = |(a, b): (f64, f64), y: f64, style: ShapeStyle| {
+        [
+            PathElement::new(vec![(a, y), (b, y)], style),
+            PathElement::new(vec![(a, y - 0.06), (a, y + 0.06)], style),
+            PathElement::new(vec![(b, y - 0.06), (b, y + 0.06)], style),
+        ]
+    };
+    for (i, r) in rows.iter().enumerate() {
+        let y = (n - 1 - i) as f64;
+        let color = Palette99::pick(i).to_rgba();
+        let font = TextStyle::from(("sans-serif", 14).into_font()).pos(Pos::new(HPos::Left, VPos::Bottom));
+        chart.draw_series(std::iter::once(Text::new(r.label.clone(), (x0 - pad, y + 0.3), font)))?;
+        if let Some((v, ci)) = r.reference {
+            if let Some(ci) = ci.filter(|(a, b)| a.is_finite() && b.is_finite()) {
+                chart.draw_series(whisker(ci, y - 0.15, grey.stroke_width(2)))?;
+            }
+            if v.is_finite() {
+                chart.draw_series(std::iter::once(Circle::new((v, y - 0.15), 5, WHITE.filled())))?;
+                chart.draw_series(std::iter::once(Circle::new((v, y - 0.15), 5, grey.stroke_width(2))))?;
+            }
+        }
+        if let Some(ci) = r.ci.filter(|(a, b)| a.is_finite() && b.is_finite()) {
+            chart.draw_series(whisker(ci, y + 0.1, color.stroke_width(3)))?;
+        }
+        if r.value.is_finite() {
+            chart.draw_series(std::iter::once(Circle::new((r.value, y + 0.1), 6, color.filled())))?;
+        }
+    }
     root.present()?;
     Ok(())
 }
@@ -340,13 +449,47 @@ mod tests {
         std::fs::remove_file(path).unwrap();
     }
 
+    /// An interval chart: a row per estimate, top to bottom, with its
+    /// label, a filled dot and bar, and the reference's open dot and bar;
+    /// missing intervals are left out, the levels drawn.
+    #[test]
+    fn interval_chart_draws_every_row() {
+        let path = std::env::temp_dir().join(format!("mgail-plot-intervals-{}.svg", std::process::id()));
+        let rows = [
+            Interval { label: "first".into(), value: 0.8, ci: Some((0.7, 0.9)), reference: Some((0.6, Some((0.5, 0.7)))) },
+            Interval { label: "second".into(), value: 0.3, ci: None, reference: Some((0.6, None)) },
+        ];
+        let levels = [Level { label: "expert".into(), at: 1.0 }];
+        interval_chart(&path, "Aggregates", "score", "the reference", &rows, &levels).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        for text in ["Aggregates", "first", "second", "expert", "score; open, grey: the reference"] {
+            assert!(svg.contains(text), "no `{text}`");
+        }
+        // Dots: two values, two references (each a white fill and a ring).
+        assert_eq!(svg.matches("<circle").count(), 6, "{svg}");
+        // The first row is above the second: its label has the smaller y.
+        let y_of = |label: &str| {
+            let lines: Vec<&str> = svg.lines().collect();
+            let i = lines.iter().position(|l| l.trim() == label).unwrap();
+            let tag = lines[i - 1];
+            let at = tag.find(" y=\"").unwrap() + 4;
+            tag[at..].split('"').next().unwrap().parse::<f64>().unwrap()
+        };
+        assert!(y_of("first") < y_of("second"));
+        // The height grows with the rows: 110 + 48 per row, doubled in the PNG.
+        let png = std::fs::read(path.with_extension("png")).unwrap();
+        assert_eq!(u32::from_be_bytes(png[20..24].try_into().unwrap()), 2 * (110 + 48 * 2));
+        std::fs::remove_file(path.with_extension("png")).unwrap();
+        std::fs::remove_file(path).unwrap();
+    }
+
     /// A level is a dashed line with its label, over the data's x range,
     /// and the y axis grows to hold it.
     #[test]
     fn levels_are_dashed_lines_inside_the_y_range() {
         let path = std::env::temp_dir().join(format!("mgail-plot-levels-{}.svg", std::process::id()));
         let series = [Series::line("run", vec![(0.0, 1.0), (10.0, 3.0)])];
-        let levels = [Level { label: "expert 40".into(), y: 40.0 }, Level { label: "ignored".into(), y: f64::NAN }];
+        let levels = [Level { label: "expert 40".into(), at: 40.0 }, Level { label: "ignored".into(), at: f64::NAN }];
         line_chart(&path, "T", "x", "y", &series, &[], &levels).unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
         let without = std::env::temp_dir().join(format!("mgail-plot-levels-none-{}.svg", std::process::id()));

@@ -5,12 +5,15 @@
 //! environment to learn); SVG and a PNG beside each. Both have the task's
 //! expert return and the return of the policy that collected the row's
 //! D_N as dashed levels, where the data build's summary.json has them.
+//! Per metric, a forest plot of every method's aggregate across rows (IQM
+//! of expert-normalised scores with its interval, GAIL's on the same rows
+//! under it).
 
 use std::path::{Path, PathBuf};
 
 use super::ReportError;
-use super::model::{Cell, ReportModel, Row};
-use crate::plot::{Level, Series, line_chart};
+use super::model::{Cell, Metric, ReportModel, Row};
+use crate::plot::{Interval, Level, Series, interval_chart, line_chart};
 
 /// A column's mean curve, each iteration at `x_per_iteration` on the x axis.
 fn series(cell: &Cell, x_per_iteration: u64) -> Series {
@@ -22,9 +25,9 @@ fn series(cell: &Cell, x_per_iteration: u64) -> Series {
 /// (the scale of the evaluations) and, if known, the return of the policy
 /// that collected D_N under its exploration noise (the data's own quality).
 pub(crate) fn reference_levels(expert: f64, non_expert: Option<f64>) -> Vec<Level> {
-    let mut out = vec![Level { label: format!("expert, mean action: {expert:.0}"), y: expert }];
+    let mut out = vec![Level { label: format!("expert, mean action: {expert:.0}"), at: expert }];
     if let Some(y) = non_expert {
-        out.push(Level { label: format!("D_N's policy, with its noise: {y:.0}"), y });
+        out.push(Level { label: format!("D_N's policy, with its noise: {y:.0}"), at: y });
     }
     out
 }
@@ -57,6 +60,31 @@ pub fn render(model: &ReportModel, out: &Path) -> Result<Vec<PathBuf>, ReportErr
                 .map_err(|e| ReportError::Figure { message: e.to_string() })?;
             files.push(path);
         }
+    }
+    for metric in Metric::ALL {
+        let rows: Vec<Interval> = model
+            .aggregates(metric)
+            .iter()
+            .map(|r| {
+                let a = &r.aggregate;
+                let (rows, runs) = (a.tasks, a.runs);
+                Interval {
+                    label: format!("{} ({rows} row{}, {runs} runs)", r.col.label(), if rows == 1 { "" } else { "s" }),
+                    value: a.iqm,
+                    ci: a.iqm_ci,
+                    reference: Some((a.reference_iqm, a.reference_iqm_ci)),
+                }
+            })
+            .collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let path = out.join(metric.aggregate_figure_name());
+        let title = format!("{} across rows: IQM of expert-normalised scores, 95 % CI", metric.title());
+        let levels = [Level { label: "random".into(), at: 0.0 }, Level { label: "expert".into(), at: 1.0 }];
+        interval_chart(&path, &title, "normalised score", "GAIL on the same rows", &rows, &levels)
+            .map_err(|e| ReportError::Figure { message: e.to_string() })?;
+        files.push(path);
     }
     Ok(files)
 }

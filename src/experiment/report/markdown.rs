@@ -35,7 +35,7 @@ pub fn render(model: &ReportModel, figures: bool) -> String {
     }
     let _ = writeln!(md, "## Who leads where\n\n{}\n", leads.join("\n"));
     super::extras::render(&mut md, model);
-    super::markdown_against::render(&mut md, model);
+    super::markdown_against::render(&mut md, model, figures);
     let _ = writeln!(md, "## Learning curves (mean ± SE over seeds)\n");
     if figures && !model.references.is_empty() {
         let _ = writeln!(

@@ -49,22 +49,25 @@ when below 0.05). **MDE**: the smallest difference a two-sided t test of these s
 α = 0.05, (t₀.₉₇₅,ν + t₀.₈,ν) s_p √(1/n₁ + 1/n₂), ν = n₁ + n₂ − 2 with the pooled SD s_p; the permutation test's \
 power with 5 seeds against 5 is close to the t test's, but with 3 against 3 it cannot give p < 0.05 at all.";
 
-/// Every added section.
-pub fn render(md: &mut String, model: &ReportModel) {
-    if model.rows.iter().all(|r| r.cells.iter().all(|c| c.against_gail(Metric::Total).is_none())) {
+/// Every added section, on the metrics with a comparison (an offline
+/// method's is final return alone); with `figures`, the aggregates'
+/// figures too.
+pub fn render(md: &mut String, model: &ReportModel, figures: bool) {
+    let metrics: Vec<Metric> = Metric::ALL.into_iter().filter(|&m| model.comparisons(m).next().is_some()).collect();
+    if metrics.is_empty() {
         return;
     }
     let _ = writeln!(md, "## Against GAIL: differences, robust summaries, equivalence and power\n\n{LEGEND}\n");
-    for metric in Metric::ALL {
+    for &metric in &metrics {
         figures_table(md, model, metric);
     }
     let _ = writeln!(md, "## Verdicts against GAIL\n\n{RULE}\n");
-    for metric in Metric::ALL {
+    for &metric in &metrics {
         verdicts_table(md, model, metric);
     }
     references(md, model);
-    for metric in Metric::ALL {
-        aggregates_table(md, model, metric);
+    for &metric in &metrics {
+        aggregates_table(md, model, metric, figures);
     }
 }
 
@@ -154,7 +157,7 @@ fn references(md: &mut String, model: &ReportModel) {
     );
 }
 
-fn aggregates_table(md: &mut String, model: &ReportModel, metric: Metric) {
+fn aggregates_table(md: &mut String, model: &ReportModel, metric: Metric, figures: bool) {
     let rows = model.aggregates(metric);
     if rows.is_empty() {
         return;
@@ -165,4 +168,9 @@ fn aggregates_table(md: &mut String, model: &ReportModel, metric: Metric) {
         let _ = writeln!(md, "| {} | {} |", r.col.label(), aggregate_cells(r).join(" | "));
     }
     md.push('\n');
+    if figures {
+        let name = metric.aggregate_figure_name();
+        let _ =
+            writeln!(md, "![{}: IQM of expert-normalised scores with 95 % CI, GAIL's on the same rows in grey]({name})\n", metric.title());
+    }
 }

@@ -89,6 +89,14 @@ impl Metric {
     fn index(self) -> usize {
         self as usize
     }
+
+    /// The file name of the figure of its aggregates across rows.
+    pub fn aggregate_figure_name(self) -> &'static str {
+        match self {
+            Metric::Total => "aggregate-total.svg",
+            Metric::Final => "aggregate-final.svg",
+        }
+    }
 }
 
 /// Per-seed results of one table cell (in the order the plan lists the

@@ -186,6 +186,12 @@ fn comparisons_with_gail_in_the_model() {
     assert!(svg.contains("expert, mean action: 1010") && svg.contains("D_N&apos;s policy, with its noise: 400"), "{svg}");
     assert!(!svg.contains(": 600"));
     assert!(md.contains("Dashed: the task's expert return"), "{md}");
+    // The aggregates' figures, one per metric, linked below their tables.
+    for metric in Metric::ALL {
+        let svg = std::fs::read_to_string(dir.join("out").join(metric.aggregate_figure_name())).unwrap();
+        assert!(svg.contains("M-GAIL λ=0.5 (1 row, 5 runs)") && svg.contains("GAIL on the same rows"), "{svg}");
+        assert!(md.contains(&format!("]({})", metric.aggregate_figure_name())), "{md}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
