@@ -345,8 +345,13 @@ fn draw_intervals(svg: &mut String, title: &str, x_label: &str, reference_name: 
     let pad = (x1 - x0) * 0.05;
     let n = rows.len();
     // One unit of y per row, the first row on top: its label above the
-    // line, its own dot and bar at +0.1, the reference's at −0.15.
-    let height = 110 + 48 * n as u32;
+    // line, its own dot and bar at +0.1, the reference's at −0.15; above
+    // the first row's label, a strip for the levels' labels, one line
+    // each (two levels close together would otherwise overlap).
+    let shown = levels.iter().filter(|l| l.at.is_finite()).count().max(1);
+    let height = 125 + 48 * n as u32 + 14 * (shown as u32 - 1);
+    let line = 14.0 / 48.0;
+    let top = n as f64 - 0.05 + line * (shown - 1) as f64;
     let root = SVGBackend::with_string(svg, (800, height)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
@@ -354,7 +359,7 @@ fn draw_intervals(svg: &mut String, title: &str, x_label: &str, reference_name: 
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(12)
-        .build_cartesian_2d((x0 - pad)..(x1 + pad), -0.5..(n as f64 - 0.35))?;
+        .build_cartesian_2d((x0 - pad)..(x1 + pad), -0.5..top)?;
     let x_span = x1 - x0;
     chart
         .configure_mesh()
@@ -365,10 +370,12 @@ fn draw_intervals(svg: &mut String, title: &str, x_label: &str, reference_name: 
         .x_label_formatter(&|x| tick(*x, x_span, x0.abs().max(x1.abs())))
         .draw()?;
     let grey = BLACK.mix(0.7);
-    for l in levels.iter().filter(|l| l.at.is_finite()) {
-        chart.draw_series(DashedLineSeries::new([(l.at, -0.5), (l.at, n as f64 - 0.35)], 6, 4, BLACK.mix(0.55).stroke_width(1)))?;
-        let font = TextStyle::from(("sans-serif", 13).into_font()).color(&grey).pos(Pos::new(HPos::Center, VPos::Bottom));
-        chart.draw_series(std::iter::once(Text::new(l.label.clone(), (l.at, n as f64 - 0.35), font)))?;
+    for (i, l) in levels.iter().filter(|l| l.at.is_finite()).enumerate() {
+        chart.draw_series(DashedLineSeries::new([(l.at, -0.5), (l.at, top)], 6, 4, BLACK.mix(0.55).stroke_width(1)))?;
+        // The label on the inner side of its line, so that it stays inside.
+        let (h, text) = if l.at > (x0 + x1) / 2.0 { (HPos::Right, format!("{} ", l.label)) } else { (HPos::Left, format!(" {}", l.label)) };
+        let font = TextStyle::from(("sans-serif", 13).into_font()).color(&grey).pos(Pos::new(h, VPos::Top));
+        chart.draw_series(std::iter::once(Text::new(text, (l.at, top - line * i as f64), font)))?;
     }
     let whisker = |(a, b): (f64, f64), y: f64, style: ShapeStyle| {
         [
@@ -476,9 +483,13 @@ mod tests {
             tag[at..].split('"').next().unwrap().parse::<f64>().unwrap()
         };
         assert!(y_of("first") < y_of("second"));
-        // The height grows with the rows: 110 + 48 per row, doubled in the PNG.
-        let png = std::fs::read(path.with_extension("png")).unwrap();
-        assert_eq!(u32::from_be_bytes(png[20..24].try_into().unwrap()), 2 * (110 + 48 * 2));
+        // The height grows with the rows: 125 + 48 per row, doubled in the
+        // PNG, and 14 more per level label after the first (one line each).
+        let height = |p: &Path| u32::from_be_bytes(std::fs::read(p.with_extension("png")).unwrap()[20..24].try_into().unwrap());
+        assert_eq!(height(&path), 2 * (125 + 48 * 2));
+        let two = [Level { label: "a".into(), at: 0.61 }, Level { label: "b".into(), at: 0.62 }];
+        interval_chart(&path, "Aggregates", "score", "the reference", &rows, &two).unwrap();
+        assert_eq!(height(&path), 2 * (125 + 48 * 2 + 14));
         std::fs::remove_file(path.with_extension("png")).unwrap();
         std::fs::remove_file(path).unwrap();
     }

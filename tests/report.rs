@@ -65,7 +65,7 @@ fn rendering_keeps_the_committed_bytes() {
     for f in std::fs::read_dir(&committed).unwrap() {
         let name = f.unwrap().file_name();
         let name_text = name.to_string_lossy();
-        if name_text.starts_with("curves-") || name_text.starts_with("aggregate-") {
+        if ["curves-", "aggregate-", "final-"].iter().any(|p| name_text.starts_with(p)) {
             assert_eq!(std::fs::read(committed.join(&name)).unwrap(), std::fs::read(out.join(&name)).unwrap(), "{name:?}");
         }
     }

@@ -5,8 +5,10 @@
 //! environment to learn); SVG and a PNG beside each. Both have the task's
 //! expert return and the return of the policy that collected the row's
 //! D_N as dashed levels, where the data build's summary.json has them.
-//! Per metric, a forest plot of every method's aggregate across rows (IQM
-//! of expert-normalised scores with its interval, GAIL's on the same rows
+//! Per row, a forest plot of its final returns (each method's mean with
+//! its bootstrap interval, GAIL's under it, the two levels as vertical
+//! lines); per metric, one of every method's aggregate across rows (IQM of
+//! expert-normalised scores with its interval, GAIL's on the same rows
 //! under it).
 
 use std::path::{Path, PathBuf};
@@ -38,8 +40,9 @@ fn levels(model: &ReportModel, row: &Row) -> Vec<Level> {
     reference_levels(r.expert, r.non_experts.get(&row.key.non_expert_pct).copied())
 }
 
-/// Draws the figures of every row with curves into `out`; returns the SVG
-/// paths in row order (the online figure, then the offline one).
+/// Draws the figures into `out`: each row's curves (the online figure,
+/// then the offline one), each row's final returns, the aggregates; returns
+/// the SVG paths in that order.
 pub fn render(model: &ReportModel, out: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let mut files = Vec::new();
     for row in &model.rows {
@@ -60,6 +63,33 @@ pub fn render(model: &ReportModel, out: &Path) -> Result<Vec<PathBuf>, ReportErr
                 .map_err(|e| ReportError::Figure { message: e.to_string() })?;
             files.push(path);
         }
+    }
+    for row in model.rows.iter().filter(|r| r.has_final_figure()) {
+        let gail = row.cells.iter().find(|c| c.col.is_gail()).and_then(|c| c.stats(Metric::Final));
+        let rows: Vec<Interval> = row
+            .cells
+            .iter()
+            .filter_map(|c| {
+                let s = c.stats(Metric::Final)?;
+                let reference = if c.col.is_gail() { None } else { gail.map(|g| (g.mean, g.ci)) };
+                let seeds = if s.n == 1 { "1 seed".to_owned() } else { format!("{} seeds", s.n) };
+                Some(Interval { label: format!("{} ({seeds})", c.col.label()), value: s.mean, ci: s.ci, reference })
+            })
+            .collect();
+        let path = out.join(row.final_figure_name());
+        let levels: Vec<Level> = model
+            .references
+            .get(&row.key.env_id)
+            .map(|r| {
+                let mut l = vec![Level { label: "expert, mean action".into(), at: r.expert }];
+                l.extend(r.non_experts.get(&row.key.non_expert_pct).map(|&at| Level { label: "D_N's policy, with noise".into(), at }));
+                l
+            })
+            .unwrap_or_default();
+        let title = format!("{}: final return", row.figure_title());
+        interval_chart(&path, &title, "mean final return, 95 % bootstrap CI", "GAIL", &rows, &levels)
+            .map_err(|e| ReportError::Figure { message: e.to_string() })?;
+        files.push(path);
     }
     for metric in Metric::ALL {
         let rows: Vec<Interval> = model

@@ -53,6 +53,16 @@ pub fn render(model: &ReportModel, figures: bool) -> String {
             let _ = writeln!(md, "![{} (over gradient steps)]({})\n", row.offline_figure_title(), row.offline_figure_name());
         }
     }
+    if figures && model.rows.iter().any(|r| r.has_final_figure()) {
+        let _ = writeln!(
+            md,
+            "## Final return per row (mean with 95 % bootstrap CI; GAIL's in grey under each method)\n\n\
+             Dashed: the expert's return with its mean action and the D_N policy's with its noise, as in the curves.\n"
+        );
+        for row in model.rows.iter().filter(|r| r.has_final_figure()) {
+            let _ = writeln!(md, "![{}: final return]({})\n", row.figure_title(), row.final_figure_name());
+        }
+    }
     compute(&mut md, model);
     if !model.missing.is_empty() {
         let _ = writeln!(

@@ -234,6 +234,12 @@ impl Row {
         best
     }
 
+    /// Whether the row has a figure of its final returns: two or more
+    /// cells with one.
+    pub fn has_final_figure(&self) -> bool {
+        self.cells.iter().filter(|c| c.stats(Metric::Final).is_some()).count() >= 2
+    }
+
     /// Whether any online cell has an evaluation curve to draw.
     pub fn has_curves(&self) -> bool {
         self.cells.iter().any(|c| !c.col.method.is_offline() && !c.runs.curve.is_empty())
@@ -255,6 +261,12 @@ impl Row {
     pub fn figure_title(&self) -> String {
         let k = &self.key;
         format!("{}: D_N {} %, N = {}, K = {}", k.env_id, k.non_expert_pct, k.n, k.k)
+    }
+
+    /// The file name of the figure of the row's final returns.
+    pub fn final_figure_name(&self) -> String {
+        let k = &self.key;
+        format!("final-{}-ne{}-n{}-k{}.svg", crate::env::file_name(&k.env_id), k.non_expert_pct, k.n, k.k)
     }
 
     /// The file name of the figure of the row's offline methods.

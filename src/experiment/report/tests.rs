@@ -186,6 +186,12 @@ fn comparisons_with_gail_in_the_model() {
     assert!(svg.contains("expert, mean action: 1010") && svg.contains("D_N&apos;s policy, with its noise: 400"), "{svg}");
     assert!(!svg.contains(": 600"));
     assert!(md.contains("Dashed: the task's expert return"), "{md}");
+    // The row's final returns: both methods, GAIL's under M-GAIL, the levels.
+    let fin = std::fs::read_to_string(dir.join("out").join(m.rows[0].final_figure_name())).unwrap();
+    for text in ["GAIL (5 seeds)", "M-GAIL λ=0.5 (5 seeds)", "expert, mean action", "D_N&apos;s policy, with noise"] {
+        assert!(fin.contains(text), "no `{text}` in {fin}");
+    }
+    assert!(md.contains(&format!("]({})", m.rows[0].final_figure_name())), "{md}");
     // The aggregates' figures, one per metric, linked below their tables.
     for metric in Metric::ALL {
         let svg = std::fs::read_to_string(dir.join("out").join(metric.aggregate_figure_name())).unwrap();
