@@ -21,12 +21,16 @@ pub struct Series {
     /// Half-width of a shaded band around each point (e.g. the standard
     /// error across seeds), if any.
     pub band: Option<Vec<f64>>,
+    /// Its colour, as an index into the palette; `None`: its position
+    /// among the chart's series. (A report gives a method one index, so
+    /// that it has one colour in every figure.)
+    pub color: Option<usize>,
 }
 
 impl Series {
     /// A line without a band.
     pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self { name: name.into(), points, band: None }
+        Self { name: name.into(), points, band: None, color: None }
     }
 
     /// The mean of each x's values as a line, ± their standard error as a
@@ -39,7 +43,12 @@ impl Series {
             points.push((*x, m));
             band.push(if se.is_finite() { se } else { 0.0 });
         }
-        Self { name: name.into(), points, band: Some(band) }
+        Self { name: name.into(), points, band: Some(band), color: None }
+    }
+
+    /// The same series in palette colour `index`.
+    pub fn with_color(self, index: usize) -> Self {
+        Self { color: Some(index), ..self }
     }
 }
 
@@ -95,12 +104,17 @@ pub struct Interval {
     pub ci: Option<(f64, f64)>,
     /// The reference's value and interval (an open dot and a bar), if any.
     pub reference: Option<(f64, Option<(f64, f64)>)>,
+    /// Its colour, a palette index as [`Series::color`]'s; `None`: its
+    /// position among the rows.
+    pub color: Option<usize>,
 }
 
 /// Draws `rows` top to bottom as dots with interval bars (a forest plot),
 /// each with its reference under it and `levels` as dashed vertical lines,
 /// into the SVG file `path` and the PNG beside it; `reference_name` says in
-/// the axis label what the grey rows are.
+/// the axis label what the grey rows are. The x range is the rows' own, so
+/// that the differences between them stay readable: a level outside it is
+/// not drawn but named at that edge with an arrow.
 pub fn interval_chart(
     path: &Path,
     title: &str,
@@ -304,7 +318,7 @@ fn draw(
         chart.draw_series(std::iter::once(Text::new(format!(" {}", l.label), (x0, l.at), font)))?;
     }
     for (i, s) in series.iter().enumerate() {
-        let color = Palette99::pick(i).to_rgba();
+        let color = Palette99::pick(s.color.unwrap_or(i)).to_rgba();
         if let Some(band) = &s.band {
             let upper = s.points.iter().zip(band).map(|(&(x, y), b)| (x, y + b));
             let lower: Vec<(f64, f64)> = s.points.iter().zip(band).map(|(&(x, y), b)| (x, y - b)).collect();
@@ -332,7 +346,7 @@ fn draw(
 
 fn draw_intervals(svg: &mut String, title: &str, x_label: &str, reference_name: &str, rows: &[Interval], levels: &[Level]) -> DrawResult {
     let finite = |v: &f64| v.is_finite();
-    let mut xs: Vec<f64> = levels.iter().map(|l| l.at).filter(finite).collect();
+    let mut xs: Vec<f64> = Vec::new();
     for r in rows {
         let (rv, rci) = r.reference.unwrap_or((f64::NAN, None));
         let cis = [r.ci, rci].into_iter().flatten().flat_map(|(a, b)| [a, b]);
@@ -370,12 +384,20 @@ fn draw_intervals(svg: &mut String, title: &str, x_label: &str, reference_name: 
         .x_label_formatter(&|x| tick(*x, x_span, x0.abs().max(x1.abs())))
         .draw()?;
     let grey = BLACK.mix(0.7);
+    let (left, right) = (x0 - pad, x1 + pad);
     for (i, l) in levels.iter().filter(|l| l.at.is_finite()).enumerate() {
-        chart.draw_series(DashedLineSeries::new([(l.at, -0.5), (l.at, top)], 6, 4, BLACK.mix(0.55).stroke_width(1)))?;
-        // The label on the inner side of its line, so that it stays inside.
-        let (h, text) = if l.at > (x0 + x1) / 2.0 { (HPos::Right, format!("{} ", l.label)) } else { (HPos::Left, format!(" {}", l.label)) };
+        // The label on the inner side of its line, so that it stays inside;
+        // a level beyond an edge gets its label there, with an arrow.
+        let (at, h, text) = if l.at < left {
+            (left, HPos::Left, format!(" ← {}", l.label))
+        } else if l.at > right {
+            (right, HPos::Right, format!("{} → ", l.label))
+        } else {
+            chart.draw_series(DashedLineSeries::new([(l.at, -0.5), (l.at, top)], 6, 4, BLACK.mix(0.55).stroke_width(1)))?;
+            if l.at > (x0 + x1) / 2.0 { (l.at, HPos::Right, format!("{} ", l.label)) } else { (l.at, HPos::Left, format!(" {}", l.label)) }
+        };
         let font = TextStyle::from(("sans-serif", 13).into_font()).color(&grey).pos(Pos::new(h, VPos::Top));
-        chart.draw_series(std::iter::once(Text::new(text, (l.at, top - line * i as f64), font)))?;
+        chart.draw_series(std::iter::once(Text::new(text, (at, top - line * i as f64), font)))?;
     }
     let whisker = |(a, b): (f64, f64), y: f64, style: ShapeStyle| {
         [
@@ -386,9 +408,9 @@ fn draw_intervals(svg: &mut String, title: &str, x_label: &str, reference_name: 
     };
     for (i, r) in rows.iter().enumerate() {
         let y = (n - 1 - i) as f64;
-        let color = Palette99::pick(i).to_rgba();
+        let color = Palette99::pick(r.color.unwrap_or(i)).to_rgba();
         let font = TextStyle::from(("sans-serif", 14).into_font()).pos(Pos::new(HPos::Left, VPos::Bottom));
-        chart.draw_series(std::iter::once(Text::new(r.label.clone(), (x0 - pad, y + 0.3), font)))?;
+        chart.draw_series(std::iter::once(Text::new(r.label.clone(), (left, y + 0.3), font)))?;
         if let Some((v, ci)) = r.reference {
             if let Some(ci) = ci.filter(|(a, b)| a.is_finite() && b.is_finite()) {
                 chart.draw_series(whisker(ci, y - 0.15, grey.stroke_width(2)))?;
@@ -458,18 +480,24 @@ mod tests {
 
     /// An interval chart: a row per estimate, top to bottom, with its
     /// label, a filled dot and bar, and the reference's open dot and bar;
-    /// missing intervals are left out, the levels drawn.
+    /// a missing interval has no bar; a level inside the rows' range is a
+    /// dashed line, one outside is named at its edge.
     #[test]
     fn interval_chart_draws_every_row() {
         let path = std::env::temp_dir().join(format!("mgail-plot-intervals-{}.svg", std::process::id()));
-        let rows = [
-            Interval { label: "first".into(), value: 0.8, ci: Some((0.7, 0.9)), reference: Some((0.6, Some((0.5, 0.7)))) },
-            Interval { label: "second".into(), value: 0.3, ci: None, reference: Some((0.6, None)) },
-        ];
-        let levels = [Level { label: "expert".into(), at: 1.0 }];
+        let row = |label: &str, value: f64, ci: Option<(f64, f64)>, reference: Option<(f64, Option<(f64, f64)>)>| Interval {
+            label: label.into(),
+            value,
+            ci,
+            reference,
+            color: None,
+        };
+        // The first row's interval sets the x range, [0.2, 0.95] padded.
+        let rows = [row("first", 0.8, Some((0.2, 0.95)), Some((0.6, Some((0.5, 0.7))))), row("second", 0.3, None, Some((0.6, None)))];
+        let levels = [Level { label: "inside".into(), at: 0.55 }, Level { label: "expert".into(), at: 1.0 }];
         interval_chart(&path, "Aggregates", "score", "the reference", &rows, &levels).unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
-        for text in ["Aggregates", "first", "second", "expert", "score; open, grey: the reference"] {
+        for text in ["Aggregates", "first", "second", " inside", "expert → ", "score; open, grey: the reference"] {
             assert!(svg.contains(text), "no `{text}`");
         }
         // Dots: two values, two references (each a white fill and a ring).
@@ -486,10 +514,22 @@ mod tests {
         // The height grows with the rows: 125 + 48 per row, doubled in the
         // PNG, and 14 more per level label after the first (one line each).
         let height = |p: &Path| u32::from_be_bytes(std::fs::read(p.with_extension("png")).unwrap()[20..24].try_into().unwrap());
-        assert_eq!(height(&path), 2 * (125 + 48 * 2));
-        let two = [Level { label: "a".into(), at: 0.61 }, Level { label: "b".into(), at: 0.62 }];
-        interval_chart(&path, "Aggregates", "score", "the reference", &rows, &two).unwrap();
         assert_eq!(height(&path), 2 * (125 + 48 * 2 + 14));
+        // Each interval is three strokes (the bar and its two ends): giving
+        // the second row and its reference intervals adds six; moving the
+        // outside level in adds its dashes.
+        let strokes = |s: &str| s.matches("<polyline").count();
+        let both = [
+            row("first", 0.8, Some((0.2, 0.95)), Some((0.6, Some((0.5, 0.7))))),
+            row("second", 0.3, Some((0.25, 0.35)), Some((0.6, Some((0.5, 0.7))))),
+        ];
+        interval_chart(&path, "Aggregates", "score", "the reference", &both, &levels).unwrap();
+        let with_bars = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(strokes(&with_bars), strokes(&svg) + 6);
+        let inside = [Level { label: "inside".into(), at: 0.55 }, Level { label: "expert".into(), at: 0.85 }];
+        interval_chart(&path, "Aggregates", "score", "the reference", &rows, &inside).unwrap();
+        let drawn = std::fs::read_to_string(&path).unwrap();
+        assert!(strokes(&drawn) > strokes(&svg) + 3 && !drawn.contains("→"));
         std::fs::remove_file(path.with_extension("png")).unwrap();
         std::fs::remove_file(path).unwrap();
     }

@@ -641,13 +641,16 @@ fn a_grid_with_an_offline_method_plans_runs_and_reports() {
     assert!(p_gail.parse::<f64>().is_ok(), "p vs GAIL of DWBC: `{p_gail}` in {dwbc}");
     assert!(!section(&md, "## Total return: 95 % bootstrap interval").contains("DWBC"));
     // The comparisons with GAIL: final return alone (DWBC has no total),
-    // with its verdicts. (No aggregates: this tiny build's expert is no
-    // better than the untrained policy, so there is no normalised score.)
+    // with its verdicts. No aggregates: this tiny build's expert (its
+    // deterministic return about −1089) is no better than the runs'
+    // untrained policy (about −1043 at iteration 0), so there is no
+    // normalised score, and no section of them.
     let against = section(&md, "## Against GAIL: differences");
     assert!(against.contains("### Final return against GAIL") && !against.contains("### Total return against GAIL"), "{against}");
     assert!(against.lines().any(|l| l.contains("| DWBC | 2 vs 2 |")), "{against}");
     let verdicts = section(&md, "## Verdicts against GAIL");
     assert!(verdicts.lines().any(|l| l.contains("| DWBC |")) && !verdicts.contains("### Total return"), "{verdicts}");
+    assert!(!md.contains("## Across tasks") && !report.join("aggregate-final.svg").exists(), "{md}");
     // DWBC's share of its policy loss's weight on D_N; none for GAIL.
     let share = section(&md, "## Share of the policy loss's weight on D_N");
     let row: Vec<&str> =

@@ -1,26 +1,40 @@
-//! The learning-curve figures of a [`ReportModel`]: one per row, the mean
-//! evaluation return of every online column against agent samples
-//! (iteration × K), with a ±SE band over seeds, and one of the row's
-//! offline columns against gradient steps (an offline run steps no
-//! environment to learn); SVG and a PNG beside each. Both have the task's
-//! expert return and the return of the policy that collected the row's
-//! D_N as dashed levels, where the data build's summary.json has them.
-//! Per row, a forest plot of its final returns (each method's mean with
-//! its bootstrap interval, GAIL's under it, the two levels as vertical
-//! lines); per metric, one of every method's aggregate across rows (IQM of
-//! expert-normalised scores with its interval, GAIL's on the same rows
-//! under it).
+//! The figures of a [`ReportModel`], each as SVG with a PNG beside it:
+//! - per row, the mean evaluation return of every online column against
+//!   agent samples (iteration × K), with a ±SE band over seeds, and one of
+//!   the row's offline columns against gradient steps (an offline run
+//!   steps no environment to learn);
+//! - per row, a forest plot of its final returns: each method's mean with
+//!   its bootstrap interval, GAIL's under it;
+//! - per metric, a forest plot of every method's aggregate across rows: the
+//!   IQM of expert-normalised scores with its interval, GAIL's on the same
+//!   rows under it, 0 (random) and 1 (expert) as levels.
+//!
+//! The row figures have the task's expert return (mean action) and the
+//! return of the policy that collected the row's D_N (with its noise) as
+//! dashed levels, for the tasks with reference returns (a data build
+//! summary whose expert beats the untrained policy, see
+//! [`super::Reference`]). A method has one colour in every figure: its
+//! column's place in the report.
 
 use std::path::{Path, PathBuf};
 
 use super::ReportError;
-use super::model::{Cell, Metric, ReportModel, Row};
+use super::model::{Cell, ColKey, Metric, ReportModel, Row};
 use crate::plot::{Interval, Level, Series, interval_chart, line_chart};
 
+/// A column's palette index: its place among the report's columns.
+fn color(model: &ReportModel, col: &ColKey) -> Option<usize> {
+    model.cols.iter().position(|c| c == col)
+}
+
 /// A column's mean curve, each iteration at `x_per_iteration` on the x axis.
-fn series(cell: &Cell, x_per_iteration: u64) -> Series {
+fn series(model: &ReportModel, cell: &Cell, x_per_iteration: u64) -> Series {
     let values: Vec<(f64, Vec<f64>)> = cell.runs.curve.iter().map(|(&it, v)| ((it * x_per_iteration) as f64, v.clone())).collect();
-    Series::mean_se(cell.col.label(), &values)
+    let s = Series::mean_se(cell.col.label(), &values);
+    match color(model, &cell.col) {
+        Some(i) => s.with_color(i),
+        None => s,
+    }
 }
 
 /// The reference levels of a figure: the expert's deterministic return
@@ -56,7 +70,7 @@ pub fn render(model: &ReportModel, out: &Path) -> Result<Vec<PathBuf>, ReportErr
                 .cells
                 .iter()
                 .filter(|c| drawn(c, offline))
-                .map(|c| series(c, if offline { c.runs.gradient_steps.unwrap_or(1) } else { row.key.k as u64 }))
+                .map(|c| series(model, c, if offline { c.runs.gradient_steps.unwrap_or(1) } else { row.key.k as u64 }))
                 .collect();
             let path = out.join(name);
             line_chart(&path, &title, x_label, "evaluation return", &lines, &[], &levels(model, row))
@@ -72,22 +86,14 @@ pub fn render(model: &ReportModel, out: &Path) -> Result<Vec<PathBuf>, ReportErr
             .filter_map(|c| {
                 let s = c.stats(Metric::Final)?;
                 let reference = if c.col.is_gail() { None } else { gail.map(|g| (g.mean, g.ci)) };
-                let seeds = if s.n == 1 { "1 seed".to_owned() } else { format!("{} seeds", s.n) };
-                Some(Interval { label: format!("{} ({seeds})", c.col.label()), value: s.mean, ci: s.ci, reference })
+                let seeds = if s.n == 1 { "1 seed, no CI".to_owned() } else { format!("{} seeds", s.n) };
+                let label = format!("{} ({seeds})", c.col.label());
+                Some(Interval { label, value: s.mean, ci: s.ci, reference, color: color(model, &c.col) })
             })
             .collect();
         let path = out.join(row.final_figure_name());
-        let levels: Vec<Level> = model
-            .references
-            .get(&row.key.env_id)
-            .map(|r| {
-                let mut l = vec![Level { label: "expert, mean action".into(), at: r.expert }];
-                l.extend(r.non_experts.get(&row.key.non_expert_pct).map(|&at| Level { label: "D_N's policy, with noise".into(), at }));
-                l
-            })
-            .unwrap_or_default();
         let title = format!("{}: final return", row.figure_title());
-        interval_chart(&path, &title, "mean final return, 95 % bootstrap CI", "GAIL", &rows, &levels)
+        interval_chart(&path, &title, "mean final return, 95 % bootstrap CI", "GAIL", &rows, &levels(model, row))
             .map_err(|e| ReportError::Figure { message: e.to_string() })?;
         files.push(path);
     }
@@ -98,11 +104,14 @@ pub fn render(model: &ReportModel, out: &Path) -> Result<Vec<PathBuf>, ReportErr
             .map(|r| {
                 let a = &r.aggregate;
                 let (rows, runs) = (a.tasks, a.runs);
+                // The stratified bootstrap needs two runs in every row.
+                let no_ci = if a.iqm_ci.is_none() { "; no CI: a row with one run" } else { "" };
                 Interval {
-                    label: format!("{} ({rows} row{}, {runs} runs)", r.col.label(), if rows == 1 { "" } else { "s" }),
+                    label: format!("{} ({rows} row{}, {runs} runs{no_ci})", r.col.label(), if rows == 1 { "" } else { "s" }),
                     value: a.iqm,
                     ci: a.iqm_ci,
                     reference: Some((a.reference_iqm, a.reference_iqm_ci)),
+                    color: color(model, &r.col),
                 }
             })
             .collect();

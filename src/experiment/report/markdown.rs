@@ -40,9 +40,9 @@ pub fn render(model: &ReportModel, figures: bool) -> String {
     if figures && !model.references.is_empty() {
         let _ = writeln!(
             md,
-            "Dashed: the task's expert return with its mean action (the evaluations' own protocol) and the return of the policy \
-             that collected the row's D_N, with its exploration noise (as its data were collected), from the data build's \
-             summary.json.\n"
+            "Dashed, where the data build's summary.json gives them (the reference returns below): the task's expert return \
+             with its mean action (the evaluations' own protocol) and the return of the policy that collected the row's D_N, \
+             with its exploration noise (as the build measured it when it chose that policy).\n"
         );
     }
     if figures {
@@ -54,11 +54,14 @@ pub fn render(model: &ReportModel, figures: bool) -> String {
         }
     }
     if figures && model.rows.iter().any(|r| r.has_final_figure()) {
-        let _ = writeln!(
-            md,
-            "## Final return per row (mean with 95 % bootstrap CI; GAIL's in grey under each method)\n\n\
-             Dashed: the expert's return with its mean action and the D_N policy's with its noise, as in the curves.\n"
-        );
+        let _ = writeln!(md, "## Final return per row (mean with 95 % bootstrap CI; GAIL's in grey under each method)\n");
+        if !model.references.is_empty() {
+            let _ = writeln!(
+                md,
+                "Dashed: the expert's return with its mean action and the D_N policy's with its noise, as in the curves; a level \
+                 beyond the methods' range is named at that edge.\n"
+            );
+        }
         for row in model.rows.iter().filter(|r| r.has_final_figure()) {
             let _ = writeln!(md, "![{}: final return]({})\n", row.figure_title(), row.final_figure_name());
         }

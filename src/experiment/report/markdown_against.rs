@@ -65,9 +65,12 @@ pub fn render(md: &mut String, model: &ReportModel, figures: bool) {
     for &metric in &metrics {
         verdicts_table(md, model, metric);
     }
-    references(md, model);
-    for &metric in &metrics {
-        aggregates_table(md, model, metric, figures);
+    // Without reference returns there is no normalised score to aggregate.
+    if !model.references.is_empty() {
+        references(md, model);
+        for &metric in &metrics {
+            aggregates_table(md, model, metric, figures);
+        }
     }
 }
 

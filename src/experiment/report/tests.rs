@@ -185,12 +185,15 @@ fn comparisons_with_gail_in_the_model() {
     let svg = std::fs::read_to_string(dir.join("out").join(m.rows[0].figure_name())).unwrap();
     assert!(svg.contains("expert, mean action: 1010") && svg.contains("D_N&apos;s policy, with its noise: 400"), "{svg}");
     assert!(!svg.contains(": 600"));
-    assert!(md.contains("Dashed: the task's expert return"), "{md}");
+    assert!(md.contains("Dashed, where the data build's summary.json gives them"), "{md}");
     // The row's final returns: both methods, GAIL's under M-GAIL, the levels.
     let fin = std::fs::read_to_string(dir.join("out").join(m.rows[0].final_figure_name())).unwrap();
-    for text in ["GAIL (5 seeds)", "M-GAIL λ=0.5 (5 seeds)", "expert, mean action", "D_N&apos;s policy, with noise"] {
+    for text in ["GAIL (5 seeds)", "M-GAIL λ=0.5 (5 seeds)", "expert, mean action: 1010", "D_N&apos;s policy, with its noise: 400"] {
         assert!(fin.contains(text), "no `{text}` in {fin}");
     }
+    // Two dots, and one reference (a white fill and a ring) under M-GAIL
+    // alone: none under GAIL itself.
+    assert_eq!(fin.matches("<circle").count(), 4, "{fin}");
     assert!(md.contains(&format!("]({})", m.rows[0].final_figure_name())), "{md}");
     // The aggregates' figures, one per metric, linked below their tables.
     for metric in Metric::ALL {
