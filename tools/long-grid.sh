@@ -23,6 +23,10 @@
 # of another grid).
 # ONLY="PATTERN ..." restricts the run to the cells matching a pattern, e.g.
 #   ONLY="*_bc_* *_bcall_* *_pugail_* *_dwbc_*" bash tools/long-grid.sh grids/baselines.toml /work/baselines
+# and ";" separates phases run one after the other (each to its end; a
+# failed or interrupted phase stops the script), e.g. the cheap methods,
+# then ISW-BC, then the rest:
+#   ONLY="*_bc_* *_bcall_* *_pugail_* *_dwbc_*; *_iswbc_*; *" bash tools/long-grid.sh …
 # The commit used is in RUN_DIR/src (git -C RUN_DIR/src log -1); export with
 #   RUN_DIR/src/target/release/mgail grid export RUN_DIR/grid --out docs/results/NAME
 # (binaries from 0424b3b on take --final-policies, to keep each cell's last
@@ -70,10 +74,16 @@ for from in $CELLS_FROM; do
     fi
   done
 done
-# ONLY="PATTERN ..." runs just the cells whose ids match one of the
-# patterns (`grid run --only`), e.g. a grid's cheap methods first.
-ONLY_ARGS=()
-read -ra PATTERNS <<< "${ONLY:-}"  # split on spaces, no glob expansion
-for p in "${PATTERNS[@]}"; do ONLY_ARGS+=(--only "$p"); done
+# ONLY="PATTERN ...; PATTERN ...": phases, each running just the cells
+# whose ids match one of its patterns (`grid run --only`), e.g. a grid's
+# cheap methods first; no ONLY: one phase of every cell.
 JOBS=${JOBS:-2}
-exec nice -n 19 "$BIN" grid run "$RUN/grid" --jobs "$JOBS" "${ONLY_ARGS[@]}"
+IFS=';' read -ra PHASES <<< "${ONLY:-}"
+[ ${#PHASES[@]} -gt 0 ] || PHASES=("")
+for phase in "${PHASES[@]}"; do
+  ONLY_ARGS=()
+  read -ra PATTERNS <<< "$phase"  # split on spaces, no glob expansion
+  for p in "${PATTERNS[@]}"; do ONLY_ARGS+=(--only "$p"); done
+  [ ${#PHASES[@]} -eq 1 ] || echo "long-grid: phase ${ONLY_ARGS[*]:-(every cell)}"
+  nice -n 19 "$BIN" grid run "$RUN/grid" --jobs "$JOBS" "${ONLY_ARGS[@]}"
+done
