@@ -534,8 +534,8 @@ mod tests {
         std::fs::remove_file(path).unwrap();
     }
 
-    /// A level is a dashed line with its label, over the data's x range,
-    /// and the y axis grows to hold it.
+    /// A level is a dashed line with its label, and the y axis grows to
+    /// hold it; a level that is not a number is left out.
     #[test]
     fn levels_are_dashed_lines_inside_the_y_range() {
         let path = std::env::temp_dir().join(format!("mgail-plot-levels-{}.svg", std::process::id()));
