@@ -486,6 +486,54 @@ fn two_runners_at_once_give_the_results_of_one() {
     std::fs::remove_dir_all(&root).unwrap();
 }
 
+/// The runner does not drain between tasks: at J = 2, with one cell of the
+/// first task selected, the second task's first cell starts while that cell
+/// runs (the second task's data build runs beside it). A runner that waited
+/// for a task's last cell would report it done before starting the next
+/// task's.
+#[test]
+fn the_next_tasks_cells_take_the_slots_a_task_frees() {
+    use mgail::experiment::runner::{RunnerEvent, Selection, load_plan, run_grid};
+    let root = TempDir::new("grid-overlap");
+    // A second task: Pendulum with another gravity and the same data build.
+    let data = &GRID[GRID.find("[data.\"Pendulum-v1\"]").unwrap()..];
+    let grid = GRID.replacen(r#"envs = ["Pendulum-v1"]"#, r#"envs = ["Pendulum-v1", "Pendulum-v1:g=9.0"]"#, 1)
+        + "\n"
+        + &data.replace("[data.\"Pendulum-v1\"", "[data.\"Pendulum-v1:g=9.0\"");
+    let grid_file = root.path().join("two.toml");
+    std::fs::write(&grid_file, grid).unwrap();
+    let dir = root.path().join("grid");
+    ok(common::mgail().args(["grid", "plan"]).arg(&grid_file).arg("--out").arg(&dir));
+    let plan = load_plan(&dir).unwrap();
+    let first = plan.cells.iter().find(|c| c.env_id == "Pendulum-v1").unwrap().id.clone();
+    let second: Vec<String> = plan.cells.iter().filter(|c| c.env_id != "Pendulum-v1").map(|c| c.id.clone()).collect();
+    assert_eq!(second.len(), 4);
+    let patterns: Vec<String> = std::iter::once(first.clone()).chain(second.iter().cloned()).collect();
+    let selection = Selection::new(&plan, &GridDir::new(&dir).plan(), &patterns).unwrap();
+    let mut events = Vec::new();
+    let failed = run_grid(&dir, 2, Path::new(env!("CARGO_BIN_EXE_mgail")), &selection, &mut |e| match e {
+        RunnerEvent::CellStarted { id } => events.push(format!("start {id}")),
+        RunnerEvent::CellDone { id, ok } => events.push(format!("done {id} {ok}")),
+        _ => {}
+    })
+    .unwrap();
+    assert!(failed.is_empty(), "{failed:?}");
+    assert_eq!(events.iter().filter(|e| e.starts_with("start ")).count(), 5, "{events:?}");
+    for id in &patterns {
+        assert!(events.contains(&format!("done {id} true")), "{id}: {events:?}");
+        assert!(dir.join("cells").join(id).join("summary.json").exists(), "{id}");
+    }
+    let first_done = events.iter().position(|e| *e == format!("done {first} true")).unwrap();
+    let second_started = events.iter().position(|e| second.iter().any(|id| *e == format!("start {id}"))).unwrap();
+    assert!(second_started < first_done, "the second task waited for the first's last cell: {events:?}");
+    // The first task's other cells were left alone.
+    let other = plan.cells.iter().filter(|c| c.env_id == "Pendulum-v1" && c.id != first).count();
+    assert_eq!(other, 3);
+    for cell in plan.cells.iter().filter(|c| c.env_id == "Pendulum-v1" && c.id != first) {
+        assert!(!dir.join("cells").join(&cell.id).exists(), "{}", cell.id);
+    }
+}
+
 #[test]
 fn a_failed_data_build_stops_only_its_own_task() {
     let root = std::env::temp_dir().join(format!("mgail-grid-datafail-{}", std::process::id()));

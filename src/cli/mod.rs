@@ -351,21 +351,30 @@ fn grid_plan(grid: &std::path::Path, out: &std::path::Path) -> Result<()> {
 }
 
 fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Result<()> {
-    use mgail::experiment::runner::{RunnerEvent, Selection, load_plan, run_grid};
-    let selection = Selection::new(&load_plan(dir)?, &GridDir::new(dir).plan(), only)?;
+    use mgail::experiment::runner::{CellStatus, RunnerEvent, Selection, cell_status, load_plan, run_grid};
+    let plan = load_plan(dir)?;
+    let selection = Selection::new(&plan, &GridDir::new(dir).plan(), only)?;
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let exe = std::env::current_exe()?;
     let bar = progress::Bar::stages(20);
     let start = std::time::Instant::now();
+    // The cells' bar is the whole run's (a task's last cells end while the
+    // next task's run), so it counts every selected cell not done yet.
+    let left = plan.cells.iter().filter(|c| selection.contains(c) && cell_status(dir, &c.id) != CellStatus::Done).count() as u64;
+    let mut ended = 0;
     let failed = run_grid(dir, jobs, &exe, &selection, &mut |e| {
         match &e {
             RunnerEvent::Data(env) => bar.stage(format!("building data for {env}"), 0),
             RunnerEvent::Build(e) => bar.build_event(e),
             RunnerEvent::Cells { env, to_run, total } => {
-                bar.stage(format!("{env}: running {to_run} of {total} cells, {jobs} at a time"), *to_run as u64);
+                bar.stage(format!("{env}: {to_run} of its {total} cells queued, {jobs} at a time"), left);
+                bar.set_position(ended);
             }
-            RunnerEvent::CellSkipped { .. } | RunnerEvent::CellDone { .. } => bar.step(),
-            RunnerEvent::DataFailed { .. } | RunnerEvent::DataHeld { .. } => {}
+            RunnerEvent::CellSkipped { .. } | RunnerEvent::CellDone { .. } => {
+                ended += 1;
+                bar.step();
+            }
+            RunnerEvent::CellStarted { .. } | RunnerEvent::DataFailed { .. } | RunnerEvent::DataHeld { .. } => {}
         }
         if let Some(line) = e.notice(dir) {
             bar.say(line);

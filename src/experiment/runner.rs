@@ -1,5 +1,6 @@
 //! The local grid runner: environment by environment, builds the data
-//! once, then runs the missing or unfinished cells J at a time, each in a process of its
+//! once, then runs the missing or unfinished cells J at a time (the next
+//! environment's cells taking the slots the last ones free), each in a process of its
 //! own (`mgail grid cell DIR ID`) that resumes from its checkpoint, with its
 //! output in the cell's `log.txt`. A failed cell is recorded and does not
 //! stop the others; killing the runner and starting it again finishes with
@@ -364,8 +365,11 @@ pub enum RunnerEvent<'a> {
     Build(build::BuildEvent<'a>),
     /// An environment's data build failed: its cells are not run.
     DataFailed { env: &'a str, error: &'a str },
-    /// The cells of an environment to run, of all of its cells.
+    /// The cells of an environment to run, of all of its cells: they join
+    /// the queue (the previous environment's last cells may still run).
     Cells { env: &'a str, to_run: usize, total: usize },
+    /// A cell's process was started.
+    CellStarted { id: &'a str },
     /// A cell ended.
     CellDone { id: &'a str, ok: bool },
     /// A cell was left alone: another live process runs it.
@@ -387,7 +391,11 @@ impl RunnerEvent<'_> {
             }
             RunnerEvent::CellSkipped { id } => Some(format!("cell {id} is running in another process: left to it")),
             RunnerEvent::CellDone { id, ok: false } => Some(format!("cell {id} failed: see {}", GridDir::new(dir).cell_log(id).display())),
-            RunnerEvent::Data(_) | RunnerEvent::Build(_) | RunnerEvent::Cells { .. } | RunnerEvent::CellDone { ok: true, .. } => None,
+            RunnerEvent::Data(_)
+            | RunnerEvent::Build(_)
+            | RunnerEvent::Cells { .. }
+            | RunnerEvent::CellStarted { .. }
+            | RunnerEvent::CellDone { ok: true, .. } => None,
         }
     }
 }
@@ -408,14 +416,17 @@ pub fn build_data(dir: &Path, only: &[String], observer: &mut dyn FnMut(RunnerEv
 }
 
 /// Runs the selected cells environment by environment, in the grid's order:
-/// builds (or resumes) the environment's data, then runs each of its
-/// selected cells that is not done, in the order of [`schedule`], `jobs` at
-/// a time, by spawning `exe grid cell DIR ID`, so that the first
-/// environment's results come in before the last one's data is built. An
-/// environment without selected cells is left alone, data included. Failed
-/// cells are retried once per invocation of the runner. Returns the ids of
-/// the cells that failed, and a line for each data build that failed (whose
-/// cells were not run).
+/// builds (or resumes) the environment's data, then queues each of its
+/// selected cells that is not done, in the order of [`schedule`], and runs
+/// them `jobs` at a time, by spawning `exe grid cell DIR ID`, so that the
+/// first environment's results come in before the last one's data is built.
+/// The cores do not wait at the end of an environment: once its last cells
+/// are started, the next environment's data build runs (in this process,
+/// beside them) and its cells take the slots as they free. An environment
+/// without selected cells is left alone, data included. Failed cells are
+/// retried once per invocation of the runner. Returns the ids of the cells
+/// that failed, and a line for each data build that failed (whose cells
+/// were not run).
 pub fn run_grid(
     dir: &Path,
     jobs: usize,
@@ -442,6 +453,38 @@ pub fn run_grid_until(
 ) -> Result<Vec<String>, RunnerError> {
     let plan = load_plan(dir)?;
     let mut failed = Vec::new();
+    // The cells started and not reaped yet, over every task: on any way out
+    // but the end, they are killed (a runner that lives on, Python's, must
+    // not leave them running unattended; the CLI's die with it anyway).
+    let mut running: Vec<(String, Child)> = Vec::new();
+    let result = run_tasks(dir, &plan, jobs, exe, selection, observer, stop, &mut running, &mut failed);
+    match result {
+        Ok(()) => Ok(failed),
+        Err(RunnerError::Stopped(mut stopped)) => {
+            stopped.extend(kill_cells(dir, std::mem::take(&mut running)));
+            Err(RunnerError::Stopped(stopped))
+        }
+        Err(e) => {
+            kill_cells(dir, running);
+            Err(e)
+        }
+    }
+}
+
+/// The body of [`run_grid_until`]: every task's data and cells, then the
+/// cells still running when the last task's are all started.
+#[allow(clippy::too_many_arguments)]
+fn run_tasks(
+    dir: &Path,
+    plan: &Plan,
+    jobs: usize,
+    exe: &Path,
+    selection: &Selection,
+    observer: &mut dyn FnMut(RunnerEvent<'_>),
+    stop: &mut dyn FnMut() -> bool,
+    running: &mut Vec<(String, Child)>,
+    failed: &mut Vec<String>,
+) -> Result<(), RunnerError> {
     for env in &plan.grid.envs {
         let cells = schedule(plan.cells.iter().filter(|c| &c.env_id == env && selection.contains(c)));
         if cells.is_empty() {
@@ -479,11 +522,11 @@ pub fn run_grid_until(
             }
         }
         observer(RunnerEvent::Cells { env, to_run: todo.len(), total: cells.len() });
-        run_cells(dir, &todo, jobs, exe, observer, stop, &mut failed)?;
+        run_cells(dir, &todo, jobs, exe, observer, stop, running, failed)?;
     }
-    Ok(failed)
+    // The last cells.
+    run_cells(dir, &[], jobs, exe, observer, stop, running, failed)
 }
-
 /// Checks that the data now in the grid are the files its finished cells
 /// ran on, by the SHA-256 each cell's `data.json` records: a grid continued
 /// on another machine rebuilds its data, which must come out the same (it
@@ -528,8 +571,14 @@ fn check_finished_cells_data(dir: &Path, cells: &[&Cell]) -> Result<(), RunnerEr
     Ok(())
 }
 
-/// Runs `todo`, `jobs` at a time, each in a child process whose output
-/// goes to the cell's `log.txt`; pushes the ids of the cells that failed.
+/// Starts the cells of `todo` in order, each in a child process whose
+/// output goes to the cell's `log.txt`, as `running` (the cells already
+/// started, of this task or earlier ones) has fewer than `jobs`; reaps the
+/// cells that end, pushing the ids of those that failed. Returns when every
+/// cell of `todo` has been started or found done or held elsewhere, with
+/// the last ones still in `running`; with an empty `todo`, when `running`
+/// is empty. The caller kills what `running` holds if this returns an error.
+#[allow(clippy::too_many_arguments)]
 fn run_cells(
     dir: &Path,
     todo: &[&Cell],
@@ -537,10 +586,10 @@ fn run_cells(
     exe: &Path,
     observer: &mut dyn FnMut(RunnerEvent<'_>),
     stop: &mut dyn FnMut() -> bool,
+    running: &mut Vec<(String, Child)>,
     failed: &mut Vec<String>,
 ) -> Result<(), RunnerError> {
-    let mut queue = todo.iter();
-    let mut running: Vec<(String, Child)> = Vec::new();
+    let mut queue = todo.iter().peekable();
     loop {
         while running.len() < jobs.max(1) {
             let Some(cell) = queue.next() else { break };
@@ -555,24 +604,17 @@ fn run_cells(
                 }
                 CellStatus::Failed | CellStatus::Pending => {}
             }
-            match spawn_cell(dir, &cell.id, exe) {
-                Ok(child) => running.push((cell.id.clone(), child)),
-                Err(e) => {
-                    // A runner that lives on (Python) must not leave its
-                    // other cells running unattended.
-                    kill_cells(dir, running);
-                    return Err(e);
-                }
-            }
+            running.push((cell.id.clone(), spawn_cell(dir, &cell.id, exe)?));
+            observer(RunnerEvent::CellStarted { id: &cell.id });
         }
-        if running.is_empty() {
+        if queue.peek().is_none() && (!todo.is_empty() || running.is_empty()) {
             return Ok(());
         }
         std::thread::sleep(Duration::from_millis(200));
         if stop() {
-            return Err(RunnerError::Stopped(kill_cells(dir, running)));
+            return Err(RunnerError::Stopped(Vec::new()));
         }
-        reap_cells(dir, &mut running, observer, failed);
+        reap_cells(dir, running, observer, failed);
     }
 }
 
