@@ -180,7 +180,13 @@ pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
                 model.cpu_secs += cpu;
                 model.with_usage += 1;
             }
-            model.per_cell.push(CellCompute { id: cell.id.clone(), wall_secs: wall, cpu_secs: cpu });
+            model.per_cell.push(CellCompute {
+                id: cell.id.clone(),
+                env_id: cell.env_id.clone(),
+                col: ck.clone(),
+                wall_secs: wall,
+                cpu_secs: cpu,
+            });
             model.done += 1;
         }
     }

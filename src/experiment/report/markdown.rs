@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use super::model::{Metric, ReportModel, Row};
+use super::model::{ColKey, Metric, ReportModel, Row};
 use crate::eval::mean_se;
 
 fn or_dash(x: Option<String>) -> String {
@@ -167,10 +167,56 @@ fn intervals_table(md: &mut String, model: &ReportModel, metric: Metric) {
     md.push('\n');
 }
 
+/// Each method's CPU seconds per cell in each task (median, range and
+/// count of the cells that recorded them) and its total: what a run of it
+/// costs.
+fn compute_per_method(md: &mut String, model: &ReportModel) {
+    let mut envs: Vec<&str> = Vec::new();
+    for c in &model.per_cell {
+        if !envs.contains(&c.env_id.as_str()) {
+            envs.push(&c.env_id);
+        }
+    }
+    let secs = |col: &ColKey, env: Option<&str>| -> Vec<f64> {
+        model.per_cell.iter().filter(|c| c.col == *col && env.is_none_or(|e| c.env_id == e)).filter_map(|c| c.cpu_secs).collect()
+    };
+    if model.cols.iter().all(|col| secs(col, None).is_empty()) {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## Compute per method\n\nCPU seconds of one cell (user + system, all threads, over the attempts its `usage.csv` recorded): \
+         median [min–max] (cells), \
+         and each method's total.\n"
+    );
+    let _ = writeln!(md, "| method | {} | total CPU h |", envs.join(" | "));
+    let _ = writeln!(md, "|---|{}---:|", "---:|".repeat(envs.len()));
+    for col in &model.cols {
+        let all = secs(col, None);
+        if all.is_empty() {
+            continue;
+        }
+        let per_env: Vec<String> = envs
+            .iter()
+            .map(|env| {
+                let v = secs(col, Some(env));
+                if v.is_empty() {
+                    return "–".to_owned();
+                }
+                let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+                format!("{:.0} [{lo:.0}–{hi:.0}] ({})", crate::eval::stats::median(v.clone()), v.len())
+            })
+            .collect();
+        let _ = writeln!(md, "| {} | {} | {:.2} |", col.label(), per_env.join(" | "), all.iter().sum::<f64>() / 3600.0);
+    }
+    md.push('\n');
+}
+
 fn compute(md: &mut String, model: &ReportModel) {
     if model.per_cell.is_empty() {
         return;
     }
+    compute_per_method(md, model);
     let _ = writeln!(md, "## Compute per cell\n\n| cell | wall s | CPU h |\n|---|---|---|");
     let show = |v: Option<f64>, scale: f64, digits: usize| v.map(|v| format!("{:.*}", digits, v / scale)).unwrap_or_else(|| "–".into());
     for c in &model.per_cell {

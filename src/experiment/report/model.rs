@@ -287,6 +287,10 @@ impl Row {
 pub struct CellCompute {
     /// Cell id.
     pub id: String,
+    /// Its task.
+    pub env_id: String,
+    /// Its method's column.
+    pub col: ColKey,
     /// Wall seconds (the last `wall_sec` of its progress).
     pub wall_secs: Option<f64>,
     /// CPU seconds, when it recorded them.

@@ -233,3 +233,27 @@ fn cells_whose_log_disagrees_with_their_summary_are_damaged() {
     assert!(md.contains("## Damaged cells (1, left out of the tables)") && md.contains(&plan.cells[1].id), "{md}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The compute per method: each method's median CPU seconds per cell in each
+/// task, with the range and count, and its total in CPU hours.
+#[test]
+fn compute_per_method_is_each_methods_cells_median_range_and_total() {
+    let dir = std::env::temp_dir().join(format!("mgail-report-cpu-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let plan = grid("[0.5, 0.7]").plan().unwrap();
+    // GAIL once, M-GAIL with each set.
+    for (c, cpu) in plan.cells.iter().zip([1800.0, 3600.0, 10800.0]) {
+        finished(&dir, &c.id, 1.0);
+        std::fs::write(dir.join("cells").join(&c.id).join("usage.csv"), format!("cpu_secs,wall_secs,ok\n{cpu},1.0,true\n")).unwrap();
+    }
+    report(&dir, &plan, &dir.join("out")).unwrap();
+    let md = std::fs::read_to_string(dir.join("out/report.md")).unwrap();
+    for line in [
+        "| method | Hopper-v5 | total CPU h |",
+        "| GAIL | 1800 [1800–1800] (1) | 0.50 |",
+        "| M-GAIL λ=0.5 | 7200 [3600–10800] (2) | 4.00 |",
+    ] {
+        assert!(md.contains(&format!("\n{line}\n")), "no line `{line}`:\n{md}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
