@@ -487,28 +487,37 @@ fn two_runners_at_once_give_the_results_of_one() {
 }
 
 /// The runner does not drain between tasks: at J = 2, with one cell of the
-/// first task selected, the second task's first cell starts while that cell
-/// runs (the second task's data build runs beside it). A runner that waited
-/// for a task's last cell would report it done before starting the next
-/// task's.
+/// first task selected, the second task's one selected cell done already and
+/// the third task's data built already (by running one of its cells), the
+/// third task's first cell to run starts while the first task's runs. A
+/// runner that waited for a task's last cell, or for the running cells at a
+/// task with nothing to run, would report it done before starting the
+/// third task's. (With the third task's data to build, the first cell could
+/// end during the build, and the test would depend on their speeds.)
 #[test]
 fn the_next_tasks_cells_take_the_slots_a_task_frees() {
     use mgail::experiment::runner::{RunnerEvent, Selection, load_plan, run_grid};
     let root = TempDir::new("grid-overlap");
-    // A second task: Pendulum with another gravity and the same data build.
+    // Two more tasks: Pendulum with other gravities and the same data build.
     let data = &GRID[GRID.find("[data.\"Pendulum-v1\"]").unwrap()..];
-    let grid = GRID.replacen(r#"envs = ["Pendulum-v1"]"#, r#"envs = ["Pendulum-v1", "Pendulum-v1:g=9.0"]"#, 1)
-        + "\n"
-        + &data.replace("[data.\"Pendulum-v1\"", "[data.\"Pendulum-v1:g=9.0\"");
-    let grid_file = root.path().join("two.toml");
+    let mut grid = GRID.replacen(r#"envs = ["Pendulum-v1"]"#, r#"envs = ["Pendulum-v1", "Pendulum-v1:g=9.0", "Pendulum-v1:g=8.0"]"#, 1);
+    for g in ["9.0", "8.0"] {
+        grid += &format!("\n{}", data.replace("[data.\"Pendulum-v1\"", &format!("[data.\"Pendulum-v1:g={g}\"")));
+    }
+    let grid_file = root.path().join("three.toml");
     std::fs::write(&grid_file, grid).unwrap();
     let dir = root.path().join("grid");
     ok(common::mgail().args(["grid", "plan"]).arg(&grid_file).arg("--out").arg(&dir));
     let plan = load_plan(&dir).unwrap();
-    let first = plan.cells.iter().find(|c| c.env_id == "Pendulum-v1").unwrap().id.clone();
-    let second: Vec<String> = plan.cells.iter().filter(|c| c.env_id != "Pendulum-v1").map(|c| c.id.clone()).collect();
-    assert_eq!(second.len(), 4);
-    let patterns: Vec<String> = std::iter::once(first.clone()).chain(second.iter().cloned()).collect();
+    let task = |i: usize| -> Vec<String> {
+        let env = &plan.grid.envs[i];
+        plan.cells.iter().filter(|c| &c.env_id == env).map(|c| c.id.clone()).collect()
+    };
+    let (first, done, mut third) = (task(0)[0].clone(), task(1)[0].clone(), task(2));
+    assert_eq!(third.len(), 4);
+    ok(common::mgail().args(["grid", "run", "--only", &done]).arg(&dir));
+    ok(common::mgail().args(["grid", "run", "--only", &third.remove(0)]).arg(&dir));
+    let patterns: Vec<String> = [first.clone(), done.clone()].into_iter().chain(third.iter().cloned()).collect();
     let selection = Selection::new(&plan, &GridDir::new(&dir).plan(), &patterns).unwrap();
     let mut events = Vec::new();
     let failed = run_grid(&dir, 2, Path::new(env!("CARGO_BIN_EXE_mgail")), &selection, &mut |e| match e {
@@ -518,19 +527,17 @@ fn the_next_tasks_cells_take_the_slots_a_task_frees() {
     })
     .unwrap();
     assert!(failed.is_empty(), "{failed:?}");
-    assert_eq!(events.iter().filter(|e| e.starts_with("start ")).count(), 5, "{events:?}");
-    for id in &patterns {
+    assert_eq!(events.iter().filter(|e| e.starts_with("start ")).count(), 4, "{events:?}");
+    for id in std::iter::once(&first).chain(&third) {
         assert!(events.contains(&format!("done {id} true")), "{id}: {events:?}");
         assert!(dir.join("cells").join(id).join("summary.json").exists(), "{id}");
     }
     let first_done = events.iter().position(|e| *e == format!("done {first} true")).unwrap();
-    let second_started = events.iter().position(|e| second.iter().any(|id| *e == format!("start {id}"))).unwrap();
-    assert!(second_started < first_done, "the second task waited for the first's last cell: {events:?}");
-    // The first task's other cells were left alone.
-    let other = plan.cells.iter().filter(|c| c.env_id == "Pendulum-v1" && c.id != first).count();
-    assert_eq!(other, 3);
-    for cell in plan.cells.iter().filter(|c| c.env_id == "Pendulum-v1" && c.id != first) {
-        assert!(!dir.join("cells").join(&cell.id).exists(), "{}", cell.id);
+    let third_started = events.iter().position(|e| third.iter().any(|id| *e == format!("start {id}"))).unwrap();
+    assert!(third_started < first_done, "the third task waited for the first's last cell: {events:?}");
+    // The cells not selected were left alone.
+    for id in task(0).iter().skip(1).chain(task(1).iter().skip(1)) {
+        assert!(!dir.join("cells").join(id).exists(), "{id}");
     }
 }
 

@@ -299,8 +299,8 @@ def grid_run(
     resumes what an earlier run left. Returns the failed cells' ids (each
     has a ``log.txt``) and a line per failed data build. Ctrl-C (in the main
     thread) kills the running cells, which resume next time, and raises
-    KeyboardInterrupt; a data build is not interrupted, the stop comes when
-    it ends."""
+    KeyboardInterrupt; a data build is not interrupted (the previous task's
+    last cells run on beside it), the stop comes when it ends."""
 
 def grid_status(dir: _Path, jobs: int = 1) -> dict[str, Any]:
     """``mgail grid status DIR``: ``done``, ``running``, ``failed`` (ids),

@@ -67,7 +67,8 @@ fn mgail_program(given: Option<PathBuf>) -> PyResult<PathBuf> {
 /// pattern that matches no cell, no mgail program). Ctrl-C kills the
 /// running cells (they resume from their last saved state next time) and
 /// raises KeyboardInterrupt (from the main thread, where Python sees
-/// signals); a data build is not interrupted, the stop comes when it ends.
+/// signals); a data build is not interrupted (the previous task's last
+/// cells run on beside it), the stop comes when it ends.
 #[pyfunction]
 #[pyo3(signature = (dir, jobs=None, only=None, mgail_bin=None, progress=None))]
 fn grid_run(
@@ -107,6 +108,10 @@ fn grid_run(
                 RunnerEvent::Data(env) => bar.iter().for_each(|b| b.set_message(format!("building data for {env}"))),
                 RunnerEvent::Cells { env, .. } => bar.iter().for_each(|b| b.set_message((*env).to_owned())),
                 RunnerEvent::CellDone { .. } | RunnerEvent::CellSkipped { .. } => bar.iter().for_each(|b| b.inc(1)),
+                // Those cells are not run by this call.
+                RunnerEvent::DataFailed { waiting, .. } | RunnerEvent::DataHeld { waiting, .. } => {
+                    bar.iter().for_each(|b| b.set_length(b.length().unwrap_or(0).saturating_sub(*waiting as u64)))
+                }
                 _ => {}
             }
             // What the CLI prints, above the bar (or on stderr without one).

@@ -360,21 +360,29 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Resu
     let start = std::time::Instant::now();
     // The cells' bar is the whole run's (a task's last cells end while the
     // next task's run), so it counts every selected cell not done yet.
-    let left = plan.cells.iter().filter(|c| selection.contains(c) && cell_status(dir, &c.id) != CellStatus::Done).count() as u64;
+    // (less the cells of a task whose data build fails or is held).
+    let mut left = plan.cells.iter().filter(|c| selection.contains(c) && cell_status(dir, &c.id) != CellStatus::Done).count() as u64;
     let mut ended = 0;
     let failed = run_grid(dir, jobs, &exe, &selection, &mut |e| {
+        let cells_stage = |name: String, left: u64, ended: u64| {
+            bar.stage(name, left);
+            bar.set_position(ended);
+        };
         match &e {
             RunnerEvent::Data(env) => bar.stage(format!("building data for {env}"), 0),
             RunnerEvent::Build(e) => bar.build_event(e),
             RunnerEvent::Cells { env, to_run, total } => {
-                bar.stage(format!("{env}: {to_run} of its {total} cells queued, {jobs} at a time"), left);
-                bar.set_position(ended);
+                cells_stage(format!("{env}: {to_run} of its {total} cells queued, {jobs} at a time"), left, ended);
             }
             RunnerEvent::CellSkipped { .. } | RunnerEvent::CellDone { .. } => {
                 ended += 1;
                 bar.step();
             }
-            RunnerEvent::CellStarted { .. } | RunnerEvent::DataFailed { .. } | RunnerEvent::DataHeld { .. } => {}
+            RunnerEvent::DataFailed { env, waiting, .. } | RunnerEvent::DataHeld { env, waiting, .. } => {
+                left -= *waiting as u64;
+                cells_stage(format!("cells, {jobs} at a time ({env}'s wait)"), left, ended);
+            }
+            RunnerEvent::CellStarted { .. } => {}
         }
         if let Some(line) = e.notice(dir) {
             bar.say(line);

@@ -363,8 +363,9 @@ pub enum RunnerEvent<'a> {
     Data(&'a str),
     /// A data-build event.
     Build(build::BuildEvent<'a>),
-    /// An environment's data build failed: its cells are not run.
-    DataFailed { env: &'a str, error: &'a str },
+    /// An environment's data build failed: its `waiting` cells to run are
+    /// not run.
+    DataFailed { env: &'a str, error: &'a str, waiting: usize },
     /// The cells of an environment to run, of all of its cells: they join
     /// the queue (the previous environment's last cells may still run).
     Cells { env: &'a str, to_run: usize, total: usize },
@@ -375,8 +376,8 @@ pub enum RunnerEvent<'a> {
     /// A cell was left alone: another live process runs it.
     CellSkipped { id: &'a str },
     /// An environment's data build is held by another live process (another
-    /// runner): its cells are left to that process.
-    DataHeld { env: &'a str, error: &'a str },
+    /// runner): its `waiting` cells to run are left to that process.
+    DataHeld { env: &'a str, error: &'a str, waiting: usize },
 }
 
 impl RunnerEvent<'_> {
@@ -385,8 +386,8 @@ impl RunnerEvent<'_> {
     /// another process.
     pub fn notice(&self, dir: &Path) -> Option<String> {
         match self {
-            RunnerEvent::DataFailed { env, error } => Some(format!("data build of {env} failed: {error}; its cells are not run")),
-            RunnerEvent::DataHeld { env, error } => {
+            RunnerEvent::DataFailed { env, error, .. } => Some(format!("data build of {env} failed: {error}; its cells are not run")),
+            RunnerEvent::DataHeld { env, error, .. } => {
                 Some(format!("data build of {env} is held by another process, its cells are left to it: {error}"))
             }
             RunnerEvent::CellSkipped { id } => Some(format!("cell {id} is running in another process: left to it")),
@@ -438,11 +439,13 @@ pub fn run_grid(
 }
 
 /// [`run_grid`], asking `stop` before each task's data build and every
-/// 200 ms while its cells run (for a caller that cannot be killed with its
+/// 200 ms while cells run (for a caller that cannot be killed with its
 /// cells, e.g. Python checking for Ctrl-C): when it says so, the running
 /// cells are killed and waited for, their locks removed, and the run ends
 /// with [`RunnerError::Stopped`]. A data build runs in this process and is
-/// not interrupted: `stop` is asked again when it ends.
+/// not interrupted: the previous task's last cells run on beside it
+/// unattended (those that end meanwhile are recorded when it ends), and
+/// `stop` is asked again when it ends, before any new cell starts.
 pub fn run_grid_until(
     dir: &Path,
     jobs: usize,
@@ -452,38 +455,31 @@ pub fn run_grid_until(
     stop: &mut dyn FnMut() -> bool,
 ) -> Result<Vec<String>, RunnerError> {
     let plan = load_plan(dir)?;
-    let mut failed = Vec::new();
-    // The cells started and not reaped yet, over every task: on any way out
-    // but the end, they are killed (a runner that lives on, Python's, must
-    // not leave them running unattended; the CLI's die with it anyway).
-    let mut running: Vec<(String, Child)> = Vec::new();
-    let result = run_tasks(dir, &plan, jobs, exe, selection, observer, stop, &mut running, &mut failed);
-    match result {
-        Ok(()) => Ok(failed),
+    let mut pool = Pool { dir, jobs: jobs.max(1), exe, running: Vec::new(), failed: Vec::new() };
+    match run_tasks(dir, &plan, selection, &mut pool, observer, stop) {
+        Ok(()) => Ok(pool.failed),
         Err(RunnerError::Stopped(mut stopped)) => {
-            stopped.extend(kill_cells(dir, std::mem::take(&mut running)));
+            stopped.extend(pool.kill(observer));
             Err(RunnerError::Stopped(stopped))
         }
         Err(e) => {
-            kill_cells(dir, running);
+            // A runner that lives on (Python) must not leave its cells
+            // running unattended; the CLI's die with it anyway.
+            pool.kill(observer);
             Err(e)
         }
     }
 }
 
-/// The body of [`run_grid_until`]: every task's data and cells, then the
-/// cells still running when the last task's are all started.
-#[allow(clippy::too_many_arguments)]
+/// The body of [`run_grid_until`]: each task's data, then its cells into
+/// the pool; at the end, the pool's last cells.
 fn run_tasks(
     dir: &Path,
     plan: &Plan,
-    jobs: usize,
-    exe: &Path,
     selection: &Selection,
+    pool: &mut Pool<'_>,
     observer: &mut dyn FnMut(RunnerEvent<'_>),
     stop: &mut dyn FnMut() -> bool,
-    running: &mut Vec<(String, Child)>,
-    failed: &mut Vec<String>,
 ) -> Result<(), RunnerError> {
     for env in &plan.grid.envs {
         let cells = schedule(plan.cells.iter().filter(|c| &c.env_id == env && selection.contains(c)));
@@ -494,39 +490,109 @@ fn run_tasks(
         // may be on its way out (a runner just killed, its cells dying), so
         // the cell's state is looked at again when its turn comes.
         let todo: Vec<&Cell> = cells.iter().copied().filter(|c| cell_status(dir, &c.id) != CellStatus::Done).collect();
-        if !todo.is_empty() {
+        if todo.is_empty() {
+            observer(RunnerEvent::Cells { env, to_run: 0, total: cells.len() });
+            continue;
+        }
+        if stop() {
+            return Err(RunnerError::Stopped(Vec::new()));
+        }
+        // The other environments go on when this one's data fail; its
+        // cells wait.
+        let waiting = todo.len();
+        let Some(config) = plan.data.get(env) else {
+            let error = format!("{} has no data build for it", GridDir::new(dir).plan().display());
+            observer(RunnerEvent::DataFailed { env, error: &error, waiting });
+            pool.failed.push(format!("data build of {env}: {error}"));
+            continue;
+        };
+        observer(RunnerEvent::Data(env));
+        if let Err(e) = build::build(config, &GridDir::new(dir).data(env), &mut |e| observer(RunnerEvent::Build(e))) {
+            let error = e.to_string();
+            if e.is_locked() {
+                observer(RunnerEvent::DataHeld { env, error: &error, waiting });
+                continue;
+            }
+            observer(RunnerEvent::DataFailed { env, error: &error, waiting });
+            pool.failed.push(format!("data build of {env}: {error}"));
+            continue;
+        }
+        if let Err(e) = check_finished_cells_data(dir, &cells) {
+            let error = e.to_string();
+            observer(RunnerEvent::DataFailed { env, error: &error, waiting });
+            pool.failed.push(format!("data of {env}: {error}"));
+            continue;
+        }
+        observer(RunnerEvent::Cells { env, to_run: todo.len(), total: cells.len() });
+        pool.run(&todo, false, observer, stop)?;
+    }
+    pool.run(&[], true, observer, stop)
+}
+
+/// The cells a runner has started and not reaped yet, over every task (so
+/// that a task's last cells and the next task's first share the slots), and
+/// the ids of the cells that failed and the data builds that failed.
+struct Pool<'a> {
+    dir: &'a Path,
+    jobs: usize,
+    exe: &'a Path,
+    running: Vec<(String, Child)>,
+    failed: Vec<String>,
+}
+
+impl Pool<'_> {
+    /// Starts the cells of `todo` in order, each in a child process whose
+    /// output goes to the cell's `log.txt`, as slots free (fewer than `jobs`
+    /// running), and records the cells that end. Returns when every cell of
+    /// `todo` has been started or found done or held elsewhere, the last
+    /// ones still running; with `until_idle`, when none runs any more.
+    fn run(
+        &mut self,
+        todo: &[&Cell],
+        until_idle: bool,
+        observer: &mut dyn FnMut(RunnerEvent<'_>),
+        stop: &mut dyn FnMut() -> bool,
+    ) -> Result<(), RunnerError> {
+        let mut queue = todo.iter().peekable();
+        loop {
+            // What ended, and a stop asked, while this process was away (a
+            // data build) come before any new cell.
+            reap_cells(self.dir, &mut self.running, observer, &mut self.failed);
             if stop() {
                 return Err(RunnerError::Stopped(Vec::new()));
             }
-            let config = plan
-                .data
-                .get(env)
-                .ok_or_else(|| RunnerError::Plan { path: GridDir::new(dir).plan(), message: format!("no data build for `{env}`") })?;
-            observer(RunnerEvent::Data(env));
-            if let Err(e) = build::build(config, &GridDir::new(dir).data(env), &mut |e| observer(RunnerEvent::Build(e))) {
-                // The other environments go on; this one's cells wait.
-                let error = e.to_string();
-                if e.is_locked() {
-                    observer(RunnerEvent::DataHeld { env, error: &error });
-                    continue;
+            while self.running.len() < self.jobs {
+                let Some(cell) = queue.next() else { break };
+                match cell_status(self.dir, &cell.id) {
+                    CellStatus::Done => {
+                        observer(RunnerEvent::CellDone { id: &cell.id, ok: true });
+                        continue;
+                    }
+                    CellStatus::Running => {
+                        observer(RunnerEvent::CellSkipped { id: &cell.id });
+                        continue;
+                    }
+                    CellStatus::Failed | CellStatus::Pending => {}
                 }
-                observer(RunnerEvent::DataFailed { env, error: &error });
-                failed.push(format!("data build of {env}: {error}"));
-                continue;
+                self.running.push((cell.id.clone(), spawn_cell(self.dir, &cell.id, self.exe)?));
+                observer(RunnerEvent::CellStarted { id: &cell.id });
             }
-            if let Err(e) = check_finished_cells_data(dir, &cells) {
-                let error = e.to_string();
-                observer(RunnerEvent::DataFailed { env, error: &error });
-                failed.push(format!("data of {env}: {error}"));
-                continue;
+            if queue.peek().is_none() && (!until_idle || self.running.is_empty()) {
+                return Ok(());
             }
+            std::thread::sleep(Duration::from_millis(200));
         }
-        observer(RunnerEvent::Cells { env, to_run: todo.len(), total: cells.len() });
-        run_cells(dir, &todo, jobs, exe, observer, stop, running, failed)?;
     }
-    // The last cells.
-    run_cells(dir, &[], jobs, exe, observer, stop, running, failed)
+
+    /// Records the cells that have ended, then kills and waits for the
+    /// others and removes their locks (they resume from their last saved
+    /// state); returns the ids of those killed.
+    fn kill(&mut self, observer: &mut dyn FnMut(RunnerEvent<'_>)) -> Vec<String> {
+        reap_cells(self.dir, &mut self.running, observer, &mut self.failed);
+        kill_cells(self.dir, std::mem::take(&mut self.running))
+    }
 }
+
 /// Checks that the data now in the grid are the files its finished cells
 /// ran on, by the SHA-256 each cell's `data.json` records: a grid continued
 /// on another machine rebuilds its data, which must come out the same (it
@@ -569,53 +635,6 @@ fn check_finished_cells_data(dir: &Path, cells: &[&Cell]) -> Result<(), RunnerEr
         }
     }
     Ok(())
-}
-
-/// Starts the cells of `todo` in order, each in a child process whose
-/// output goes to the cell's `log.txt`, as `running` (the cells already
-/// started, of this task or earlier ones) has fewer than `jobs`; reaps the
-/// cells that end, pushing the ids of those that failed. Returns when every
-/// cell of `todo` has been started or found done or held elsewhere, with
-/// the last ones still in `running`; with an empty `todo`, when `running`
-/// is empty. The caller kills what `running` holds if this returns an error.
-#[allow(clippy::too_many_arguments)]
-fn run_cells(
-    dir: &Path,
-    todo: &[&Cell],
-    jobs: usize,
-    exe: &Path,
-    observer: &mut dyn FnMut(RunnerEvent<'_>),
-    stop: &mut dyn FnMut() -> bool,
-    running: &mut Vec<(String, Child)>,
-    failed: &mut Vec<String>,
-) -> Result<(), RunnerError> {
-    let mut queue = todo.iter().peekable();
-    loop {
-        while running.len() < jobs.max(1) {
-            let Some(cell) = queue.next() else { break };
-            match cell_status(dir, &cell.id) {
-                CellStatus::Done => {
-                    observer(RunnerEvent::CellDone { id: &cell.id, ok: true });
-                    continue;
-                }
-                CellStatus::Running => {
-                    observer(RunnerEvent::CellSkipped { id: &cell.id });
-                    continue;
-                }
-                CellStatus::Failed | CellStatus::Pending => {}
-            }
-            running.push((cell.id.clone(), spawn_cell(dir, &cell.id, exe)?));
-            observer(RunnerEvent::CellStarted { id: &cell.id });
-        }
-        if queue.peek().is_none() && (!todo.is_empty() || running.is_empty()) {
-            return Ok(());
-        }
-        std::thread::sleep(Duration::from_millis(200));
-        if stop() {
-            return Err(RunnerError::Stopped(Vec::new()));
-        }
-        reap_cells(dir, running, observer, failed);
-    }
 }
 
 /// Kills and waits for the cells of `running` and removes their locks
@@ -670,8 +689,13 @@ fn spawn_cell(dir: &Path, id: &str, exe: &Path) -> Result<Child, RunnerError> {
             Ok(())
         });
     }
-    let child = command.spawn().map_err(|source| RunnerError::Io { path: exe.to_owned(), source })?;
-    std::fs::write(cdir.join("lock"), child.id().to_string()).map_err(|source| RunnerError::Io { path: cdir.join("lock"), source })?;
+    let mut child = command.spawn().map_err(|source| RunnerError::Io { path: exe.to_owned(), source })?;
+    if let Err(source) = std::fs::write(cdir.join("lock"), child.id().to_string()) {
+        // Not left running unattended.
+        let _ = child.kill();
+        let _ = child.wait();
+        return Err(RunnerError::Io { path: cdir.join("lock"), source });
+    }
     Ok(child)
 }
 

@@ -204,7 +204,8 @@ fn compute_per_method(md: &mut String, model: &ReportModel) {
                     return "–".to_owned();
                 }
                 let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
-                format!("{:.0} [{lo:.0}–{hi:.0}] ({})", crate::eval::stats::median(v.clone()), v.len())
+                let n = v.len();
+                format!("{:.0} [{lo:.0}–{hi:.0}] ({n})", crate::eval::stats::median(v))
             })
             .collect();
         let _ = writeln!(md, "| {} | {} | {:.2} |", col.label(), per_env.join(" | "), all.iter().sum::<f64>() / 3600.0);
