@@ -25,27 +25,34 @@ fn main() {
         return;
     }
     println!("cargo::rustc-link-arg=-Wl,-rpath,{}", lib_dir.display());
-    // The code revision recorded in every run directory.
-    let revision = std::process::Command::new("git")
-        .args(["describe", "--always", "--dirty", "--abbrev=12"])
-        .current_dir(root)
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
-        .unwrap_or_else(|| "unknown".to_owned());
+    // The code revision recorded in every run directory: the commit, with
+    // `-dirty` when tracked files differ from it. Not `git describe
+    // --dirty`, which rewrites the index when its stat data are stale (a
+    // fresh worktree or clone, files touched): the index is watched below,
+    // so that write made the next build rerun this script and recompile
+    // the crate. `status --no-optional-locks` refreshes in memory only.
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .current_dir(root)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
+    };
+    let revision = match (
+        git(&["describe", "--always", "--abbrev=12"]),
+        git(&["--no-optional-locks", "status", "--porcelain", "--untracked-files=no"]),
+    ) {
+        (Some(commit), Some(changes)) if changes.is_empty() => commit,
+        (Some(commit), Some(_)) => format!("{commit}-dirty"),
+        _ => "unknown".to_owned(),
+    };
     println!("cargo::rustc-env=MGAIL_GIT_REVISION={revision}");
     // The git directory is `.git/` in a clone, elsewhere in a worktree
     // (where `.git` is a file and `.git/HEAD`, missing, would make cargo
     // rebuild the crate every time).
-    let git_dir = std::process::Command::new("git")
-        .args(["rev-parse", "--absolute-git-dir"])
-        .current_dir(root)
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| std::path::PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()))
-        .unwrap_or_else(|| root.join(".git"));
+    let git_dir = git(&["rev-parse", "--absolute-git-dir"]).map(std::path::PathBuf::from).unwrap_or_else(|| root.join(".git"));
     println!("cargo::rerun-if-changed={}", git_dir.join("HEAD").display());
     println!("cargo::rerun-if-changed={}", git_dir.join("index").display());
     println!("cargo::rustc-env=MGAIL_GYMNASIUM_ASSETS={}", assets.display());
