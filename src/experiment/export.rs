@@ -124,8 +124,9 @@ pub fn export(dir: &Path, dest: &Path, options: ExportOptions) -> Result<Exporte
 }
 
 /// The header, the rows with an `eval_return`, and the last row of a
-/// progress.csv.
-fn evaluated_rows(text: &str) -> String {
+/// progress.csv: what an export keeps of it, and what a report averages
+/// over (so that a grid's report and its export's agree).
+pub(crate) fn evaluated_rows(text: &str) -> String {
     let mut lines = text.lines();
     let Some(header) = lines.next() else { return String::new() };
     let col = header.split(',').position(|h| h == "eval_return");

@@ -22,10 +22,11 @@ pub struct RunExtras {
     /// Mean held-out (accuracy, log-loss) over the evaluations after
     /// `after_iteration` (the final-return window).
     pub heldout: Option<(f64, f64)>,
-    /// Mean `nonexpert_weight` over the rows after `after_iteration` (the
-    /// offline methods but BC).
+    /// Mean `nonexpert_weight` over the evaluated rows and the last after
+    /// `after_iteration` (the offline methods but BC).
     pub nonexpert_weight: Option<f64>,
-    /// Mean `pu_clamped` over the rows after `after_iteration` (PU-GAIL).
+    /// Mean `pu_clamped` over the evaluated rows and the last after
+    /// `after_iteration` (PU-GAIL).
     pub pu_clamped: Option<f64>,
 }
 
@@ -45,9 +46,12 @@ pub fn read(cell_dir: &Path, after: u64) -> RunExtras {
 
 /// The means of the columns `names` of the CSV log at `path` over its rows
 /// after iteration `after` that have all of them (`None` when the log lacks
-/// a column or no row has them all).
+/// a column or no row has them all). Only the rows an export keeps count
+/// (the evaluated ones and the last): a live grid's log has every row, its
+/// export's these, and the two reports must give the same numbers.
 fn window_means(path: &Path, after: u64, names: &[&str]) -> Option<Vec<f64>> {
-    let mut reader = csv::Reader::from_path(path).ok()?;
+    let kept = crate::experiment::export::evaluated_rows(&std::fs::read_to_string(path).ok()?);
+    let mut reader = csv::Reader::from_reader(kept.as_bytes());
     let header = reader.headers().ok()?.clone();
     let col = |name: &str| header.iter().position(|h| h == name);
     let it = col("iteration")?;
@@ -124,7 +128,7 @@ pub fn render(md: &mut String, model: &ReportModel) {
         md,
         model,
         "Share of the policy loss's weight on D_N, offline methods (mean (SE) over seeds)",
-        "Each offline run's `nonexpert_weight` (Σ over D_N rows of the policy loss's row weights / Σ over all its rows) averaged over the final-return window. BC-all's is D_N's share of the rows (about |D_N| / (N + |D_N|)); a method below it leans on D_E, at 0 it ignores D_N. BC has none.",
+        "Each offline run's `nonexpert_weight` (Σ over D_N rows of the policy loss's row weights / Σ over all its rows) averaged over the final-return window's evaluated rows and its last (the rows an export keeps). BC-all's is D_N's share of the rows (about |D_N| / (N + |D_N|)); a method below it leans on D_E, at 0 it ignores D_N. BC has none.",
         |e| e.nonexpert_weight.clone(),
         3,
     );
@@ -132,7 +136,7 @@ pub fn render(md: &mut String, model: &ReportModel) {
         md,
         model,
         "Share of PU-GAIL's discriminator steps with Kiryo's step (mean (SE) over seeds)",
-        "Each PU-GAIL run's `pu_clamped` (the share of an iteration's discriminator steps whose estimated non-expert risk was below −β, so that the step raised it instead of descending the loss) averaged over the final-return window's logged rows (an exported log keeps the evaluated ones).",
+        "Each PU-GAIL run's `pu_clamped` (the share of an iteration's discriminator steps whose estimated non-expert risk was below −β, so that the step raised it instead of descending the loss) averaged over the final-return window's evaluated rows and its last (the rows an export keeps).",
         |e| e.pu_clamped.clone(),
         3,
     );
@@ -191,14 +195,22 @@ mod tests {
         let (acc, loss) = e.heldout.unwrap();
         assert!((acc - 0.75).abs() < 1e-12 && (loss - 0.5).abs() < 1e-12, "{e:?}");
         assert_eq!(e.nonexpert_weight, None);
-        // An offline log: the window's rows that have the column.
-        std::fs::write(
-            dir.join("progress.csv"),
-            "iteration,gradient_steps,eval_return,nonexpert_weight,wall_sec\n0,0,1,,0\n1,10,,0.5,1\n2,20,2,0.25,2\n3,30,3,0.75,3\n",
-        )
-        .unwrap();
+        // An offline log: the window's rows that have the column, of those an
+        // export keeps (the row at 3, not evaluated and not the last, is
+        // not: with it the mean would be 0.633).
+        let live = "iteration,gradient_steps,eval_return,nonexpert_weight,wall_sec\n0,0,1,,0\n1,10,,0.5,1\n2,20,2,0.25,2\n3,30,,0.9,3\n4,40,3,0.75,4\n";
+        std::fs::write(dir.join("progress.csv"), live).unwrap();
         assert_eq!(read(&dir, 1).nonexpert_weight, Some(0.5));
-        assert_eq!(read(&dir, 3).nonexpert_weight, None);
+        assert_eq!(read(&dir, 4).nonexpert_weight, None);
+        // The live log and its export give the same extras.
+        let exported = crate::experiment::export::evaluated_rows(live);
+        assert_ne!(exported, live);
+        for after in 0..4 {
+            std::fs::write(dir.join("progress.csv"), live).unwrap();
+            let from_live = read(&dir, after);
+            std::fs::write(dir.join("progress.csv"), &exported).unwrap();
+            assert_eq!(read(&dir, after), from_live, "after {after}");
+        }
         assert_eq!(read(&dir, 1).pu_clamped, None);
         // PU-GAIL's log: its share of clamped steps.
         std::fs::write(
