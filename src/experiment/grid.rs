@@ -33,6 +33,24 @@ pub struct MethodAxis {
     pub omegas: Vec<f64>,
 }
 
+/// PU-GAIL's own settings in a grid (`[pu_gail]`), over its paper config
+/// (η = 0.25, β = 0, the prior weighting), for every PU-GAIL cell; its λ
+/// is the methods axis'. A report's column shows λ only: one setting per
+/// grid reads unambiguously.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PuGailSettings {
+    /// η, the expert share assumed in the unlabelled data.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<f64>,
+    /// β, how far below zero the estimated non-expert risk may go.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beta: Option<f64>,
+    /// The class weights, `prior` or `balanced`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pu_weighting: Option<crate::il::pu::PuWeighting>,
+}
+
 /// A grid file (TOML).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -68,7 +86,8 @@ pub struct Grid {
     #[serde(default)]
     pub scenarios: Vec<Scenario>,
     /// Settings shared by all runs of the GAIL family (its env, seed,
-    /// method, K, iterations and eval_every are set per cell).
+    /// method, K, iterations and eval_every are set per cell: one of them
+    /// here is an error; PU-GAIL's η, β and weighting go in `[pu_gail]`).
     #[serde(default)]
     pub imitation: Option<GailConfig>,
     /// Changes to the offline methods' runs, over each method's paper
@@ -81,6 +100,11 @@ pub struct Grid {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schemars(with = "Option<OfflineConfig>")]
     pub offline: Option<toml::Table>,
+    /// PU-GAIL's η, β and class weights for every PU-GAIL cell of the grid,
+    /// over its paper config (η = 0.25, β = 0, `prior`), e.g. `[pu_gail]`
+    /// with `eta = 0.5`; its λ is the methods axis'.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pu_gail: Option<PuGailSettings>,
     /// Changes to an environment's data build, over the paper's build for
     /// that environment: a table names only the fields it changes, e.g.
     /// `[data."Ant-v5".expert]` with `iterations = 1500`. Its
@@ -214,6 +238,11 @@ impl Grid {
     /// `iterations` and `eval_every` make.
     pub fn resolved_scenarios(&self) -> Result<Vec<Scenario>, GridError> {
         let top = !self.n.is_empty() || !self.k.is_empty() || self.iterations.is_some() || self.eval_every.is_some();
+        let hint = if self.methods.iter().all(|m| m.method.is_offline()) {
+            " (a grid of offline methods only needs one K, `iterations` and `eval_every` too: they key its report's rows; its cells do not read them)"
+        } else {
+            ""
+        };
         let scenarios = match (top, self.scenarios.is_empty()) {
             (true, false) => {
                 return Err(GridError::Axes("give either `n`, `k`, `iterations`, `eval_every` or `[[scenarios]]`, not both".into()));
@@ -221,8 +250,8 @@ impl Grid {
             (_, true) => vec![Scenario {
                 n: self.n.clone(),
                 k: self.k.clone(),
-                iterations: self.iterations.ok_or_else(|| GridError::Axes("`iterations` is missing".into()))?,
-                eval_every: self.eval_every.ok_or_else(|| GridError::Axes("`eval_every` is missing".into()))?,
+                iterations: self.iterations.ok_or_else(|| GridError::Axes(format!("`iterations` is missing{hint}")))?,
+                eval_every: self.eval_every.ok_or_else(|| GridError::Axes(format!("`eval_every` is missing{hint}")))?,
             }],
             (false, false) => self.scenarios.clone(),
         };
@@ -233,7 +262,7 @@ impl Grid {
                 return Err(GridError::Axes(format!("axis `{at}n` is empty")));
             }
             if s.k.is_empty() {
-                return Err(GridError::Axes(format!("axis `{at}k` is empty")));
+                return Err(GridError::Axes(format!("axis `{at}k` is empty{hint}")));
             }
             // A report row is (task, set, N, K): two budgets must not share one.
             for &n in &s.n {
@@ -262,6 +291,26 @@ impl Grid {
                 key: "methods".into(),
                 reason: format!("{} has no λ or ω (its settings go in the `[offline]` table)", m.method.name()),
             });
+        }
+        if self.pu_gail.is_some() && !self.methods.iter().any(|m| m.method == AnyMethod::Gail(Method::PuGail)) {
+            return Err(GridError::key("pu_gail", "the grid has no pu-gail method for these settings"));
+        }
+        // `[imitation]` is a whole config whose unnamed fields take their
+        // defaults: a field the plan sets per cell that differs from its
+        // default was given, and would be overwritten without a word.
+        if let Some(c) = &self.imitation {
+            let d = GailConfig::default();
+            let given = [
+                ("env_id", c.env_id != d.env_id, "its axis envs"),
+                ("seed", c.seed != d.seed, "its axis seeds"),
+                ("method", c.method != d.method, "its methods, lambdas and omegas"),
+                ("samples_per_iteration", c.samples_per_iteration != d.samples_per_iteration, "its k"),
+                ("iterations", c.iterations != d.iterations, "its iterations"),
+                ("eval_every", c.eval_every != d.eval_every, "its eval_every"),
+            ];
+            if let Some((key, _, by)) = given.into_iter().find(|g| g.1) {
+                return Err(GridError::SetByGrid { key: format!("imitation.{key}"), by, table: "the `[imitation]` table" });
+            }
         }
         if let Some(key) = self.offline.iter().flat_map(|t| ["env_id", "seed", "method"].into_iter().filter(|k| t.contains_key(*k))).next()
         {
@@ -408,7 +457,12 @@ impl Grid {
                     continue;
                 }
             };
-            let paper = MethodConfig::paper(method);
+            let mut paper = MethodConfig::paper(method);
+            if let (Method::PuGail, Some(p)) = (method, &self.pu_gail) {
+                paper.eta = p.eta.unwrap_or(paper.eta);
+                paper.beta = p.beta.unwrap_or(paper.beta);
+                paper.pu_weighting = p.pu_weighting.unwrap_or(paper.pu_weighting);
+            }
             let lambdas = if method == Method::Gail || axis.lambdas.is_empty() { vec![paper.lambda] } else { axis.lambdas.clone() };
             let omegas = if method != Method::MmGail || axis.omegas.is_empty() { vec![paper.omega] } else { axis.omegas.clone() };
             for &lambda in &lambdas {
@@ -798,6 +852,76 @@ mod tests {
         assert!(e.contains("isw-bc has no λ"), "{e}");
         let e = with_offline("[[methods]]\nmethod = \"iswbc\"\n").unwrap_err();
         assert!(e.contains("unknown method `iswbc`"), "{e}");
+    }
+
+    /// What the plan sets per cell is an error in `[imitation]` too (it
+    /// was overwritten without a word), the rest of the table is kept.
+    #[test]
+    fn imitation_fields_the_grid_sets_are_errors() {
+        assert!(with_offline("[imitation]\neval_episodes = 3\n").is_ok());
+        for (field, by) in [
+            ("seed = 3", "its axis seeds"),
+            ("method = { method = \"pu-gail\", eta = 0.5 }", "its methods, lambdas and omegas"),
+            ("iterations = 7", "its iterations"),
+            ("samples_per_iteration = 500", "its k"),
+            ("env_id = \"Ant-v5\"", "its axis envs"),
+        ] {
+            let e = with_offline(&format!("[imitation]\n{field}\n")).unwrap_err();
+            let key = field.split(' ').next().unwrap();
+            assert_eq!(e, format!("imitation.{key} is set by the grid ({by}), not in the `[imitation]` table"));
+        }
+    }
+
+    /// `[pu_gail]` sets PU-GAIL's η, β and weighting for its cells, and
+    /// changes no other cell.
+    #[test]
+    fn pu_gail_settings_change_its_cells_only() {
+        let pu = "[[methods]]\nmethod = \"pu-gail\"\n";
+        let base = with_offline(pu).unwrap();
+        let set = with_offline(&format!("{pu}[pu_gail]\neta = 0.5\npu_weighting = \"balanced\"\n")).unwrap();
+        assert_eq!(base.cells.len(), set.cells.len());
+        let mut changed = 0;
+        for (a, b) in base.cells.iter().zip(&set.cells) {
+            if let AnyConfig::Gail(c) = &b.config
+                && c.method.method == Method::PuGail
+            {
+                assert_eq!((c.method.eta, c.method.beta, c.method.pu_weighting), (0.5, 0.0, crate::il::pu::PuWeighting::Balanced));
+                assert_ne!(a.id, b.id);
+                assert_eq!(a.id.rsplit_once('_').unwrap().0, b.id.rsplit_once('_').unwrap().0, "only the hash differs");
+                changed += 1;
+            } else {
+                assert_eq!(a, b);
+            }
+        }
+        assert_eq!(changed, 8);
+        let AnyConfig::Gail(c) = &base.cells.iter().find(|c| c.config.method() == AnyMethod::Gail(Method::PuGail)).unwrap().config else {
+            panic!("pu-gail")
+        };
+        assert_eq!(c.method.eta, 0.25);
+        let e = with_offline(&format!("{pu}[pu_gail]\nlambda = 0.1\n")).unwrap_err();
+        assert!(e.contains("unknown field `lambda`"), "{e}");
+        let e = with_offline("[pu_gail]\neta = 0.5\n").unwrap_err();
+        assert_eq!(e, "pu_gail: the grid has no pu-gail method for these settings");
+        let e = with_offline(&format!("{pu}[pu_gail]\neta = 1.5\n")).unwrap_err();
+        assert!(e.contains("method.eta") && e.contains("1.5"), "{e}");
+    }
+
+    #[test]
+    fn an_offline_only_grid_is_told_why_it_needs_k() {
+        let grid = |extra: &str| {
+            toml::from_str::<Grid>(&format!(
+                "name = \"o\"\nenvs = [\"Hopper-v5\"]\nnon_expert = [0.5]\nseeds = [0]\nn = [100]\n{extra}[[methods]]\nmethod = \"bc\"\n"
+            ))
+            .unwrap()
+            .plan()
+            .unwrap_err()
+            .to_string()
+        };
+        let e = grid("iterations = 1\neval_every = 1\n");
+        assert!(e.contains("axis `k` is empty (a grid of offline methods only needs one K"), "{e}");
+        let e = grid("k = [1000]\n");
+        assert!(e.contains("`iterations` is missing (a grid of offline methods only"), "{e}");
+        assert!(grid("k = [1000]\niterations = 1\neval_every = 1\n[offline]\nminibatch = 0\n").contains("minibatch"));
     }
 
     #[test]

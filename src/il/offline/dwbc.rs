@@ -19,8 +19,11 @@ use super::sigmoid;
 #[serde(deny_unknown_fields, default)]
 pub struct DwbcConfig {
     /// α, the weight of the plain BC term on D_E (paper eq. 9; code 7.5).
+    /// At least 1 + η/(d(1 − d)) at d's clip end farthest from 1/2 (6.56 at
+    /// the defaults), so that no expert row's weight is negative.
     pub alpha: f64,
     /// η, the class prior of expert data in the unlabelled set (eq. 8; 0.5).
+    /// Range [0, 1).
     pub eta: f64,
     /// d is clipped to [d_min, d_max] (code: 0.1).
     pub d_min: f64,
@@ -60,10 +63,30 @@ impl crate::config::Validate for DwbcConfig {
     fn check(&self, c: &mut crate::config::Checks) {
         use crate::config::Bound::{Closed, Open};
         c.real("alpha", self.alpha, Open(f64::NEG_INFINITY), Open(f64::INFINITY));
-        c.real("eta", self.eta, Closed(0.0), Open(f64::INFINITY));
+        // A prior: the share of D_O's rows that are expert.
+        c.real("eta", self.eta, Closed(0.0), Open(1.0));
         c.real("d_min", self.d_min, Open(0.0), Open(1.0));
         c.real("d_max", self.d_max, Open(0.0), Open(1.0));
         c.require("d_max", self.d_max, self.d_max > self.d_min, &format!("greater than d_min ({})", self.d_min));
+        // An expert row's weight α − 1 − η/(d(1 − d)) is least at the clip's
+        // end farthest from 1/2; below 0 there, the policy loss rewards a
+        // lower likelihood of those rows and has no minimum.
+        let least = self.alpha - 1.0 - self.eta / (self.d_min * (1.0 - self.d_min)).min(self.d_max * (1.0 - self.d_max));
+        if self.alpha.is_finite() && (0.0..1.0).contains(&self.eta) && self.d_min > 0.0 && self.d_max < 1.0 {
+            c.require(
+                "alpha",
+                self.alpha,
+                least >= 0.0,
+                &format!(
+                    "at least 1 + η/(d(1 − d)) = {:.4} at d = {} (d's clip [{}, {}], η = {}), else an expert row's policy weight is negative",
+                    self.alpha - least,
+                    if self.d_min * (1.0 - self.d_min) <= self.d_max * (1.0 - self.d_max) { self.d_min } else { self.d_max },
+                    self.d_min,
+                    self.d_max,
+                    self.eta
+                ),
+            );
+        }
         c.real("union_threshold", self.union_threshold, Closed(0.0), Open(1.0));
         c.real("log_pi_min", self.log_pi_min, Open(f64::NEG_INFINITY), Open(f64::INFINITY));
         c.real("log_pi_max", self.log_pi_max, Open(f64::NEG_INFINITY), Open(f64::INFINITY));
@@ -166,6 +189,23 @@ mod tests {
         }
         // The clipped rows pass no gradient.
         assert_eq!((ge[2], go[1]), (0.0, 0.0));
+    }
+
+    #[test]
+    fn settings_that_make_an_expert_weight_negative_are_refused() {
+        use crate::config::Validate;
+        let problems = |c: DwbcConfig| c.validate().err().map(|e| e.problems).unwrap_or_default();
+        assert!(problems(DwbcConfig::default()).is_empty());
+        // The least weight at the defaults: 6.5 − 0.5/0.09 = 0.944; α = 6.6 is
+        // the boundary's other side (1 + 0.5/0.09 = 6.556 needed).
+        assert!(problems(DwbcConfig { alpha: 6.6, ..Default::default() }).is_empty());
+        let p = problems(DwbcConfig { alpha: 6.5, ..Default::default() });
+        assert!(p.len() == 1 && p[0].starts_with("`alpha` = 6.5: must be at least 1 + η/(d(1 − d)) = 6.5556 at d = 0.9"), "{p:?}");
+        let p = problems(DwbcConfig { eta: 1000.0, ..Default::default() });
+        assert!(p.len() == 1 && p[0].contains("`eta` = 1000"), "{p:?}");
+        // An asymmetric clip: its end farthest from 1/2 counts.
+        let p = problems(DwbcConfig { d_min: 0.4, d_max: 0.99, alpha: 10.0, ..Default::default() });
+        assert!(p.len() == 1 && p[0].contains("at d = 0.99"), "{p:?}");
     }
 
     #[test]
