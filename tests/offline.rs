@@ -275,6 +275,21 @@ fn a_flag_of_the_other_kind_is_an_error() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success() && err.contains(&format!("{flag} does not apply")), "{method} {flag}: {err}");
     }
+    // A setting the method does not read (it would be recorded in the
+    // config and change no number).
+    for (method, flag, why) in [
+        ("gail", "--lambda", "GAIL has no λ"),
+        ("m-gail", "--omega", "ω is MM-GAIL's"),
+        ("pu-gail", "--omega", "ω is MM-GAIL's"),
+        ("v-gail", "--eta", "η is PU-GAIL's"),
+    ] {
+        let out = mgail()
+            .args(["train", "--method", method, "--env", "Pendulum-v1", "--expert", "absent.npz", "--out", "absent-run", flag, "0.1"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(&format!("{flag} does not apply to")) && err.contains(why), "{method} {flag}: {err}");
+    }
     let out = mgail().args(["train", "--method", "bc-al", "--env", "Pendulum-v1", "--expert", "a.npz", "--out", "b"]).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("bc-all") && err.contains("m-gail"), "{err}");

@@ -272,10 +272,11 @@ def train(
     offline baseline (``bc``, ``bc-all``, ``dwbc``, ``isw-bc``,
     ``demodice``). ``env`` as in :func:`expert_train` for the GAIL family;
     an offline method takes an mgail id only. The datasets must be of its
-    id and of its observation and action sizes. ``lambda_``, ``omega``,
-    ``eta`` (PU-GAIL's prior), ``samples_per_iteration``,
-    ``heldout_expert`` and ``clip_actions`` are the GAIL family's,
-    ``steps_per_iteration`` the offline methods'; one of the other kind is a
+    id and of its observation and action sizes. ``lambda_`` (not GAIL's),
+    ``omega`` (MM-GAIL's), ``eta`` (PU-GAIL's prior),
+    ``samples_per_iteration``, ``heldout_expert`` and ``clip_actions`` are
+    the GAIL family's, ``steps_per_iteration`` the offline methods'; one of
+    the other kind, or a setting the method does not read, is a
     ``ValueError``. An offline result has ``discriminator`` None."""
 
 # Grids (python/src/grid.rs)

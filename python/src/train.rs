@@ -483,6 +483,15 @@ fn train(
     if steps_per_iteration.is_some() {
         return Err(value_error(format!("steps_per_iteration does not apply to `{method}` (offline methods only)")));
     }
+    // A setting the method does not read would be recorded and change no
+    // number (`Method::reads`), as on the command line.
+    for (name, setting, given) in
+        [("lambda_", "lambda", lambda_.is_some()), ("omega", "omega", omega.is_some()), ("eta", "eta", eta.is_some())]
+    {
+        if given && !m.reads(setting) {
+            return Err(value_error(format!("{name} does not apply to `{method}`")));
+        }
+    }
     let envs = RunEnvs::new(py, env, env_id)?;
     let mut c = overlay(py, GailConfig::paper(&envs.id, m), config)?;
     c.env_id = envs.id.clone();

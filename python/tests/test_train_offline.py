@@ -49,6 +49,12 @@ def test_keywords_of_the_other_kind_are_refused(pendulum, tmp_path) -> None:
             mgail.train("dwbc", *args, out=tmp_path / keyword, **{keyword: value})
     with pytest.raises(ValueError, match="steps_per_iteration does not apply to `m-gail`"):
         mgail.train("m-gail", *args, out=tmp_path / "m", steps_per_iteration=10)
+    # A setting the method does not read: it would be recorded, and change
+    # no number.
+    for method, keyword in [("gail", "lambda_"), ("m-gail", "omega"), ("pu-gail", "omega"), ("v-gail", "eta")]:
+        with pytest.raises(ValueError, match=f"{keyword} does not apply to `{method}`"):
+            mgail.train(method, *args, out=tmp_path / f"{method}-{keyword}", **{keyword: 0.1})
+        assert not (tmp_path / f"{method}-{keyword}").exists()
     with pytest.raises(ValueError, match="`dwbc.disc_every` = 0"):
         mgail.train("dwbc", *args, out=tmp_path / "d", config={"dwbc": {"disc_every": 0}})
     with pytest.raises(ValueError, match="environment id"):

@@ -7,7 +7,7 @@ use clap::Args;
 
 use mgail::il::offline::{self, OfflineConfig};
 use mgail::il::run::{self, RunSummary};
-use mgail::il::{AnyConfig, AnyMethod, GailConfig, Method};
+use mgail::il::{AnyConfig, AnyMethod, GailConfig};
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
@@ -40,8 +40,9 @@ pub struct TrainArgs {
     /// Seed (default: the config's, 0).
     #[arg(long)]
     seed: Option<u64>,
-    /// Iterations: TRPO steps (default 1000), or offline blocks of
-    /// `--steps-per-iteration` gradient steps (default 100).
+    /// Iterations: TRPO steps (default 1000), or, for an offline method,
+    /// blocks of `--steps-per-iteration` gradient steps (default 100
+    /// blocks).
     #[arg(long)]
     iterations: Option<u64>,
     /// GAIL family: agent transitions per iteration K (default 1000).
@@ -119,7 +120,7 @@ fn resolve(args: &TrainArgs) -> Result<AnyConfig> {
         bail!("{flag} does not apply to {kind} (--method {})", args.method.name());
     }
     match &mut config {
-        AnyConfig::Gail(c) => gail_flags(c, args),
+        AnyConfig::Gail(c) => gail_flags(c, args)?,
         AnyConfig::Offline(c) => {
             c.method = match args.method {
                 AnyMethod::Offline(m) => m,
@@ -136,15 +137,21 @@ fn resolve(args: &TrainArgs) -> Result<AnyConfig> {
     super::train::checked(config, file, |c| c.validate_for(args.non_expert.len()))
 }
 
-/// The GAIL family's own flags.
-fn gail_flags(config: &mut GailConfig, args: &TrainArgs) {
+/// The GAIL family's own flags; a setting the method does not read is an
+/// error ([`mgail::il::Method::reads`]).
+fn gail_flags(config: &mut GailConfig, args: &TrainArgs) -> Result<()> {
     if let AnyMethod::Gail(m) = args.method {
         config.method.method = m;
     }
-    if let Some(l) = args.lambda {
-        if config.method.method == Method::Gail {
-            eprintln!("mgail: warning: --lambda has no effect on GAIL");
+    let m = config.method.method;
+    for (flag, setting, given) in
+        [("--lambda", "lambda", args.lambda.is_some()), ("--omega", "omega", args.omega.is_some()), ("--eta", "eta", args.eta.is_some())]
+    {
+        if given && !m.reads(setting) {
+            bail!("{flag} does not apply to {m}: {}", reader_of(setting));
         }
+    }
+    if let Some(l) = args.lambda {
         config.method.lambda = l;
         // The flag sets every set's λ, over per-set values from --config.
         config.method.lambdas = None;
@@ -153,9 +160,6 @@ fn gail_flags(config: &mut GailConfig, args: &TrainArgs) {
         config.method.omega = o;
     }
     if let Some(e) = args.eta {
-        if config.method.method != Method::PuGail {
-            eprintln!("mgail: warning: --eta has effect on PU-GAIL only");
-        }
         config.method.eta = e;
     }
     if let Some(k) = args.samples_per_iteration {
@@ -166,6 +170,16 @@ fn gail_flags(config: &mut GailConfig, args: &TrainArgs) {
     }
     if args.clip_actions {
         config.clip_actions = true;
+    }
+    Ok(())
+}
+
+/// Which methods read a method setting, for an error.
+fn reader_of(setting: &str) -> &'static str {
+    match setting {
+        "lambda" => "GAIL has no λ",
+        "omega" => "ω is MM-GAIL's",
+        _ => "η is PU-GAIL's",
     }
 }
 

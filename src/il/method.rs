@@ -71,6 +71,20 @@ impl Method {
             Method::PuGail => "pugail",
         }
     }
+
+    /// Whether the method reads `setting` of its [`MethodConfig`]
+    /// (`"lambda"`, `"omega"` or `"eta"`): λ all but GAIL, ω MM-GAIL, η
+    /// PU-GAIL. A command line's flag or a Python keyword for a setting the
+    /// method does not read is refused: it would change no number, yet be
+    /// recorded in the run's config (and a resume without it refused).
+    pub fn reads(self, setting: &str) -> bool {
+        match setting {
+            "lambda" => self != Method::Gail,
+            "omega" => self == Method::MmGail,
+            "eta" => self == Method::PuGail,
+            _ => false,
+        }
+    }
 }
 
 impl std::fmt::Display for Method {
@@ -227,6 +241,15 @@ impl MethodConfig {
 #[cfg(test)]
 mod names {
     use super::*;
+
+    #[test]
+    fn each_setting_is_read_by_its_methods_only() {
+        let readers = |setting: &str| Method::ALL.into_iter().filter(|m| m.reads(setting)).collect::<Vec<_>>();
+        assert_eq!(readers("lambda"), [Method::UGail, Method::VGail, Method::MGail, Method::MmGail, Method::PuGail]);
+        assert_eq!(readers("omega"), [Method::MmGail]);
+        assert_eq!(readers("eta"), [Method::PuGail]);
+        assert!(readers("beta").is_empty());
+    }
 
     /// The names agree with serde's and clap's spellings, which read them.
     #[test]
