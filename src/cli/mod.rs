@@ -328,23 +328,23 @@ fn grid_plan(grid: &std::path::Path, out: &std::path::Path) -> Result<()> {
     let path = GridDir::new(out).plan();
     let runs: u64 = plan.cells.len() as u64;
     // Agent samples of the online cells, gradient steps of the offline ones.
-    let (mut samples, mut steps, mut offline) = (0u64, 0u64, 0usize);
+    // (In f64: a sum of budgets at their limits overflows u64.)
+    let (mut samples, mut steps, mut offline) = (0.0, 0.0, 0usize);
     for c in &plan.cells {
-        match c.config.x_per_iteration() {
-            (k, _) if !c.config.method().is_offline() => samples += c.config.iterations() * k,
-            (s, _) => (steps, offline) = (steps + c.config.iterations() * s, offline + 1),
+        let budget = c.config.iterations() as f64 * c.config.x_per_iteration().0 as f64;
+        if c.config.method().is_offline() {
+            (steps, offline) = (steps + budget, offline + 1);
+        } else {
+            samples += budget;
         }
     }
-    let offline = if offline > 0 {
-        format!(" and {:.1}M gradient steps over the {offline} offline cells", steps as f64 / 1e6)
-    } else {
-        String::new()
-    };
+    let offline =
+        if offline > 0 { format!(" and {:.1}M gradient steps over the {offline} offline cells", steps / 1e6) } else { String::new() };
     println!(
         "{}: {runs} cells over {} environments, {:.1}M agent samples in all{offline}; plan in {}",
         g.name,
         plan.data.len(),
-        samples as f64 / 1e6,
+        samples / 1e6,
         path.display()
     );
     Ok(())

@@ -165,10 +165,20 @@ impl Dataset {
         }
         if let Ok(env) = crate::env::make(&meta.env_id) {
             let spec = env.spec();
+            // The array whose width is wrong is named (the observations' when
+            // both are).
+            let field = if a.obs_dim != spec.obs_dim { "observations" } else { "actions" };
             if (a.obs_dim, a.act_dim) != (spec.obs_dim, spec.action_dim()) {
                 return Err(bad(
-                    "observations",
-                    format!("widths {} × {} do not match {} ({} × {})", a.obs_dim, a.act_dim, spec.id, spec.obs_dim, spec.action_dim()),
+                    field,
+                    format!(
+                        "widths {} (observation) × {} (action) do not match {} ({} × {})",
+                        a.obs_dim,
+                        a.act_dim,
+                        spec.id,
+                        spec.obs_dim,
+                        spec.action_dim()
+                    ),
                 ));
             }
         }
@@ -403,7 +413,15 @@ pub(crate) mod tests {
     #[test]
     fn widths_must_match_a_known_environment() {
         let err = Dataset::new(meta("Pendulum-v1"), arrays()).unwrap_err().to_string();
-        assert!(err.contains("Pendulum-v1") && err.contains("3 × 1"), "{err}");
+        assert!(err.starts_with("observations") && err.contains("Pendulum-v1") && err.contains("3 × 1"), "{err}");
+        // Only the actions' width is wrong: they are named.
+        let mut a = arrays();
+        (a.obs_dim, a.act_dim) = (3, 2);
+        a.observations = (0..15).map(f64::from).collect();
+        a.next_observations = (1..16).map(f64::from).collect();
+        a.actions = vec![0.5; 10];
+        let err = Dataset::new(meta("Pendulum-v1"), a).unwrap_err().to_string();
+        assert!(err.starts_with("actions") && err.contains("3 (observation) × 2 (action) do not match Pendulum-v1 (3 × 1)"), "{err}");
     }
 
     #[test]

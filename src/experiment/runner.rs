@@ -910,7 +910,8 @@ pub fn status(dir: &Path, jobs: usize) -> Result<GridStatus, RunnerError> {
         guessed.sort_by_key(|g| !matches!(*g, "online" | "offline"));
         s.eta_guessed = guessed;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        s.eta_secs = Some(total / jobs.clamp(1, cores.max(1)) as f64);
+        // `+ 0.0`: an empty sum is −0.0 ("-0 min left").
+        s.eta_secs = Some(total / jobs.clamp(1, cores.max(1)) as f64 + 0.0);
     }
     Ok(s)
 }

@@ -374,7 +374,8 @@ fn restore_or_start<T: Trainer>(trainer: &mut T, dir: &RunDir, schedule: &Schedu
     // The log must reach the saved state, or the curve would have a gap.
     let logged = std::fs::read_to_string(&progress_path).ok().and_then(|t| crate::io::last_iteration(&t));
     if logged != Some(it) {
-        let message = format!("the log ends at iteration {logged:?} but the saved state is at {it}; cannot resume");
+        let ends = logged.map_or_else(|| "has no iteration".to_owned(), |l| format!("ends at iteration {l}"));
+        let message = format!("the log {ends} but the saved state is at {it}; cannot resume");
         return Err(RunError::Resume { path: progress_path, message }.into());
     }
     Ok(())
