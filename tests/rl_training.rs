@@ -94,7 +94,8 @@ fn resume_refuses_a_different_config() {
     let config = pendulum(2, 200);
     expert::run(&config, &dir, &mut |_| {}).unwrap();
     let err = expert::run(&ExpertConfig { samples_per_iteration: 300, ..config }, &dir, &mut |_| {}).unwrap_err();
-    assert!(err.to_string().contains("another config"), "{err}");
+    // The field that differs is named, with both values.
+    assert!(err.to_string().contains("another config or other data (`samples_per_iteration` = 200 there, 300 now)"), "{err}");
     std::fs::remove_dir_all(dir).unwrap();
 }
 

@@ -528,6 +528,8 @@ fn train(
     if let Some(w) = workers {
         c.workers = w;
     }
+    // Before the run directory is made (a refused call leaves none).
+    c.validate_for(non_expert.len()).map_err(value_error)?;
     let files = RunFiles { heldout_expert: heldout_expert.as_deref(), ..RunFiles::new(&expert, &non_expert) };
     let mut observer = Observer::new(&out, c.iterations, callback.as_ref(), progress);
     observer.resume_warning = envs.resume_warning(&out);

@@ -55,6 +55,10 @@ def test_keywords_of_the_other_kind_are_refused(pendulum, tmp_path) -> None:
         with pytest.raises(ValueError, match=f"{keyword} does not apply to `{method}`"):
             mgail.train(method, *args, out=tmp_path / f"{method}-{keyword}", **{keyword: 0.1})
         assert not (tmp_path / f"{method}-{keyword}").exists()
+    # An invalid online setting leaves no run directory either.
+    with pytest.raises(ValueError, match="method.eta"):
+        mgail.train("pu-gail", *args, out=tmp_path / "pu-eta", eta=0.0)
+    assert not (tmp_path / "pu-eta").exists()
     with pytest.raises(ValueError, match="`dwbc.disc_every` = 0"):
         mgail.train("dwbc", *args, out=tmp_path / "d", config={"dwbc": {"disc_every": 0}})
     with pytest.raises(ValueError, match="environment id"):

@@ -489,7 +489,7 @@ impl Grid {
         config.validate_for(1).map_err(|e| GridError::Cell {
             env: env.to_owned(),
             method: method.name().to_string(),
-            reason: format!("offline: {e}"),
+            reason: format!("the `[offline]` table (every offline method reads it): {e}"),
         })?;
         Ok(config)
     }

@@ -229,11 +229,18 @@ impl RunDir {
                     });
                 }
                 if file.identity != *identity {
+                    let mut diffs = Vec::new();
+                    differences("", &file.identity.config, &identity.config, &mut diffs);
+                    let (there, now) = (serde_json::Value::Object(file.identity.files), serde_json::Value::Object(identity.files.clone()));
+                    differences("files", &there, &now, &mut diffs);
+                    let shown = diffs.len().min(4);
+                    let more = if diffs.len() > shown { format!("; {} more", diffs.len() - shown) } else { String::new() };
                     return Err(RunError::Resume {
                         path,
-                        message:
-                            "holds a run with another config or other data; choose another --out (only `iterations` may change on resume)"
-                                .into(),
+                        message: format!(
+                            "holds a run with another config or other data ({}{more}); choose another --out (only `iterations` may change on resume)",
+                            diffs[..shown].join("; ")
+                        ),
                     });
                 }
                 Ok(())
@@ -387,4 +394,32 @@ fn save_policy<T: Trainer>(trainer: &T, dir: &RunDir, index: &mut Appender, it: 
     index.append(&IndexRow { iteration: it, path: rel, eval_return: eval_return.map(Decimal) })?;
     index.flush()?;
     Ok(())
+}
+
+/// The dotted paths at which the identity `there` (a run directory's) and
+/// `now` (the call's) differ, each with both values, for a refused resume:
+/// `` `seed` = 3 there, 0 now ``.
+fn differences(path: &str, there: &serde_json::Value, now: &serde_json::Value, out: &mut Vec<String>) {
+    use serde_json::Value;
+    // A data file's SHA-256 is long: its start tells two files apart.
+    let short = |v: &Value| match v {
+        Value::String(s) if s.chars().count() > 16 => format!("\"{}…\"", s.chars().take(12).collect::<String>()),
+        v => v.to_string(),
+    };
+    match (there, now) {
+        (Value::Object(a), Value::Object(b)) => {
+            let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+            for k in keys {
+                let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                match (a.get(k), b.get(k)) {
+                    (Some(x), Some(y)) => differences(&p, x, y, out),
+                    (Some(x), None) => out.push(format!("`{p}` = {} there, unset now", short(x))),
+                    (None, Some(y)) => out.push(format!("`{p}` unset there, {} now", short(y))),
+                    (None, None) => {}
+                }
+            }
+        }
+        (a, b) if a != b => out.push(format!("`{path}` = {} there, {} now", short(a), short(b))),
+        _ => {}
+    }
 }
