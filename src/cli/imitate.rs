@@ -27,15 +27,15 @@ pub struct TrainArgs {
     non_expert: Vec<PathBuf>,
     /// GAIL family: λ of every non-expert set (default: the paper's for the
     /// method).
-    #[arg(long = "lambda")]
+    #[arg(long = "lambda", allow_negative_numbers = true)]
     lambda: Option<f64>,
     /// GAIL family: ω of MM-GAIL (default 0.01).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     omega: Option<f64>,
     /// GAIL family: η of PU-GAIL, the expert share of the unlabelled data
     /// (default 0.25; above 0 with the paper's class weights, the default;
     /// `[method] pu_weighting = "balanced"` in `--config` for GAIL's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     eta: Option<f64>,
     /// Seed (default: the config's, 0).
     #[arg(long)]

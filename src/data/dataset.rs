@@ -194,14 +194,15 @@ impl Dataset {
                 return Err(bad(field, format!("{len} values, expected {expect} ({n} transitions)")));
             }
         }
-        for (field, values) in [
-            ("observations", &a.observations),
-            ("next_observations", &a.next_observations),
-            ("actions", &a.actions),
-            ("rewards", &a.rewards),
+        for (field, values, width) in [
+            ("observations", &a.observations, a.obs_dim),
+            ("next_observations", &a.next_observations, a.obs_dim),
+            ("actions", &a.actions, a.act_dim),
+            ("rewards", &a.rewards, 1),
         ] {
             if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-                return Err(bad(field, format!("value {i} is not finite ({})", values[i])));
+                let at = if width == 1 { format!("row {i}") } else { format!("row {}, column {}", i / width, i % width) };
+                return Err(bad(field, format!("{at} is not finite ({})", values[i])));
             }
         }
         let d = a.obs_dim;
@@ -422,6 +423,14 @@ pub(crate) mod tests {
         a.actions = vec![0.5; 10];
         let err = Dataset::new(meta("Pendulum-v1"), a).unwrap_err().to_string();
         assert!(err.starts_with("actions") && err.contains("3 (observation) × 2 (action) do not match Pendulum-v1 (3 × 1)"), "{err}");
+        // A value that is not finite is placed by row and column.
+        let mut a = arrays();
+        a.obs_dim = 3;
+        a.observations = (0..15).map(f64::from).collect();
+        a.next_observations = (1..16).map(f64::from).collect();
+        a.observations[7] = f64::NAN;
+        let err = Dataset::new(meta("X"), a).unwrap_err().to_string();
+        assert!(err.starts_with("observations") && err.contains("row 2, column 1 is not finite (NaN)"), "{err}");
     }
 
     #[test]
