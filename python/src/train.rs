@@ -433,14 +433,14 @@ fn expert_train(
 /// user's Gymnasium environment (see [`RunEnvs::new`]). A keyword of the
 /// other kind of method is a `ValueError` that names it.
 #[pyfunction]
-#[pyo3(signature = (method, env, expert, non_expert=Vec::new(), *, out, env_id=None, seed=0, lambda_=None, omega=None, eta=None, iterations=None, samples_per_iteration=None, steps_per_iteration=None, eval_every=None, final_eval_episodes=None, heldout_expert=None, clip_actions=false, workers=None, config=None, callback=None, progress=None))]
+#[pyo3(signature = (method, env, expert, non_expert=None, *, out, env_id=None, seed=0, lambda_=None, omega=None, eta=None, iterations=None, samples_per_iteration=None, steps_per_iteration=None, eval_every=None, final_eval_episodes=None, heldout_expert=None, clip_actions=false, workers=None, config=None, callback=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn train(
     py: Python<'_>,
     method: &str,
     env: &Bound<'_, PyAny>,
     expert: PathBuf,
-    non_expert: Vec<PathBuf>,
+    non_expert: Option<&Bound<'_, PyAny>>,
     out: PathBuf,
     env_id: Option<String>,
     seed: u64,
@@ -459,6 +459,7 @@ fn train(
     callback: Option<Py<PyAny>>,
     progress: Option<bool>,
 ) -> PyResult<TrainResult> {
+    let non_expert = path_sequence("non_expert", non_expert)?;
     let any = AnyMethod::from_name(method)
         .ok_or_else(|| value_error(format!("unknown method `{method}`; the methods: {}", AnyMethod::ALL.map(|m| m.name()).join(", "))))?;
     // The keywords of one kind only, as `mgail train`'s flags.
@@ -536,6 +537,20 @@ fn train(
     observer.drive(py, c.iterations, |o| run_imitation(&c, &envs, &files, &out, o)).map_err(|e| envs.error(e))?;
     let disc = saved_discriminator(&out, &c, non_expert.len(), envs.dims()?)?;
     result(py, &out, c.iterations, Some(disc))
+}
+
+/// A sequence of paths, one per non-expert set: a single path (a `str`,
+/// which PyO3 would refuse as "Can't extract `str` to `Vec`", or an
+/// `os.PathLike`) is a TypeError that says what to pass.
+fn path_sequence(name: &str, value: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<PathBuf>> {
+    let Some(value) = value else { return Ok(Vec::new()) };
+    if value.is_instance_of::<pyo3::types::PyString>() || value.hasattr("__fspath__")? {
+        return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "{name}: a list of paths, one per non-expert set, not a single path (pass [{}])",
+            value.repr()?
+        )));
+    }
+    value.extract().map_err(|e| pyo3::exceptions::PyTypeError::new_err(format!("{name}: a list of paths, one per non-expert set ({e})")))
 }
 
 /// The keyword arguments an offline run takes.

@@ -55,6 +55,12 @@ def test_keywords_of_the_other_kind_are_refused(pendulum, tmp_path) -> None:
         with pytest.raises(ValueError, match=f"{keyword} does not apply to `{method}`"):
             mgail.train(method, *args, out=tmp_path / f"{method}-{keyword}", **{keyword: 0.1})
         assert not (tmp_path / f"{method}-{keyword}").exists()
+    # One path where a list of them is due says so.
+    with pytest.raises(TypeError, match=r"non_expert: a list of paths, one per non-expert set, not a single path \(pass \["):
+        mgail.train("dwbc", args[0], args[1], str(args[2][0]), out=tmp_path / "one")
+    with pytest.raises(TypeError, match="non_expert: a list of paths"):
+        mgail.train("dwbc", args[0], args[1], args[2][0], out=tmp_path / "one")
+    assert not (tmp_path / "one").exists()
     # An invalid online setting leaves no run directory either.
     with pytest.raises(ValueError, match="method.eta"):
         mgail.train("pu-gail", *args, out=tmp_path / "pu-eta", eta=0.0)
