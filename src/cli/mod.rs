@@ -379,7 +379,7 @@ fn grid_run(dir: &std::path::Path, jobs: Option<usize>, only: &[String]) -> Resu
                 bar.step();
             }
             RunnerEvent::DataFailed { env, waiting, .. } | RunnerEvent::DataHeld { env, waiting, .. } => {
-                left -= *waiting as u64;
+                left = left.saturating_sub(*waiting as u64);
                 cells_stage(format!("cells, {jobs} at a time ({env}'s wait)"), left, ended);
             }
             RunnerEvent::CellStarted { .. } => {}

@@ -297,20 +297,28 @@ impl Grid {
         }
         // `[imitation]` is a whole config whose unnamed fields take their
         // defaults: a field the plan sets per cell that differs from its
-        // default was given, and would be overwritten without a word.
+        // default was given, and would be overwritten without a word
+        // ([`plan_file`] also refuses one given at its default value).
         if let Some(c) = &self.imitation {
             let d = GailConfig::default();
-            let given = [
-                ("env_id", c.env_id != d.env_id, "its axis envs"),
-                ("seed", c.seed != d.seed, "its axis seeds"),
-                ("method", c.method != d.method, "its methods, lambdas and omegas"),
-                ("samples_per_iteration", c.samples_per_iteration != d.samples_per_iteration, "its k"),
-                ("iterations", c.iterations != d.iterations, "its iterations"),
-                ("eval_every", c.eval_every != d.eval_every, "its eval_every"),
+            let differs = [
+                c.env_id != d.env_id,
+                c.seed != d.seed,
+                c.method != d.method,
+                c.samples_per_iteration != d.samples_per_iteration,
+                c.iterations != d.iterations,
+                c.eval_every != d.eval_every,
             ];
-            if let Some((key, _, by)) = given.into_iter().find(|g| g.1) {
-                return Err(GridError::SetByGrid { key: format!("imitation.{key}"), by, table: "the `[imitation]` table" });
+            if let Some(((key, by), _)) = IMITATION_SET_PER_CELL.into_iter().zip(differs).find(|g| g.1) {
+                return Err(set_per_cell(key, by));
             }
+        }
+        if let Some(m) = self.methods.iter().find(|m| {
+            let AnyMethod::Gail(g) = m.method else { return false };
+            (g == Method::Gail && !m.lambdas.is_empty()) || (g != Method::MmGail && !m.omegas.is_empty())
+        }) {
+            let what = if m.lambdas.is_empty() || m.method != AnyMethod::Gail(Method::Gail) { "ω (MM-GAIL's)" } else { "λ" };
+            return Err(GridError::key("methods", format!("{} reads no {what}: its values would be dropped", m.method.name())));
         }
         if let Some(key) = self.offline.iter().flat_map(|t| ["env_id", "seed", "method"].into_iter().filter(|k| t.contains_key(*k))).next()
         {
@@ -554,6 +562,20 @@ pub enum PlanFileError {
     },
 }
 
+/// The `[imitation]` fields the plan sets per cell, with what sets them.
+const IMITATION_SET_PER_CELL: [(&str, &str); 6] = [
+    ("env_id", "its axis envs"),
+    ("seed", "its axis seeds"),
+    ("method", "its methods, lambdas and omegas; PU-GAIL's η, β and weighting: `[pu_gail]`"),
+    ("samples_per_iteration", "its k"),
+    ("iterations", "its iterations"),
+    ("eval_every", "its eval_every"),
+];
+
+fn set_per_cell(key: &str, by: &'static str) -> GridError {
+    GridError::SetByGrid { key: format!("imitation.{key}"), by, table: "the `[imitation]` table" }
+}
+
 /// Plans the grid file `grid` into the folder `out` (made if missing):
 /// `out/plan.json`, written atomically. What `mgail grid plan` and the
 /// Python package's `grid_plan` do.
@@ -564,7 +586,14 @@ pub fn plan_file(grid: &std::path::Path, out: &std::path::Path) -> Result<(Grid,
     };
     let text = std::fs::read_to_string(grid).map_err(io(grid))?;
     let g: Grid = toml::from_str(&text).map_err(|e| PlanFileError::Parse { path: grid.to_owned(), message: e.to_string() })?;
-    let plan = g.plan().map_err(|source| PlanFileError::Grid { path: grid.to_owned(), source: Box::new(source) })?;
+    let grid_error = |source| PlanFileError::Grid { path: grid.to_owned(), source: Box::new(source) };
+    // A field the plan sets per cell, given in `[imitation]` even at its
+    // default value (the typed config cannot tell that from absent).
+    let raw: Option<toml::Table> = toml::from_str::<toml::Table>(&text).ok().and_then(|t| t.get("imitation")?.as_table().cloned());
+    if let Some((key, by)) = raw.and_then(|t| IMITATION_SET_PER_CELL.into_iter().find(|(k, _)| t.contains_key(*k))) {
+        return Err(grid_error(set_per_cell(key, by)));
+    }
+    let plan = g.plan().map_err(grid_error)?;
     std::fs::create_dir_all(out).map_err(io(out))?;
     let path = super::layout::GridDir::new(out).plan();
     let json = serde_json::to_string_pretty(&plan).expect("a plan serialises");
@@ -861,7 +890,8 @@ mod tests {
         assert!(with_offline("[imitation]\neval_episodes = 3\n").is_ok());
         for (field, by) in [
             ("seed = 3", "its axis seeds"),
-            ("method = { method = \"pu-gail\", eta = 0.5 }", "its methods, lambdas and omegas"),
+            ("method = { method = \"pu-gail\", eta = 0.5 }", "its methods, lambdas and omegas; PU-GAIL's η, β and weighting: `[pu_gail]`"),
+            ("eval_every = 3", "its eval_every"),
             ("iterations = 7", "its iterations"),
             ("samples_per_iteration = 500", "its k"),
             ("env_id = \"Ant-v5\"", "its axis envs"),
@@ -870,6 +900,30 @@ mod tests {
             let key = field.split(' ').next().unwrap();
             assert_eq!(e, format!("imitation.{key} is set by the grid ({by}), not in the `[imitation]` table"));
         }
+        // A grid file's field at its default value is refused too.
+        let dir = std::env::temp_dir().join(format!("mgail-imitation-keys-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("g.toml");
+        let text = "name = \"g\"\nenvs = [\"Hopper-v5\"]\nnon_expert = [0.5]\nn = [100]\nk = [1000]\nseeds = [0]\niterations = 10\neval_every = 5\n[[methods]]\nmethod = \"gail\"\n[imitation]\n";
+        std::fs::write(&file, format!("{text}eval_episodes = 3\n")).unwrap();
+        assert!(plan_file(&file, &dir.join("ok")).is_ok());
+        std::fs::write(&file, format!("{text}seed = 0\n")).unwrap();
+        let e = plan_file(&file, &dir.join("bad")).unwrap_err().to_string();
+        assert!(e.ends_with("imitation.seed is set by the grid (its axis seeds), not in the `[imitation]` table"), "{e}");
+        assert!(!dir.join("bad").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A method axis' values the method does not read are refused.
+    #[test]
+    fn method_axes_a_method_does_not_read_are_errors() {
+        assert!(grid().validate().is_ok());
+        let mut g = grid();
+        g.methods[0].lambdas = vec![0.1];
+        assert_eq!(g.validate().unwrap_err().to_string(), "methods: gail reads no λ: its values would be dropped");
+        let mut g = grid();
+        g.methods[1].omegas = vec![0.1];
+        assert_eq!(g.validate().unwrap_err().to_string(), "methods: m-gail reads no ω (MM-GAIL's): its values would be dropped");
     }
 
     /// `[pu_gail]` sets PU-GAIL's η, β and weighting for its cells, and

@@ -402,8 +402,8 @@ fn save_policy<T: Trainer>(trainer: &T, dir: &RunDir, index: &mut Appender, it: 
 fn differences(path: &str, there: &serde_json::Value, now: &serde_json::Value, out: &mut Vec<String>) {
     use serde_json::Value;
     // A data file's SHA-256 is long: its start tells two files apart.
-    let short = |v: &Value| match v {
-        Value::String(s) if s.chars().count() > 16 => format!("\"{}…\"", s.chars().take(12).collect::<String>()),
+    let short = |p: &str, v: &Value| match v {
+        Value::String(s) if p.ends_with("sha256") && s.len() > 16 => format!("\"{}…\"", &s[..12]),
         v => v.to_string(),
     };
     match (there, now) {
@@ -413,13 +413,13 @@ fn differences(path: &str, there: &serde_json::Value, now: &serde_json::Value, o
                 let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
                 match (a.get(k), b.get(k)) {
                     (Some(x), Some(y)) => differences(&p, x, y, out),
-                    (Some(x), None) => out.push(format!("`{p}` = {} there, unset now", short(x))),
-                    (None, Some(y)) => out.push(format!("`{p}` unset there, {} now", short(y))),
+                    (Some(x), None) => out.push(format!("`{p}` = {} there, unset now", short(&p, x))),
+                    (None, Some(y)) => out.push(format!("`{p}` unset there, {} now", short(&p, y))),
                     (None, None) => {}
                 }
             }
         }
-        (a, b) if a != b => out.push(format!("`{path}` = {} there, {} now", short(a), short(b))),
+        (a, b) if a != b => out.push(format!("`{path}` = {} there, {} now", short(path, a), short(path, b))),
         _ => {}
     }
 }
