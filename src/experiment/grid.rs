@@ -24,11 +24,11 @@ pub struct MethodAxis {
     /// The method: of the GAIL family, or an offline baseline (`bc`,
     /// `bc-all`, `dwbc`, `isw-bc`, `demodice`).
     pub method: AnyMethod,
-    /// λ values (ignored by GAIL; default: the paper's for the method; not
-    /// for offline methods).
+    /// λ values (default: the paper's for the method; given for GAIL or an
+    /// offline method, an error: they read none).
     #[serde(default)]
     pub lambdas: Vec<f64>,
-    /// ω values (MM-GAIL only; default 0.01).
+    /// ω values (MM-GAIL only, an error for the others; default 0.01).
     #[serde(default)]
     pub omegas: Vec<f64>,
 }
