@@ -1064,9 +1064,12 @@ mod tests {
         let write_own = || std::fs::write(&own, r#"{"cpu_secs": 1.0, "wall_secs": 1.0}"#).unwrap();
         write_own();
         // Other attempts: the same pid at other times too (pids repeat).
+        // The records join in the order of their names: the others' names
+        // sort after any pid's (at most 7 digits, below 4194305), so the
+        // expected order does not depend on this process's pid.
         let pid = std::process::id();
         let (a, b, bad) =
-            (live_usage_path(&cdir, &format!("{pid}-1")), live_usage_path(&cdir, "5000002-7"), live_usage_path(&cdir, "5000003-7"));
+            (live_usage_path(&cdir, &format!("{pid}-1")), live_usage_path(&cdir, "9999998-7"), live_usage_path(&cdir, "9999999-7"));
         std::fs::write(&a, r#"{"cpu_secs": 12.5, "wall_secs": 30.0}"#).unwrap();
         std::fs::write(&b, r#"{"cpu_secs": 7.25, "wall_secs": 9.0}"#).unwrap();
         std::fs::write(&bad, "{\"cpu_se").unwrap();
