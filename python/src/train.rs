@@ -21,7 +21,7 @@ use std::sync::Arc;
 use indicatif::{ProgressBar, ProgressStyle};
 use mgail::il::offline::{OfflineConfig, OfflineMethod, run as offline_run};
 use mgail::il::run::{self as il_run, RunFiles};
-use mgail::il::{AnyMethod, Discriminator as Net, GailConfig};
+use mgail::il::{AnyMethod, Discriminator as Net, GailConfig, MethodSetting};
 use mgail::nn::{Adam, MlpShape};
 use mgail::rl::checkpoint::{PolicyFile, TensorFile};
 use mgail::rl::expert::{self, ExpertConfig};
@@ -486,11 +486,13 @@ fn train(
     }
     // A setting the method does not read would be recorded and change no
     // number (`Method::reads`), as on the command line.
-    for (name, setting, given) in
-        [("lambda_", "lambda", lambda_.is_some()), ("omega", "omega", omega.is_some()), ("eta", "eta", eta.is_some())]
-    {
-        if given && !m.reads(setting) {
-            return Err(value_error(format!("{name} does not apply to `{method}`")));
+    for (name, setting, given) in [
+        ("lambda_", MethodSetting::Lambda, lambda_.is_some()),
+        ("omega", MethodSetting::Omega, omega.is_some()),
+        ("eta", MethodSetting::Eta, eta.is_some()),
+    ] {
+        if let Some(refusal) = m.refuse_unread(setting, name).filter(|_| given) {
+            return Err(value_error(refusal));
         }
     }
     let envs = RunEnvs::new(py, env, env_id)?;

@@ -51,8 +51,13 @@ def test_keywords_of_the_other_kind_are_refused(pendulum, tmp_path) -> None:
         mgail.train("m-gail", *args, out=tmp_path / "m", steps_per_iteration=10)
     # A setting the method does not read: it would be recorded, and change
     # no number.
-    for method, keyword in [("gail", "lambda_"), ("m-gail", "omega"), ("pu-gail", "omega"), ("v-gail", "eta")]:
-        with pytest.raises(ValueError, match=f"{keyword} does not apply to `{method}`"):
+    for method, keyword, why in [
+        ("gail", "lambda_", "GAIL: GAIL has no λ"),
+        ("m-gail", "omega", "M-GAIL: ω is MM-GAIL's"),
+        ("pu-gail", "omega", "PU-GAIL: ω is MM-GAIL's"),
+        ("v-gail", "eta", "V-GAIL: η is PU-GAIL's"),
+    ]:
+        with pytest.raises(ValueError, match=f"^{keyword} does not apply to {why}$"):
             mgail.train(method, *args, out=tmp_path / f"{method}-{keyword}", **{keyword: 0.1})
         assert not (tmp_path / f"{method}-{keyword}").exists()
     # One path where a list of them is due says so.

@@ -7,7 +7,7 @@ use clap::Args;
 
 use mgail::il::offline::{self, OfflineConfig};
 use mgail::il::run::{self, RunSummary};
-use mgail::il::{AnyConfig, AnyMethod, GailConfig};
+use mgail::il::{AnyConfig, AnyMethod, GailConfig, MethodSetting};
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
@@ -144,11 +144,13 @@ fn gail_flags(config: &mut GailConfig, args: &TrainArgs) -> Result<()> {
         config.method.method = m;
     }
     let m = config.method.method;
-    for (flag, setting, given) in
-        [("--lambda", "lambda", args.lambda.is_some()), ("--omega", "omega", args.omega.is_some()), ("--eta", "eta", args.eta.is_some())]
-    {
-        if given && !m.reads(setting) {
-            bail!("{flag} does not apply to {m}: {}", reader_of(setting));
+    for (flag, setting, given) in [
+        ("--lambda", MethodSetting::Lambda, args.lambda.is_some()),
+        ("--omega", MethodSetting::Omega, args.omega.is_some()),
+        ("--eta", MethodSetting::Eta, args.eta.is_some()),
+    ] {
+        if let Some(refusal) = m.refuse_unread(setting, flag).filter(|_| given) {
+            bail!("{refusal}");
         }
     }
     if let Some(l) = args.lambda {
@@ -172,15 +174,6 @@ fn gail_flags(config: &mut GailConfig, args: &TrainArgs) -> Result<()> {
         config.clip_actions = true;
     }
     Ok(())
-}
-
-/// Which methods read a method setting, for an error.
-fn reader_of(setting: &str) -> &'static str {
-    match setting {
-        "lambda" => "GAIL has no λ",
-        "omega" => "ω is MM-GAIL's",
-        _ => "η is PU-GAIL's",
-    }
 }
 
 pub fn train(args: TrainArgs) -> Result<()> {

@@ -72,19 +72,40 @@ impl Method {
         }
     }
 
-    /// Whether the method reads `setting` of its [`MethodConfig`]
-    /// (`"lambda"`, `"omega"` or `"eta"`): λ all but GAIL, ω MM-GAIL, η
-    /// PU-GAIL. A command line's flag or a Python keyword for a setting the
-    /// method does not read is refused: it would change no number, yet be
-    /// recorded in the run's config (and a resume without it refused).
-    pub fn reads(self, setting: &str) -> bool {
+    /// Whether the method reads `setting` of its [`MethodConfig`]: λ all
+    /// but GAIL, ω MM-GAIL, η PU-GAIL. A command line's flag or a Python
+    /// keyword for a setting the method does not read is refused: it would
+    /// change no number, yet be recorded in the run's config (and a resume
+    /// without it refused).
+    pub fn reads(self, setting: MethodSetting) -> bool {
         match setting {
-            "lambda" => self != Method::Gail,
-            "omega" => self == Method::MmGail,
-            "eta" => self == Method::PuGail,
-            _ => false,
+            MethodSetting::Lambda => self != Method::Gail,
+            MethodSetting::Omega => self == Method::MmGail,
+            MethodSetting::Eta => self == Method::PuGail,
         }
     }
+
+    /// The refusal of `setting`, given as `given` (`--omega`, `omega`),
+    /// when the method does not read it ([`Method::reads`]).
+    pub fn refuse_unread(self, setting: MethodSetting, given: &str) -> Option<String> {
+        let why = match setting {
+            MethodSetting::Lambda => "GAIL has no λ",
+            MethodSetting::Omega => "ω is MM-GAIL's",
+            MethodSetting::Eta => "η is PU-GAIL's",
+        };
+        (!self.reads(setting)).then(|| format!("{given} does not apply to {self}: {why}"))
+    }
+}
+
+/// The [`MethodConfig`] settings that only some methods read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MethodSetting {
+    /// λ.
+    Lambda,
+    /// ω.
+    Omega,
+    /// η.
+    Eta,
 }
 
 impl std::fmt::Display for Method {
@@ -244,11 +265,15 @@ mod names {
 
     #[test]
     fn each_setting_is_read_by_its_methods_only() {
-        let readers = |setting: &str| Method::ALL.into_iter().filter(|m| m.reads(setting)).collect::<Vec<_>>();
-        assert_eq!(readers("lambda"), [Method::UGail, Method::VGail, Method::MGail, Method::MmGail, Method::PuGail]);
-        assert_eq!(readers("omega"), [Method::MmGail]);
-        assert_eq!(readers("eta"), [Method::PuGail]);
-        assert!(readers("beta").is_empty());
+        let readers = |setting| Method::ALL.into_iter().filter(|m| m.reads(setting)).collect::<Vec<_>>();
+        assert_eq!(readers(MethodSetting::Lambda), [Method::UGail, Method::VGail, Method::MGail, Method::MmGail, Method::PuGail]);
+        assert_eq!(readers(MethodSetting::Omega), [Method::MmGail]);
+        assert_eq!(readers(MethodSetting::Eta), [Method::PuGail]);
+        assert_eq!(
+            Method::MGail.refuse_unread(MethodSetting::Omega, "--omega").unwrap(),
+            "--omega does not apply to M-GAIL: ω is MM-GAIL's"
+        );
+        assert_eq!(Method::MmGail.refuse_unread(MethodSetting::Omega, "--omega"), None);
     }
 
     /// The names agree with serde's and clap's spellings, which read them.

@@ -19,5 +19,5 @@ pub mod trainer;
 pub use any::{AnyConfig, AnyMethod};
 pub use classes::Class;
 pub use discriminator::{Discriminator, DiscriminatorConfig, Inputs, Minibatch};
-pub use method::{Method, MethodConfig};
+pub use method::{Method, MethodConfig, MethodSetting};
 pub use trainer::{GailConfig, GailStats, GailTrainer};
