@@ -15,7 +15,7 @@ use sha2::{Digest, Sha256};
 
 use crate::data::build::DataBuildConfig;
 use crate::il::offline::{OfflineConfig, OfflineMethod};
-use crate::il::{AnyConfig, AnyMethod, GailConfig, Method, MethodConfig};
+use crate::il::{AnyConfig, AnyMethod, GailConfig, Method, MethodConfig, MethodSetting};
 
 /// One method of a grid with the weights to try.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -313,12 +313,13 @@ impl Grid {
                 return Err(set_per_cell(key, by));
             }
         }
-        if let Some(m) = self.methods.iter().find(|m| {
-            let AnyMethod::Gail(g) = m.method else { return false };
-            (g == Method::Gail && !m.lambdas.is_empty()) || (g != Method::MmGail && !m.omegas.is_empty())
-        }) {
-            let what = if m.lambdas.is_empty() || m.method != AnyMethod::Gail(Method::Gail) { "ω (MM-GAIL's)" } else { "λ" };
-            return Err(GridError::key("methods", format!("{} reads no {what}: its values would be dropped", m.method.name())));
+        // An axis of values the method does not read (`Method::reads`).
+        for m in &self.methods {
+            let AnyMethod::Gail(g) = m.method else { continue };
+            let unread = [(MethodSetting::Lambda, m.lambdas.is_empty(), "λ"), (MethodSetting::Omega, m.omegas.is_empty(), "ω (MM-GAIL's)")];
+            if let Some((_, _, what)) = unread.into_iter().find(|&(setting, empty, _)| !empty && !g.reads(setting)) {
+                return Err(GridError::key("methods", format!("{} reads no {what}: its values would be dropped", m.method.name())));
+            }
         }
         if let Some(key) = self.offline.iter().flat_map(|t| ["env_id", "seed", "method"].into_iter().filter(|k| t.contains_key(*k))).next()
         {
