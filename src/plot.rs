@@ -2,7 +2,8 @@
 //! with plotters as SVG and rasterised by resvg into a PNG beside it (for
 //! viewers and documents that do not show SVG). The PNG's text uses the
 //! system's fonts (DejaVu Sans where installed, as `cargo xtask` does);
-//! both files are written atomically.
+//! both files are written atomically. A line chart's legend goes to the
+//! corner where it hides the least of the lines, bands and labels.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
@@ -309,13 +310,15 @@ fn draw(
         .x_label_formatter(&|x| tick(*x, x_span, x0.abs().max(x1.abs())))
         .y_label_formatter(&|y| tick(*y, y_span, y0.abs().max(y1.abs())))
         .draw()?;
-    // The levels end where the data do, left of the markers' label room.
+    // The levels end where the data do, left of the markers' label room;
+    // their labels are drawn over the series, so that a band cannot hide
+    // them.
     let grey = BLACK.mix(0.7);
-    for l in levels.iter().filter(|l| l.at.is_finite()) {
+    let level_font = TextStyle::from(("sans-serif", 13).into_font()).color(&grey).pos(Pos::new(HPos::Left, VPos::Bottom));
+    let drawn_levels: Vec<&Level> = levels.iter().filter(|l| l.at.is_finite()).collect();
+    for l in &drawn_levels {
         let style = BLACK.mix(0.55).stroke_width(1);
         chart.draw_series(DashedLineSeries::new([(x0, l.at), (x_end, l.at)], 6, 4, style))?;
-        let font = TextStyle::from(("sans-serif", 13).into_font()).color(&grey).pos(Pos::new(HPos::Left, VPos::Bottom));
-        chart.draw_series(std::iter::once(Text::new(format!(" {}", l.label), (x0, l.at), font)))?;
     }
     for (i, s) in series.iter().enumerate() {
         let color = Palette99::pick(s.color.unwrap_or(i)).to_rgba();
@@ -330,18 +333,148 @@ fn draw(
             .label(s.name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
     }
+    for l in &drawn_levels {
+        chart.draw_series(std::iter::once(Text::new(format!(" {}", l.label), (x0, l.at), level_font.clone())))?;
+    }
     for m in markers {
         chart.draw_series(std::iter::once(Circle::new(m.at, 5, BLACK.filled())))?;
         chart.draw_series(std::iter::once(Text::new(format!(" {}", m.label), m.at, ("sans-serif", 14))))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
-        .draw()?;
+    // What the legend would cover, in the plotting area's pixels.
+    let base = chart.plotting_area().get_base_pixel();
+    let to_pixel = |p: (f64, f64)| {
+        let (x, y) = chart.as_coord_spec().translate(&p);
+        ((x - base.0) as f64, (y - base.1) as f64)
+    };
+    let mut ink = Ink::default();
+    for s in series {
+        let pixels: Vec<((f64, f64), f64)> = s
+            .points
+            .iter()
+            .enumerate()
+            .filter(|(_, (x, y))| x.is_finite() && y.is_finite())
+            .map(|(i, &(x, y))| {
+                let b = s.band.as_ref().and_then(|b| b.get(i)).copied().filter(|b| b.is_finite()).unwrap_or(0.0);
+                let half = (to_pixel((x, y - b)).1 - to_pixel((x, y + b)).1).abs() / 2.0;
+                (to_pixel((x, y)), half)
+            })
+            .collect();
+        ink.polyline(&pixels);
+    }
+    for l in &drawn_levels {
+        let (a, b) = (to_pixel((x0, l.at)), to_pixel((x_end, l.at)));
+        ink.polyline(&[(a, 0.0), (b, 0.0)]);
+        let width = 7.0 * (l.label.chars().count() + 1) as f64;
+        ink.boxes.push([a.0, a.1 - 16.0, a.0 + width, a.1]);
+    }
+    for m in markers {
+        let (px, py) = to_pixel(m.at);
+        ink.boxes.push([px - 5.0, py - 8.0, px + 8.0 * (m.label.chars().count() + 1) as f64, py + 8.0]);
+    }
+    let names: Vec<&str> = series.iter().map(|s| s.name.as_str()).filter(|n| !n.is_empty()).collect();
+    let legend = legend_size(&names)?;
+    let area = chart.plotting_area().dim_in_pixel();
+    let corner = ink.emptiest_corner(legend, (f64::from(area.0), f64::from(area.1)));
+    chart.configure_series_labels().position(corner).border_style(BLACK).background_style(WHITE.mix(0.8)).draw()?;
     root.present()?;
     Ok(())
+}
+
+/// The legend's size in pixels as plotters lays it out
+/// (`SeriesLabelStyle::draw`: its default 12-point font, a margin of 10
+/// around the lines and 30 for the key).
+fn legend_size(names: &[&str]) -> Result<(f64, f64), plotters::style::FontError> {
+    if names.is_empty() {
+        return Ok((0.0, 0.0));
+    }
+    let font: TextStyle = ("sans-serif", 12).into_font().into();
+    let mut text = MultiLineText::<_, &str>::new((0, 0), &font);
+    for n in names {
+        text.push_line(*n);
+    }
+    let (w, h) = text.estimate_dimension()?;
+    Ok((f64::from(w) + 30.0 + 20.0, f64::from(h) + 20.0))
+}
+
+/// What a chart has drawn, for placing its legend where it hides the
+/// least: points sampled along its lines (with their bands' half-heights)
+/// and the boxes of its labels. Plotters offers fixed positions only (no
+/// "best", as matplotlib's `loc="best"`), so we score its four corners.
+#[derive(Default)]
+struct Ink {
+    /// Pixel points along the lines, each with its band's half-height.
+    points: Vec<((f64, f64), f64)>,
+    /// Label boxes `[left, top, right, bottom]`.
+    boxes: Vec<[f64; 4]>,
+}
+
+impl Ink {
+    /// Samples a line every 2 pixels.
+    fn polyline(&mut self, points: &[((f64, f64), f64)]) {
+        if let [only] = points {
+            self.points.push(*only);
+        }
+        for w in points.windows(2) {
+            let (((x0, y0), b0), ((x1, y1), b1)) = (w[0], w[1]);
+            let steps = ((x1 - x0).hypot(y1 - y0) / 2.0).ceil().clamp(1.0, 4000.0) as usize;
+            for k in 0..steps {
+                let t = k as f64 / steps as f64;
+                self.points.push(((x0 + t * (x1 - x0), y0 + t * (y1 - y0)), b0 + t * (b1 - b0)));
+            }
+        }
+        if let Some(last) = points.last().filter(|_| points.len() > 1) {
+            self.points.push(*last);
+        }
+    }
+
+    /// How much of the ink the box `[left, top, right, bottom]` covers: a
+    /// line's sample counts 1, a band 1 per 20 pixels of its height inside
+    /// the box, a label 50.
+    fn covered(&self, r: [f64; 4]) -> f64 {
+        let mut score = 0.0;
+        for &((x, y), b) in &self.points {
+            if x < r[0] || x > r[2] {
+                continue;
+            }
+            if (r[1]..=r[3]).contains(&y) {
+                score += 1.0;
+            }
+            let overlap = (y + b).min(r[3]) - (y - b).max(r[1]);
+            if overlap > 0.0 {
+                score += overlap / 20.0;
+            }
+        }
+        for q in &self.boxes {
+            if q[0] < r[2] && r[0] < q[2] && q[1] < r[3] && r[1] < q[3] {
+                score += 50.0;
+            }
+        }
+        score
+    }
+
+    /// The corner of an `area`-sized plotting area where a legend of size
+    /// `legend` covers the least (at plotters' 5-pixel inset); ties go to
+    /// the earlier of lower right (rising curves leave it free), upper
+    /// right, lower left, upper left.
+    fn emptiest_corner(&self, legend: (f64, f64), area: (f64, f64)) -> SeriesLabelPosition {
+        let (w, h) = legend;
+        let (left, right) = (5.0, area.0 - w - 5.0);
+        let (top, bottom) = (5.0, area.1 - h - 5.0);
+        let corners = [
+            (SeriesLabelPosition::LowerRight, right, bottom),
+            (SeriesLabelPosition::UpperRight, right, top),
+            (SeriesLabelPosition::LowerLeft, left, bottom),
+            (SeriesLabelPosition::UpperLeft, left, top),
+        ];
+        let mut best = (SeriesLabelPosition::LowerRight, f64::INFINITY);
+        for (corner, x, y) in corners {
+            let score = self.covered([x, y, x + w, y + h]);
+            if score < best.1 {
+                best = (corner, score);
+            }
+        }
+        best.0
+    }
 }
 
 fn draw_intervals(svg: &mut String, title: &str, x_label: &str, reference_name: &str, rows: &[Interval], levels: &[Level]) -> DrawResult {
@@ -530,6 +663,58 @@ mod tests {
         interval_chart(&path, "Aggregates", "score", "the reference", &rows, &inside).unwrap();
         let drawn = std::fs::read_to_string(&path).unwrap();
         assert!(strokes(&drawn) > strokes(&svg) + 3 && !drawn.contains("→"));
+        std::fs::remove_file(path.with_extension("png")).unwrap();
+        std::fs::remove_file(path).unwrap();
+    }
+
+    /// The legend goes to the corner whose box covers the least of what
+    /// is drawn: lines count by their samples, bands by their height,
+    /// labels whole; ties keep lower right.
+    #[test]
+    fn the_legend_takes_the_emptiest_corner() {
+        let area = (700.0, 400.0);
+        let legend = (100.0, 60.0);
+        let line = |points: &[(f64, f64)], band: f64| {
+            let mut ink = Ink::default();
+            ink.polyline(&points.iter().map(|&p| (p, band)).collect::<Vec<_>>());
+            ink
+        };
+        assert_eq!(Ink::default().emptiest_corner(legend, area), SeriesLabelPosition::LowerRight);
+        // A rising line leaves the lower right free.
+        assert_eq!(line(&[(0.0, 400.0), (700.0, 0.0)], 0.0).emptiest_corner(legend, area), SeriesLabelPosition::LowerRight);
+        // A line along the bottom: the upper right, the first free corner.
+        assert_eq!(line(&[(0.0, 380.0), (700.0, 380.0)], 0.0).emptiest_corner(legend, area), SeriesLabelPosition::UpperRight);
+        // Along the bottom and the right half's top: the upper left.
+        let mut ink = line(&[(0.0, 380.0), (700.0, 380.0)], 0.0);
+        ink.polyline(&[((350.0, 20.0), 0.0), ((700.0, 20.0), 0.0)]);
+        assert_eq!(ink.emptiest_corner(legend, area), SeriesLabelPosition::UpperLeft);
+        // A band covers too: a line through the middle of the right half
+        // whose band fills it, beside a bare line through the left half's
+        // middle (outside either left corner's box).
+        let mut ink = line(&[(0.0, 200.0), (340.0, 200.0)], 0.0);
+        ink.polyline(&[((360.0, 200.0), 200.0), ((700.0, 200.0), 200.0)]);
+        assert_eq!(ink.emptiest_corner(legend, area), SeriesLabelPosition::LowerLeft);
+        // A label in the lower left moves it on to the upper left.
+        ink.boxes.push([10.0, 350.0, 60.0, 366.0]);
+        assert_eq!(ink.emptiest_corner(legend, area), SeriesLabelPosition::UpperLeft);
+        // In a drawn chart: a flat series along the bottom puts the legend's
+        // frame in the plotting area's upper part (SVG y grows down).
+        let path = std::env::temp_dir().join(format!("mgail-plot-legend-{}.svg", std::process::id()));
+        let frame_y = |series: &[Series]| {
+            line_chart(&path, "T", "x", "y", series, &[], &[]).unwrap();
+            let svg = std::fs::read_to_string(&path).unwrap();
+            let frame = svg.lines().find(|l| l.starts_with("<rect") && l.contains("fill=\"none\" stroke=\"#000000\"")).unwrap().to_owned();
+            let at = frame.find(" y=\"").unwrap() + 4;
+            frame[at..].split('"').next().unwrap().parse::<f64>().unwrap()
+        };
+        // (Names long enough that the legend reaches over the data, not
+        // only over the room right of them.)
+        let name = |n: &str| format!("{n}, a series with a name long enough to matter");
+        let flat =
+            [Series::line(name("low"), (0..=10).map(|i| (f64::from(i), 0.0)).collect()), Series::line(name("high"), vec![(0.0, 10.0)])];
+        let rising = [Series::line(name("up"), (0..=10).map(|i| (f64::from(i), f64::from(i))).collect())];
+        assert!(frame_y(&flat) < 120.0, "the frame is at y = {}", frame_y(&flat));
+        assert!(frame_y(&rising) > 240.0, "the frame is at y = {}", frame_y(&rising));
         std::fs::remove_file(path.with_extension("png")).unwrap();
         std::fs::remove_file(path).unwrap();
     }
