@@ -371,7 +371,8 @@ fn draw(
         let (px, py) = to_pixel(m.at);
         ink.boxes.push([px - 5.0, py - 8.0, px + 8.0 * (m.label.chars().count() + 1) as f64, py + 8.0]);
     }
-    let names: Vec<&str> = series.iter().map(|s| s.name.as_str()).filter(|n| !n.is_empty()).collect();
+    // Every series has a legend entry (its key is drawn even without a name).
+    let names: Vec<&str> = series.iter().map(|s| s.name.as_str()).collect();
     let legend = legend_size(&names)?;
     let area = chart.plotting_area().dim_in_pixel();
     let corner = ink.emptiest_corner(legend, (f64::from(area.0), f64::from(area.1)));
