@@ -403,7 +403,8 @@ fn differences(path: &str, there: &serde_json::Value, now: &serde_json::Value, o
     use serde_json::Value;
     // A data file's SHA-256 is long: its start tells two files apart.
     let short = |p: &str, v: &Value| match v {
-        Value::String(s) if p.ends_with("sha256") && s.len() > 16 => format!("\"{}…\"", &s[..12]),
+        // (By characters: a hand-edited value need not be hex.)
+        Value::String(s) if p.ends_with("sha256") && s.chars().count() > 16 => format!("\"{}…\"", s.chars().take(12).collect::<String>()),
         v => v.to_string(),
     };
     match (there, now) {
@@ -421,5 +422,23 @@ fn differences(path: &str, there: &serde_json::Value, now: &serde_json::Value, o
         }
         (a, b) if a != b => out.push(format!("`{path}` = {} there, {} now", short(path, a), short(path, b))),
         _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::differences;
+
+    /// Each differing field with both values; a SHA-256 cut to its start by
+    /// characters, so that a hand-edited value that is not hex cannot split
+    /// one.
+    #[test]
+    fn differences_name_each_field_and_shorten_hashes() {
+        let there = serde_json::json!({"seed": 1, "files": {"expert": {"sha256": "é".repeat(20)}}, "name": "x".repeat(20)});
+        let now = serde_json::json!({"seed": 2, "files": {"expert": {"sha256": "a".repeat(64)}}, "name": "x".repeat(20)});
+        let mut out = Vec::new();
+        differences("", &there, &now, &mut out);
+        let hash = format!("\"{}…\" there, \"{}…\" now", "é".repeat(12), "a".repeat(12));
+        assert_eq!(out, [format!("`files.expert.sha256` = {hash}"), "`seed` = 1 there, 2 now".to_owned()]);
     }
 }
