@@ -5,7 +5,7 @@
 //! MM-GAIL) on the Gymnasium-v5 MuJoCo locomotion tasks.
 //!
 //! The modules follow the pipeline, and dependencies point one way:
-//! - [`env`]: environments (MuJoCo tasks identical to Gymnasium 1.4.0's v5
+//! - [`mod@env`]: environments (MuJoCo tasks identical to Gymnasium 1.4.0's v5
 //!   versions, and Pendulum-v1), with seeded resets and exact state get/set.
 //! - [`plot`]: SVG figures.
 //! - [`rl`]: Gaussian policy, value function, GAE, TRPO, rollouts.

@@ -1,5 +1,5 @@
 //! Typed keyword arguments: each task declares its Gymnasium keyword
-//! arguments with their defaults in one struct ([`task_args!`]); the
+//! arguments with their defaults in one struct (`task_args!`); the
 //! arguments of an id ([`super::id::parse`]) are checked against it here.
 //!
 //! The value types ([`ArgValue`]) say which Python literals they take and
@@ -174,7 +174,7 @@ pub struct ArgInfo {
     pub doc: &'static str,
 }
 
-/// A task's keyword arguments: built by [`task_args!`].
+/// A task's keyword arguments: built by `task_args!`.
 pub trait TaskArgs: Default + Sized {
     /// The argument names, in declaration order.
     const KEYS: &'static [&'static str];

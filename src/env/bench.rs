@@ -1,7 +1,7 @@
 //! Environment throughput: our step against the bare physics it wraps, and
 //! random-policy rollouts.
 //!
-//! [`bench`] times `steps` environment steps under uniformly random actions
+//! [`bench()`] times `steps` environment steps under uniformly random actions
 //! (resetting at episode ends), then replays exactly the same physics —
 //! same actions, same reset states — as bare `mj_step` calls on a second
 //! copy of the model. The ratio shows what our layer (observation, reward,

@@ -164,7 +164,7 @@ impl Sim {
     ///
     /// Returns the first of MuJoCo's bad-value checks (positions,
     /// velocities, controls, accelerations) that fired during these
-    /// physics steps, if any (see [`Sim::take_instability`]).
+    /// physics steps, if any (see `Sim::take_instability`).
     pub fn step(&mut self, ctrl: &[f64], contact_forces: bool) -> Option<Instability> {
         self.data.ctrl_mut().copy_from_slice(ctrl);
         // A count left from before (`mj_forward` checks controls too) is

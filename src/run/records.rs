@@ -76,7 +76,7 @@ pub struct IndexEntry {
 }
 
 /// Appends serialised records to a CSV file, writing the header first if
-/// the file is new. Rows reach the file at [`Appender::flush_rows`] or when
+/// the file is new. Rows reach the file at [`Appender::flush`] or when
 /// the appender is dropped.
 pub struct Appender {
     path: PathBuf,
@@ -86,7 +86,7 @@ pub struct Appender {
 impl Appender {
     /// Opens `path` for appending; a missing or empty file is given
     /// `header`. An existing file must have exactly these columns
-    /// ([`check_columns`]).
+    /// (`check_columns`).
     pub fn open<S: AsRef<str>>(path: &Path, header: &[S]) -> Result<Self, RunError> {
         let io = |source| RunError::Io { path: path.to_owned(), source };
         if !check_columns(path, header)? {

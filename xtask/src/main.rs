@@ -13,6 +13,9 @@
 //!   then the Python package: built into a virtual environment
 //!   (`target/python-venv`, made once) and its pytest suite (`python/tests`).
 //! - `demo [ARGS]`: setup, then `cargo run --release -- demo ARGS`.
+//! - `lint`: setup, then what a change must pass besides the tests:
+//!   `cargo fmt --check`, clippy with warnings as errors, and the library's
+//!   documentation with warnings (broken or private links) as errors.
 
 use std::ffi::OsString;
 use std::fs;
@@ -99,8 +102,25 @@ fn run() -> Result<ExitCode> {
             provision(&root)?;
             cargo(&root, &["run", "--release", "--bin", "mgail", "--", "demo"], &rest)
         }
+        "lint" => {
+            provision(&root)?;
+            let steps: [&[&str]; 3] = [
+                &["fmt", "--all", "--check"],
+                &["clippy", "--release", "--workspace", "--all-targets", "--", "-D", "warnings"],
+                &["doc", "--release", "--no-deps", "--lib", "-p", "mgail"],
+            ];
+            // SAFETY: single-threaded here; read by the cargo children.
+            unsafe { std::env::set_var("RUSTDOCFLAGS", "-D warnings") };
+            for step in steps {
+                let code = cargo(&root, step, &[])?;
+                if code != ExitCode::SUCCESS {
+                    return Ok(code);
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         other => {
-            eprintln!("usage: cargo xtask <setup|test|demo> [ARGS...]");
+            eprintln!("usage: cargo xtask <setup|test|demo|lint> [ARGS...]");
             if other.is_empty() { Ok(ExitCode::from(2)) } else { bail!("unknown task `{other}`") }
         }
     }

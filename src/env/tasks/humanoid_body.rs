@@ -22,7 +22,7 @@ pub struct BodyObservation {
     pub cfrc_ext: bool,
 }
 
-/// What [`humanoid_task_args!`] adds to a humanoid's arguments.
+/// What `humanoid_task_args!` adds to a humanoid's arguments.
 pub trait BodyArgs {
     /// The observation switches.
     fn body_observation(&self) -> BodyObservation;

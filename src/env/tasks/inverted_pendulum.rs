@@ -16,7 +16,7 @@ mujoco_task_args! {
 }
 
 /// The task: observation `qpos ++ qvel` (4); terminated once the
-/// observation is not finite or |obs[1]| (the pole's angle) > 0.2; reward
+/// observation is not finite or `|obs[1]|` (the pole's angle) > 0.2; reward
 /// `1` while not terminated, else `0`.
 pub struct InvertedPendulum {
     args: InvertedPendulumArgs,

@@ -120,7 +120,7 @@ enum DamagedCell {
 
 /// The model of the grid in `dir` with plan `plan`: runs read, statistics
 /// over seeds computed, rows and columns in table order, the comparisons
-/// with GAIL and the aggregates over tasks (see [`against`]).
+/// with GAIL and the aggregates over tasks (see `report::against`).
 pub fn load(dir: &Path, plan: &Plan) -> Result<ReportModel, ReportError> {
     let mut table: BTreeMap<RowKey, Vec<(ColKey, Entry)>> = BTreeMap::new();
     let mut cols: Vec<ColKey> = Vec::new();

@@ -1,7 +1,7 @@
 //! Slurm job scripts for a planned grid: one job for the data builds and a
 //! requeueable job array of the cells left, whose numbers equal the local
 //! runner's (a cell's worker count is in its config, not taken from the
-//! node). The settings and their validation are in [`options`].
+//! node). The settings and their validation are in `slurm::options`.
 
 mod options;
 
