@@ -17,10 +17,16 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::collect::{Budget, collect_in};
-use super::subsample::{SubsampleConfig, choose_pieces, extract};
-use super::{DataError, Dataset, DatasetMeta, PolicySource, ReturnStats, npz};
-use crate::env::{EnvError, EnvFactory};
+mod files;
+mod recollect;
+
+pub use files::{collect_file, collect_file_in, collect_file_with, subsample_file};
+pub use recollect::{recollect, recollect_files};
+
+use super::collect::Budget;
+use super::subsample::SubsampleConfig;
+use super::{DataError, ReturnStats};
+use crate::env::EnvError;
 use crate::io::write_atomic;
 use crate::rl::checkpoint::{CheckpointError, PolicyFile};
 use crate::rl::evaluate;
@@ -310,139 +316,6 @@ impl BuildSummary {
     }
 }
 
-fn sha256_hex(path: &Path) -> Result<String, DataError> {
-    crate::io::sha256_file(path).map_err(|source| DataError::Io { path: path.to_owned(), source })
-}
-
-fn meta(
-    env_id: &str,
-    role: &str,
-    source: Option<PolicySource>,
-    returns: Option<ReturnStats>,
-    seed: u64,
-    sampling: serde_json::Value,
-) -> DatasetMeta {
-    DatasetMeta { source, policy_returns: returns, ..DatasetMeta::new(env_id, role, seed, sampling) }
-}
-
-/// How a dataset's metadata names a file it came from: relative to the
-/// dataset's own folder when the file lies below it (a data build's
-/// checkpoints and trajectories), so that a build's files are the same
-/// bytes wherever it runs; otherwise as given.
-fn recorded_path(file: &Path, dataset: &Path) -> String {
-    let folder = dataset.parent().unwrap_or(Path::new(""));
-    match file.strip_prefix(folder) {
-        Ok(rel) if !folder.as_os_str().is_empty() => rel.display().to_string(),
-        _ => file.display().to_string(),
-    }
-}
-
-/// Collects a dataset from the policy in `checkpoint` and writes it.
-pub fn collect_file(
-    checkpoint: &Path,
-    budget: Budget,
-    seed: u64,
-    role: &str,
-    returns: Option<ReturnStats>,
-    out: &Path,
-) -> Result<Dataset, BuildError> {
-    collect_file_in(checkpoint, None, budget, seed, role, returns, serde_json::Map::new(), out)
-}
-
-/// [`collect_file`] in environment `env` instead of the policy's own, if
-/// given: one with the policy's observation and action sizes (e.g. a policy
-/// trained on a reward variant, rolled out in the task whose non-expert it
-/// is; the rewards recorded are `env`'s). `extra_sampling` is added to the
-/// metadata's `sampling` record.
-///
-/// # Errors
-/// [`BuildError::Config`] naming the checkpoint and both environments if the
-/// sizes differ.
-#[allow(clippy::too_many_arguments)]
-pub fn collect_file_in(
-    checkpoint: &Path,
-    env: Option<&str>,
-    budget: Budget,
-    seed: u64,
-    role: &str,
-    returns: Option<ReturnStats>,
-    extra_sampling: serde_json::Map<String, serde_json::Value>,
-    out: &Path,
-) -> Result<Dataset, BuildError> {
-    let env = env.map(str::to_owned);
-    collect_file_with(checkpoint, env.as_ref().map(|e| e as &dyn EnvFactory), budget, seed, role, returns, extra_sampling, out)
-}
-
-/// [`collect_file_in`] on an environment `envs` makes, if given (e.g. a
-/// user's own environment); the dataset is of `envs.id()`.
-#[allow(clippy::too_many_arguments)]
-pub fn collect_file_with(
-    checkpoint: &Path,
-    envs: Option<&dyn EnvFactory>,
-    budget: Budget,
-    seed: u64,
-    role: &str,
-    returns: Option<ReturnStats>,
-    extra_sampling: serde_json::Map<String, serde_json::Value>,
-    out: &Path,
-) -> Result<Dataset, BuildError> {
-    let mut file = PolicyFile::load(checkpoint)?;
-    let trained_in = file.env_id.clone();
-    let own = file.env_id.clone();
-    let envs = envs.unwrap_or(&own);
-    let mut env = envs.make()?;
-    if envs.id() != file.env_id {
-        let (env, spec) = (envs.id(), env.spec());
-        if (spec.obs_dim, spec.action_dim()) != (file.policy.obs_dim(), file.policy.act_dim()) {
-            return Err(BuildError::Config(format!(
-                "{}: the policy (of {}) observes {} values and acts on {}; {env} observes {} and acts on {}",
-                checkpoint.display(),
-                file.env_id,
-                file.policy.obs_dim(),
-                file.policy.act_dim(),
-                spec.obs_dim,
-                spec.action_dim()
-            )));
-        }
-        file.env_id = env.to_owned();
-    }
-    let arrays = collect_in(&file.policy, env.as_mut(), budget, true, seed)?;
-    let source = PolicySource { checkpoint: recorded_path(checkpoint, out), sha256: sha256_hex(checkpoint)?, iteration: file.iteration };
-    let mut sampling = serde_json::json!({ "kind": "rollout", "budget": budget, "stochastic": true });
-    if trained_in != file.env_id {
-        sampling["policy_env_id"] = trained_in.into();
-    }
-    sampling.as_object_mut().expect("an object").extend(extra_sampling);
-    let dataset = Dataset::new(meta(&file.env_id, role, Some(source), returns, seed, sampling), arrays)?;
-    npz::save(&dataset, out)?;
-    Ok(dataset)
-}
-
-/// Cuts `n` demonstrations from `source` (read from `source_path`) and writes them.
-pub fn subsample_file(
-    source: &Dataset,
-    source_path: &Path,
-    n: usize,
-    config: &SubsampleConfig,
-    seed: u64,
-    out: &Path,
-) -> Result<Dataset, BuildError> {
-    let pieces = choose_pieces(source, n, config, seed).map_err(|e| e.in_file(source_path))?;
-    let sampling = serde_json::json!({
-        "kind": if n < config.whole_trajectories_from { "subtrajectories" } else { "trajectories" },
-        "n": n,
-        "config": config,
-        "parent": recorded_path(source_path, out),
-        "parent_sha256": sha256_hex(source_path)?,
-        "pieces": pieces,
-    });
-    let m = &source.meta;
-    let meta = meta(&m.env_id, "expert-demonstrations", m.source.clone(), m.policy_returns.clone(), seed, sampling);
-    let dataset = Dataset::new(meta, extract(source, &pieces))?;
-    npz::save(&dataset, out)?;
-    Ok(dataset)
-}
-
 /// The summary of a build of `config` that completed in `out`, if there is
 /// one: `summary.json` is written last and removed when a build starts, so
 /// with the same `config.toml` and every file it names it says the build is
@@ -631,124 +504,6 @@ fn collect_sets(
     Ok(Collected { summary, measured_for_figure: measured })
 }
 
-/// The files of a finished build from which [`recollect`] rebuilds its
-/// datasets: its config, summary and checkpoint returns, and the policies
-/// it chose (the expert, the non-expert checkpoints, the random policy),
-/// relative to the build folder.
-pub fn recollect_files(summary: &BuildSummary) -> Vec<String> {
-    let mut files: Vec<String> = ["config.toml", "summary.json", "checkpoint-returns.csv"].map(String::from).into();
-    files.push(summary.expert.path.clone());
-    files.push(summary.random.path.clone());
-    files.extend(summary.non_experts.iter().map(|n| n.checkpoint.path.clone()));
-    files
-}
-
-/// Rebuilds into `out` the datasets of the finished build in `from` (its
-/// [`recollect_files`], e.g. an exported result), without measuring
-/// anything: the expert's trajectories, the non-expert sets and the
-/// demonstrations are collected again from the chosen policies, with the
-/// build's seeds, so that they are bit for bit the build's own. Where
-/// `from` lacks the chosen expert's policies (a results folder that kept
-/// only the summaries) and `train_expert` is set, the chosen expert alone
-/// is trained again first, with the build's expert config and its seed
-/// (one run instead of the build's five). The expert policy is checked
-/// before anything is collected: its selection evaluation must give the
-/// return the summary recorded, or the policies are not the build's (or
-/// this machine does not reproduce its numbers).
-pub fn recollect(
-    config: &DataBuildConfig,
-    from: &Path,
-    out: &Path,
-    train_expert: bool,
-    observer: &mut dyn FnMut(BuildEvent<'_>),
-) -> Result<BuildSummary, BuildError> {
-    crate::config::Validate::validate(config).map_err(|e| BuildError::Config(e.to_string()))?;
-    let read = |name: &str| {
-        let path = from.join(name);
-        std::fs::read_to_string(&path).map_err(|source| DataError::Io { path, source })
-    };
-    let config_text = toml::to_string(config).expect("config serialises");
-    if read("config.toml")? != config_text {
-        return Err(BuildError::Config(format!("{}: the build there has another config", from.join("config.toml").display())));
-    }
-    let summary: BuildSummary = serde_json::from_str(&read("summary.json")?)
-        .map_err(|e| BuildError::Config(format!("{}: {e}", from.join("summary.json").display())))?;
-    #[derive(Deserialize)]
-    struct Row {
-        iteration: u64,
-        path: String,
-        stochastic_return_mean: f64,
-        stochastic_return_std: f64,
-    }
-    let measured: Vec<CheckpointReturn> = crate::run::read_rows::<Row>(&from.join("checkpoint-returns.csv"))?
-        .into_iter()
-        .map(|r| CheckpointReturn { iteration: r.iteration, path: r.path, mean: r.stochastic_return_mean, std: r.stochastic_return_std })
-        .collect();
-    std::fs::create_dir_all(out).map_err(|source| DataError::Io { path: out.to_owned(), source })?;
-    let _lock = crate::io::DirLock::try_acquire(out)?;
-    if let Some(s) = completed(config, out) {
-        return Ok(s);
-    }
-    let seed = summary.expert_seed;
-    let files = recollect_files(&summary);
-    for rel in &files {
-        crate::io::check_relative(rel).map_err(|e| BuildError::Config(e.to_string()))?;
-    }
-    let missing: Vec<&String> = files.iter().filter(|rel| !from.join(rel).exists()).collect();
-    if let Some(first) = missing.first() {
-        let run_dir = format!("experts/seed-{seed}/");
-        let policies_only = missing.iter().all(|rel| rel.starts_with(&run_dir));
-        if !(train_expert && policies_only) {
-            let hint = if policies_only { " (`--train-expert` trains the chosen expert again to make its policies)" } else { "" };
-            return Err(BuildError::Config(format!("{}: {first} is missing{hint}", from.display())));
-        }
-        let c = ExpertConfig { env_id: config.env_id.clone(), seed, ..config.expert.clone() };
-        observer(BuildEvent::Stage { name: format!("expert seed {seed}"), steps: c.iterations });
-        expert::run(&c, &out.join(&run_dir), &mut |p| observer(BuildEvent::Expert { seed, progress: p }))?;
-    }
-    for rel in files {
-        let (src, dst) = (from.join(&rel), out.join(&rel));
-        // A policy missing in `from` was trained into `out` above.
-        if src != dst && src.exists() {
-            if let Some(parent) = dst.parent() {
-                std::fs::create_dir_all(parent).map_err(|source| DataError::Io { path: parent.to_owned(), source })?;
-            }
-            let bytes = std::fs::read(&src).map_err(|source| DataError::Io { path: src.clone(), source })?;
-            write_atomic(&dst, &bytes).map_err(|source| DataError::Io { path: dst.clone(), source })?;
-        }
-    }
-    for extra in ["figure3.svg", "figure3.png"] {
-        if let Ok(bytes) = std::fs::read(from.join(extra)) {
-            write_atomic(&out.join(extra), &bytes).map_err(|source| DataError::Io { path: out.join(extra), source })?;
-        }
-    }
-    // The expert's selection evaluation, as the build ran it.
-    let last = PolicyFile::load(&out.join(&summary.expert.path))?;
-    let r = evaluate(&last.policy, &config.env_id, config.selection_episodes, false, 1_000_000 + seed, config.expert.workers.max(1))?;
-    if r.mean() != summary.expert_deterministic_return {
-        return Err(BuildError::Config(format!(
-            "{}: its selection return is {} here, the build recorded {}; these are not the build's policies, or this machine does not reproduce its numbers",
-            out.join(&summary.expert.path).display(),
-            r.mean(),
-            summary.expert_deterministic_return
-        )));
-    }
-    let chosen = Chosen {
-        candidates: summary.candidates.clone(),
-        expert_seed: seed,
-        expert_deterministic_return: summary.expert_deterministic_return,
-        measured,
-        random: summary.random.clone(),
-        expert: summary.expert.clone(),
-    };
-    let collected = collect_sets(config, out, chosen, observer)?;
-    if collected.summary != summary {
-        return Err(BuildError::Config(format!("{}: the recollected build's summary differs from the one recorded", from.display())));
-    }
-    write_summary(out, &collected.summary)?;
-    Ok(collected.summary)
-}
-
 fn summary_markers(random: &CheckpointReturn, non_experts: &[NonExpertChoice], expert: &CheckpointReturn) -> Vec<crate::plot::Marker> {
     let mut m = vec![crate::plot::Marker { label: "random".into(), at: (0.0, random.mean) }];
     for n in non_experts {
@@ -878,7 +633,6 @@ fn write_summary(out: &Path, s: &BuildSummary) -> Result<(), DataError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rl::gaussian::GaussianPolicy;
 
     fn at(iteration: u64, mean: f64) -> CheckpointReturn {
         CheckpointReturn { iteration, path: format!("p{iteration}"), mean, std: 0.0 }
@@ -929,41 +683,5 @@ mod tests {
         assert_eq!(toml::from_str::<DataBuildConfig>(&text).unwrap(), plain);
         let e = toml::from_str::<DataBuildConfig>("non_expert_definition = \"half\"").unwrap_err().to_string();
         assert!(e.contains("half") && e.contains("plain"), "{e}");
-    }
-
-    /// A policy of the backward-walking variant rolled out in Walker2d-v5
-    /// gives the dataset the same policy gives as a Walker2d-v5 checkpoint;
-    /// an environment of other sizes is refused with the sizes named.
-    #[test]
-    fn collect_in_another_environment_of_the_same_sizes() {
-        let dir = std::env::temp_dir().join(format!("mgail-collect-in-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let policy = GaussianPolicy::new(17, &[8], 6, -0.5, &mut crate::rng::from_seed(1));
-        let save = |env: &str, name: &str| {
-            let path = dir.join(name);
-            PolicyFile { env_id: env.into(), policy: policy.clone(), iteration: 3, info: Default::default() }.save(&path).unwrap();
-            path
-        };
-        let (back, plain) = (save(crate::env::WALKER_BACKWARD, "back.safetensors"), save("Walker2d-v5", "plain.safetensors"));
-        let budget = Budget::Transitions(300);
-        let got =
-            collect_file_in(&back, Some("Walker2d-v5"), budget, 5, "non-expert", None, Default::default(), &dir.join("a.npz")).unwrap();
-        let want = collect_file(&plain, budget, 5, "non-expert", None, &dir.join("b.npz")).unwrap();
-        assert_eq!(got.meta.env_id, "Walker2d-v5");
-        assert_eq!(got.meta.sampling["policy_env_id"], crate::env::WALKER_BACKWARD, "where the policy was trained");
-        assert!(want.meta.sampling.get("policy_env_id").is_none());
-        assert_eq!((&got.observations, &got.actions, &got.rewards), (&want.observations, &want.actions, &want.rewards));
-        let own = collect_file(&back, budget, 5, "non-expert", None, &dir.join("c.npz")).unwrap();
-        assert_eq!(own.actions, want.actions);
-        assert_ne!(own.rewards, want.rewards, "the variant's own rewards differ");
-        let e = collect_file_in(&back, Some("Hopper-v5"), budget, 5, "non-expert", None, Default::default(), &dir.join("d.npz"))
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("back.safetensors") && e.contains("observes 17 values and acts on 6; Hopper-v5 observes 11 and acts on 3"),
-            "{e}"
-        );
-        assert!(!dir.join("d.npz").exists());
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
