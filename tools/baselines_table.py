@@ -1,0 +1,136 @@
+#!/usr/bin/env python3
+"""Writes docs/baselines.md's results table from the committed report.
+
+    python3 tools/baselines_table.py [REPORT.md [DOC.md]]
+
+Reads the report's "Final return (mean (SE) ...)" table and its "Final
+return" verdicts against GAIL (docs/baselines-report/report.md by default),
+and replaces what lies between the markers
+
+    <!-- final-return-table -->
+    <!-- /final-return-table -->
+
+in the doc (docs/baselines.md) with one row per task, D_N and N: each
+method's mean final return over its seeds, marked by the report's verdicts
+(the statistics are the report's, computed by `mgail report`; this only
+lays them out); and what lies between `<!-- compute-table -->` and
+`<!-- /compute-table -->` with the report's "Compute per method" table. Without the markers, or with a report whose tables are not
+where this expects them, it stops with an error and writes nothing.
+"""
+
+import re
+import sys
+from pathlib import Path
+
+MARKS = {"better": "▲", "worse": "▼", "equivalent": "="}
+
+
+def table_after(lines, heading):
+    """The rows (lists of cells) of the first Markdown table after `heading`."""
+    try:
+        start = next(i for i, l in enumerate(lines) if l.strip() == heading)
+    except StopIteration:
+        sys.exit(f"the report has no heading {heading!r}")
+    rows = []
+    for line in lines[start + 1 :]:
+        if line.startswith("|"):
+            rows.append([c.strip() for c in line.strip().strip("|").split("|")])
+        elif rows:
+            break
+    if len(rows) < 3:
+        sys.exit(f"the report has no table under {heading!r}")
+    return rows[0], rows[2:]
+
+
+def verdicts(lines):
+    """(task, D_N, N, method) -> mark, from the final return's verdicts."""
+    # "### Final return" heads a table in several sections: the verdicts'
+    # is the one under "## Verdicts against GAIL".
+    try:
+        section = next(i for i, l in enumerate(lines) if l.strip() == "## Verdicts against GAIL")
+    except StopIteration:
+        sys.exit("the report has no verdicts against GAIL")
+    header, rows = table_after(lines[section:], "### Final return")
+    if header[:5] != ["task", "D_N", "N", "K", "method"]:
+        sys.exit(f"unexpected verdict columns {header}")
+    marks = {}
+    for r in rows:
+        better, same = r[5], r[6]
+        mark = None
+        if better.startswith("reproduced"):
+            mark = "better"
+        elif better.startswith("contradicted (worse)"):
+            mark = "worse"
+        elif same.startswith("reproduced"):
+            mark = "equivalent"
+        if mark:
+            marks[(r[0], r[1], r[2], r[4])] = MARKS[mark]
+    return marks
+
+
+def mean_of(cell):
+    """'1223.1 (31.0)' -> '1223', '**880.6 (31.7)**' -> '881', '–' -> '–'."""
+    m = re.match(r"\**(-?[0-9.]+)", cell)
+    return f"{float(m.group(1)):.0f}" if m else "–"
+
+
+def short(method):
+    """Method columns without their settings (the doc's text gives them)."""
+    return method.split(" ")[0]
+
+
+def render(report_text):
+    lines = report_text.splitlines()
+    header, rows = table_after(lines, "## Final return (mean (SE) over seeds; bold: best two of the row)")
+    if header[:4] != ["task", "D_N", "N", "K"]:
+        sys.exit(f"unexpected final-return columns {header}")
+    methods = header[4:]
+    marks = verdicts(lines)
+    out = ["| task | D_N | N | " + " | ".join(short(m) for m in methods) + " |"]
+    out.append("|---|---|---:|" + "---:|" * len(methods))
+    for r in rows:
+        task, dn, n = r[0], r[1], r[2]
+        cells = []
+        for method, cell in zip(methods, r[4:]):
+            value = mean_of(cell)
+            mark = marks.get((task, dn, n, method), "")
+            cells.append(f"{value} {mark}".strip())
+        out.append(f"| {task.removesuffix('-v5')} | {dn} | {n} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def compute(report_text):
+    """The report's "Compute per method" table, as it is."""
+    lines = report_text.splitlines()
+    header, rows = table_after(lines, "## Compute per method")
+    if header[0] != "method":
+        sys.exit(f"unexpected compute columns {header}")
+    start = next(i for i, l in enumerate(lines) if l.strip() == "## Compute per method")
+    first = next(i for i in range(start, len(lines)) if lines[i].startswith("|"))
+    return "\n".join(lines[first : first + len(rows) + 2])
+
+
+def replace_between(text, name, table, doc):
+    begin, end = f"<!-- {name} -->", f"<!-- /{name} -->"
+    if text.count(begin) != 1 or text.count(end) != 1:
+        sys.exit(f"{doc}: needs exactly one {begin} and one {end}")
+    head, rest = text.split(begin)
+    _, tail = rest.split(end)
+    return f"{head}{begin}\n{table}\n{end}{tail}"
+
+
+def main():
+    report = Path(sys.argv[1] if len(sys.argv) > 1 else "docs/baselines-report/report.md")
+    doc = Path(sys.argv[2] if len(sys.argv) > 2 else "docs/baselines.md")
+    report_text = report.read_text()
+    text = replace_between(doc.read_text(), "final-return-table", render(report_text), doc)
+    text = replace_between(text, "compute-table", compute(report_text), doc)
+    # Written beside the doc and renamed over it: never half a doc.
+    tmp = doc.with_name(doc.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(doc)
+    print(f"{doc}: wrote the final-return and compute tables from {report}")
+
+
+if __name__ == "__main__":
+    main()
