@@ -69,9 +69,12 @@ def verdicts(lines):
 
 
 def mean_of(cell):
-    """'1223.1 (31.0)' -> '1223', '**880.6 (31.7)**' -> '881', '–' -> '–'."""
-    m = re.match(r"\**(-?[0-9.]+)", cell)
-    return f"{float(m.group(1)):.0f}" if m else "–"
+    """'1223.1 (31.0)' -> '1223.1', '**880.6 (31.7)**' -> '880.6', '–' -> '–'.
+
+    As the report prints it: rounding its one decimal again to an integer
+    would round twice (694.51 is printed 694.5, which rounds to 694)."""
+    m = re.match(r"\**(-?[0-9]+\.[0-9])", cell)
+    return m.group(1) if m else "–"
 
 
 def short(method):
