@@ -65,6 +65,16 @@ fn pendulum_build_has_the_papers_invariants() {
         assert!((n.fraction_above_random - n.target).abs() < 0.25, "{n:?}");
     }
     assert!(s.non_experts[0].checkpoint.mean < s.non_experts[1].checkpoint.mean, "50 % below 70 %");
+    // Each non-expert's mean-action return is its policy's, on the chosen
+    // expert's selection episodes, and the summary.md shows it.
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    for n in &s.non_experts {
+        let policy = mgail::rl::checkpoint::PolicyFile::load(&out.join(&n.checkpoint.path)).unwrap().policy;
+        let c = config();
+        let want = mgail::rl::evaluate(&policy, "Pendulum-v1", c.selection_episodes, false, 1_000_000 + s.expert_seed, 1).unwrap().mean();
+        assert_eq!(n.deterministic_return, Some(want), "{n:?}");
+        assert!(md.contains(&format!("| {want:.1} |")), "{md}");
+    }
 
     let trajectories = npz::load(&out.join(&s.expert_trajectories)).unwrap();
     assert_eq!(trajectories.episodes().len(), 4);
@@ -167,6 +177,32 @@ fn recollect_rebuilds_the_datasets_bit_for_bit_from_the_chosen_policies() {
     for file in summary.files() {
         assert!(std::fs::read(built.join(&file)).unwrap() == std::fs::read(retrained.join(&file)).unwrap(), "{file} differs");
     }
+    // A build made before the non-experts' mean-action returns were
+    // recorded (no `deterministic_return`): recollected, with them measured.
+    let mut old: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(kept.join("summary.json")).unwrap()).unwrap();
+    for n in old["non_experts"].as_array_mut().unwrap() {
+        assert!(n.as_object_mut().unwrap().remove("deterministic_return").is_some());
+    }
+    let older = root.join("older");
+    std::fs::create_dir_all(&older).unwrap();
+    for rel in mgail::data::build::recollect_files(&summary) {
+        std::fs::create_dir_all(older.join(&rel).parent().unwrap()).unwrap();
+        std::fs::copy(kept.join(&rel), older.join(&rel)).unwrap();
+    }
+    std::fs::write(older.join("summary.json"), serde_json::to_string_pretty(&old).unwrap()).unwrap();
+    let out = mgail().args(["data", "recollect"]).arg(&older).arg("--out").arg(root.join("older-out")).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        std::fs::read_to_string(built.join("summary.json")).unwrap(),
+        std::fs::read_to_string(root.join("older-out/summary.json")).unwrap()
+    );
+    // A recorded mean-action return the policy does not give is refused.
+    let mut wrong = old.clone();
+    wrong["non_experts"][0]["deterministic_return"] = serde_json::json!(-1.5);
+    std::fs::write(older.join("summary.json"), serde_json::to_string_pretty(&wrong).unwrap()).unwrap();
+    let out = mgail().args(["data", "recollect"]).arg(&older).arg("--out").arg(root.join("older-wrong")).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("summary differs from the one recorded"), "{err}");
     // A summary that records another expert return is refused.
     let text = std::fs::read_to_string(kept.join("summary.json")).unwrap();
     let recorded = format!("\"expert_deterministic_return\": {}", summary.expert_deterministic_return);

@@ -159,8 +159,11 @@ pub fn demo(config: &DemoConfig, out: &Path, observer: &mut dyn FnMut(DemoEvent<
     let figure = out.join("learning-curves.svg");
     let title = format!("{}: mean evaluation return ± SE over {} seeds", config.env_id, config.seeds.len());
     let y_label = format!("return (mean action, {} episodes)", config.imitation.eval_episodes);
-    let levels =
-        super::report::figures::reference_levels(summary.expert_deterministic_return, Some(summary.non_experts[0].checkpoint.mean));
+    let levels = super::report::figures::reference_levels(
+        summary.expert_deterministic_return,
+        Some(summary.non_experts[0].checkpoint.mean),
+        summary.non_experts[0].deterministic_return,
+    );
     line_chart(&figure, &title, "agent samples", &y_label, &curves, &[], &levels).map_err(|e| DemoError::Other(e.to_string()))?;
     let report = out.join("report.md");
     write_atomic(&report, report_text(config, &summary, &results).as_bytes())
@@ -185,7 +188,7 @@ fn report_text(config: &DemoConfig, data: &BuildSummary, results: &[MethodResult
     let mut t = format!("# mgail demo: {}\n\n", config.env_id);
     t.push_str(&format!(
         "Expert (seed {}, {} TRPO iterations of {} samples): {:.1} with the mean action, {:.1} with exploration noise.\n\
-         Non-expert: iteration {}, {:.1} ({:.0} % of the expert above the random policy's {:.1}).\n\
+         Non-expert: iteration {}, {:.1} with exploration noise{} ({:.0} % of the expert above the random policy's {:.1}).\n\
          Imitation: N = {} expert transitions, {} non-expert transitions, K = {}, {} iterations, seeds {:?}.\n\n",
         data.expert_seed,
         config.data.expert.iterations,
@@ -194,6 +197,7 @@ fn report_text(config: &DemoConfig, data: &BuildSummary, results: &[MethodResult
         data.expert.mean,
         ne.checkpoint.iteration,
         ne.checkpoint.mean,
+        ne.deterministic_return.map_or(String::new(), |r| format!(", {r:.1} with the mean action")),
         ne.fraction_above_random * 100.0,
         data.random.mean,
         config.n,

@@ -276,6 +276,14 @@ pub struct NonExpertChoice {
     pub plain_fraction: f64,
     /// Dataset file.
     pub file: String,
+    /// Its return with its mean action, on the episodes of the chosen
+    /// expert's selection evaluation (`selection_episodes`, the same reset
+    /// seeds): the level the methods' deterministic evaluations compare
+    /// with, since a policy's exploration noise can cost it most of its
+    /// return (HalfCheetah's 50 % set of the reproduction: 179 with it,
+    /// 681 without). Absent in builds made before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deterministic_return: Option<f64>,
 }
 
 /// The result of a build.
@@ -402,7 +410,7 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
         &summary.measured_for_figure,
         &summary_markers(&summary.summary.random, &summary.summary.non_experts, &summary.summary.expert),
     )?;
-    write_summary(out, &summary.summary)?;
+    write_summary(out, &summary.summary, config.selection_episodes)?;
     Ok(summary.summary)
 }
 
@@ -434,6 +442,7 @@ fn collect_sets(
 ) -> Result<Collected, BuildError> {
     let Chosen { candidates, expert_seed, expert_deterministic_return, measured, random, expert } = chosen;
     let env_id = &config.env_id;
+    let threads = config.expert.workers.max(1);
 
     // 3. Expert trajectories.
     let traj_path = out.join(EXPERT_TRAJECTORIES);
@@ -468,12 +477,15 @@ fn collect_sets(
             extra,
             &out.join(&file),
         )?;
+        let policy = PolicyFile::load(&out.join(&chosen.path))?.policy;
+        let deterministic = evaluate(&policy, env_id, config.selection_episodes, false, 1_000_000 + expert_seed, threads)?.mean();
         non_experts.push(NonExpertChoice {
             target,
             fraction_above_random: NonExpertDefinition::FromRandom.fraction(&chosen, &random, &expert),
             plain_fraction: if expert.mean != 0.0 { chosen.mean / expert.mean } else { f64::NAN },
             checkpoint: chosen,
             file,
+            deterministic_return: Some(deterministic),
         });
         observer(BuildEvent::Step);
     }
@@ -591,7 +603,7 @@ pub fn non_expert_file(target: f64) -> String {
     format!("non-expert-{}.npz", pct.trim_end_matches(".0"))
 }
 
-fn write_summary(out: &Path, s: &BuildSummary) -> Result<(), DataError> {
+fn write_summary(out: &Path, s: &BuildSummary, selection_episodes: usize) -> Result<(), DataError> {
     let json_path = out.join("summary.json");
     write_atomic(&json_path, serde_json::to_string_pretty(s).expect("serialises").as_bytes())
         .map_err(|source| DataError::Io { path: json_path, source })?;
@@ -605,23 +617,31 @@ fn write_summary(out: &Path, s: &BuildSummary) -> Result<(), DataError> {
         NonExpertDefinition::FromRandom => " Non-expert targets are fractions of the way from the random policy to the expert.\n\n",
         NonExpertDefinition::Plain => " Non-expert targets are fractions of the expert's return (the paper's definition).\n\n",
     });
-    md.push_str("| policy | iteration | return | % of expert above random | plain % of expert | file |\n|---|---|---|---|---|---|\n");
-    md.push_str(&format!("| random (initial) | 0 | {:.1} ± {:.1} | 0 | - | - |\n", s.random.mean, s.random.std));
+    md.push_str(
+        "| policy | iteration | return | mean-action return | % of expert above random | plain % of expert | file |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    md.push_str(&format!("| random (initial) | 0 | {:.1} ± {:.1} | - | 0 | - | - |\n", s.random.mean, s.random.std));
     for n in &s.non_experts {
         md.push_str(&format!(
-            "| non-expert (target {:.0} %) | {} | {:.1} ± {:.1} | {:.1} | {:.1} | {} |\n",
+            "| non-expert (target {:.0} %) | {} | {:.1} ± {:.1} | {} | {:.1} | {:.1} | {} |\n",
             n.target * 100.0,
             n.checkpoint.iteration,
             n.checkpoint.mean,
             n.checkpoint.std,
+            n.deterministic_return.map_or("-".into(), |r| format!("{r:.1}")),
             n.fraction_above_random * 100.0,
             n.plain_fraction * 100.0,
             n.file
         ));
     }
     md.push_str(&format!(
-        "| expert | {} | {:.1} ± {:.1} | 100 | 100 | {} |\n",
-        s.expert.iteration, s.expert.mean, s.expert.std, s.expert_trajectories
+        "| expert | {} | {:.1} ± {:.1} | {:.1} | 100 | 100 | {} |\n",
+        s.expert.iteration, s.expert.mean, s.expert.std, s.expert_deterministic_return, s.expert_trajectories
+    ));
+    md.push_str(&format!(
+        "\nMean-action returns: {} episodes each, on the reset seeds of the chosen expert's selection evaluation.\n",
+        selection_episodes
     ));
     md.push_str("\nExpert demonstrations: ");
     md.push_str(&s.demos.iter().map(|(n, f)| format!("N = {n} → {f}")).collect::<Vec<_>>().join(", "));

@@ -123,9 +123,18 @@ pub fn recollect(
         expert: summary.expert.clone(),
     };
     let collected = collect_sets(config, out, chosen, observer)?;
-    if collected.summary != summary {
+    // A build made before the non-experts' mean-action returns were
+    // recorded lacks them: the recollection measures them, and they are not
+    // compared.
+    let mut compared = collected.summary.clone();
+    for (c, r) in compared.non_experts.iter_mut().zip(&summary.non_experts) {
+        if r.deterministic_return.is_none() {
+            c.deterministic_return = None;
+        }
+    }
+    if compared != summary {
         return Err(BuildError::Config(format!("{}: the recollected build's summary differs from the one recorded", from.display())));
     }
-    write_summary(out, &collected.summary)?;
+    write_summary(out, &collected.summary, config.selection_episodes)?;
     Ok(collected.summary)
 }

@@ -45,6 +45,10 @@ pub struct Reference {
     /// checkpoint.mean`), by target percent; for the figures, not the
     /// normalised scores.
     pub non_experts: BTreeMap<u32, f64>,
+    /// The same policies' returns with their mean action (the build's
+    /// `non_experts[].deterministic_return`), where the build recorded
+    /// them: the level the methods' deterministic evaluations compare with.
+    pub non_experts_mean_action: BTreeMap<u32, f64>,
 }
 
 impl Reference {
@@ -77,6 +81,8 @@ struct MeanReturn {
 struct NonExpertReturn {
     target: f64,
     checkpoint: MeanReturn,
+    #[serde(default)]
+    deterministic_return: Option<f64>,
 }
 
 /// The references of the tasks with a readable `data/ENV/summary.json`
@@ -100,8 +106,10 @@ pub(super) fn references(dir: &Path, initial: &BTreeMap<String, Vec<f64>>, envs:
             Some(v) => (crate::eval::stats::mean(v), RandomSource::InitialEvaluations(v.len())),
             None => (b.random.mean, RandomSource::StochasticRandomPolicy),
         };
-        let non_experts = b.non_experts.iter().map(|n| ((n.target * 100.0).round() as u32, n.checkpoint.mean)).collect();
-        let r = Reference { random, random_source, expert: b.expert_deterministic_return, non_experts };
+        let pct = |n: &NonExpertReturn| (n.target * 100.0).round() as u32;
+        let non_experts = b.non_experts.iter().map(|n| (pct(n), n.checkpoint.mean)).collect();
+        let non_experts_mean_action = b.non_experts.iter().filter_map(|n| Some((pct(n), n.deterministic_return?))).collect();
+        let r = Reference { random, random_source, expert: b.expert_deterministic_return, non_experts, non_experts_mean_action };
         if r.span() > 0.0 {
             out.insert(env.clone(), r);
         }

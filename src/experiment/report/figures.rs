@@ -10,8 +10,8 @@
 //!   rows under it, 0 (random) and 1 (expert) as levels.
 //!
 //! The row figures have the task's expert return (mean action) and the
-//! return of the policy that collected the row's D_N (with its noise) as
-//! dashed levels, for the tasks with reference returns (a data build
+//! return of the policy that collected the row's D_N (with its noise, and
+//! with its mean action where the build recorded it) as dashed levels, for the tasks with reference returns (a data build
 //! summary whose expert beats the untrained policy, see
 //! [`super::Reference`]). A method has one colour in every figure: its
 //! column's place in the report.
@@ -39,11 +39,16 @@ fn series(model: &ReportModel, cell: &Cell, x_per_iteration: u64) -> Series {
 
 /// The reference levels of a figure: the expert's deterministic return
 /// (the scale of the evaluations) and, if known, the return of the policy
-/// that collected D_N under its exploration noise (the data's own quality).
-pub(crate) fn reference_levels(expert: f64, non_expert: Option<f64>) -> Vec<Level> {
+/// that collected D_N under its exploration noise (the data's own quality)
+/// and with its mean action (what cloning D_N can reach, on the scale of
+/// the evaluations).
+pub(crate) fn reference_levels(expert: f64, non_expert: Option<f64>, non_expert_mean_action: Option<f64>) -> Vec<Level> {
     let mut out = vec![Level { label: format!("expert, mean action: {expert:.0}"), at: expert }];
     if let Some(y) = non_expert {
         out.push(Level { label: format!("D_N's policy, with its noise: {y:.0}"), at: y });
+    }
+    if let Some(y) = non_expert_mean_action {
+        out.push(Level { label: format!("D_N's policy, mean action: {y:.0}"), at: y });
     }
     out
 }
@@ -51,7 +56,8 @@ pub(crate) fn reference_levels(expert: f64, non_expert: Option<f64>) -> Vec<Leve
 /// A row's [`reference_levels`], from its task's reference returns.
 fn levels(model: &ReportModel, row: &Row) -> Vec<Level> {
     let Some(r) = model.references.get(&row.key.env_id) else { return Vec::new() };
-    reference_levels(r.expert, r.non_experts.get(&row.key.non_expert_pct).copied())
+    let pct = row.key.non_expert_pct;
+    reference_levels(r.expert, r.non_experts.get(&pct).copied(), r.non_experts_mean_action.get(&pct).copied())
 }
 
 /// Draws the figures into `out`: each row's curves (the online figure,

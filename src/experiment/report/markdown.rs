@@ -37,12 +37,24 @@ pub fn render(model: &ReportModel, figures: bool) -> String {
     super::extras::render(&mut md, model);
     super::markdown_against::render(&mut md, model, figures);
     let _ = writeln!(md, "## Learning curves (mean ± SE over seeds)\n");
+    // Builds record the D_N policies' mean-action returns since 2026-12-25;
+    // a report of older builds keeps its text.
+    let mean_action = model.references.values().any(|r| !r.non_experts_mean_action.is_empty());
     if figures && !model.references.is_empty() {
-        let _ = writeln!(
+        let _ = write!(
             md,
             "Dashed, where the data build's summary.json gives them (the reference returns below): the task's expert return \
              with its mean action (the evaluations' own protocol) and the return of the policy that collected the row's D_N, \
-             with its exploration noise (as the build measured it when it chose that policy).\n"
+             with its exploration noise (as the build measured it when it chose that policy)"
+        );
+        let _ = writeln!(
+            md,
+            "{}.\n",
+            if mean_action {
+                " and, where the build recorded it, with its mean action (what cloning D_N can reach on the evaluations' scale)"
+            } else {
+                ""
+            }
         );
     }
     if figures {
@@ -58,8 +70,9 @@ pub fn render(model: &ReportModel, figures: bool) -> String {
         if !model.references.is_empty() {
             let _ = writeln!(
                 md,
-                "Dashed: the expert's return with its mean action and the D_N policy's with its noise, as in the curves; a level \
-                 beyond the methods' range is named at that edge.\n"
+                "Dashed: the expert's return with its mean action and the D_N policy's with its noise{}, as in the curves; a \
+                 level beyond the methods' range is named at that edge.\n",
+                if mean_action { " and with its mean action" } else { "" }
             );
         }
         for row in model.rows.iter().filter(|r| r.has_final_figure()) {

@@ -124,7 +124,8 @@ fn comparisons_with_gail_in_the_model() {
     std::fs::write(
         dir.join("data/Hopper-v5/summary.json"),
         r#"{"expert_deterministic_return": 1010.0, "random": {"mean": -50.0}, "other": 1,
-            "non_experts": [{"target": 0.5, "checkpoint": {"mean": 400.0, "iteration": 3}}, {"target": 0.7, "checkpoint": {"mean": 600.0}}]}"#,
+            "non_experts": [{"target": 0.5, "checkpoint": {"mean": 400.0, "iteration": 3}, "deterministic_return": 700.0},
+                            {"target": 0.7, "checkpoint": {"mean": 600.0}}]}"#,
     )
     .unwrap();
     // GAIL's seeds end at 100..104, M-GAIL's at 200..204; all start at 10.
@@ -143,6 +144,9 @@ fn comparisons_with_gail_in_the_model() {
     let r = &m.references["Hopper-v5"];
     assert_eq!((r.random, r.expert, r.random_source), (10.0, 1010.0, RandomSource::InitialEvaluations(10)));
     assert_eq!(r.non_experts, [(50, 400.0), (70, 600.0)].into_iter().collect());
+    // The mean-action return where the build recorded it (the 70 % set's
+    // is missing, as in builds before it was).
+    assert_eq!(r.non_experts_mean_action, [(50, 700.0)].into_iter().collect());
     let cell = &m.rows[0].cells[1];
     let a = cell.against_gail(Metric::Final).unwrap();
     assert_eq!(a.comparison.diff, 100.0);
@@ -184,11 +188,20 @@ fn comparisons_with_gail_in_the_model() {
     // the other set's.
     let svg = std::fs::read_to_string(dir.join("out").join(m.rows[0].figure_name())).unwrap();
     assert!(svg.contains("expert, mean action: 1010") && svg.contains("D_N&apos;s policy, with its noise: 400"), "{svg}");
+    assert!(svg.contains("D_N&apos;s policy, mean action: 700"), "{svg}");
     assert!(!svg.contains(": 600"));
     assert!(md.contains("Dashed, where the data build's summary.json gives them"), "{md}");
+    assert!(md.contains("and, where the build recorded it, with its mean action"), "{md}");
+    assert!(md.contains("with its noise and with its mean action, as in the curves"), "{md}");
     // The row's final returns: both methods, GAIL's under M-GAIL, the levels.
     let fin = std::fs::read_to_string(dir.join("out").join(m.rows[0].final_figure_name())).unwrap();
-    for text in ["GAIL (5 seeds)", "M-GAIL λ=0.5 (5 seeds)", "expert, mean action: 1010", "D_N&apos;s policy, with its noise: 400"] {
+    for text in [
+        "GAIL (5 seeds)",
+        "M-GAIL λ=0.5 (5 seeds)",
+        "expert, mean action: 1010",
+        "D_N&apos;s policy, with its noise: 400",
+        "D_N&apos;s policy, mean action: 700",
+    ] {
         assert!(fin.contains(text), "no `{text}` in {fin}");
     }
     // Two dots, and one reference (a white fill and a ring) under M-GAIL
