@@ -44,7 +44,8 @@ pub struct DataBuildConfig {
     /// candidate).
     pub expert: ExpertConfig,
     /// Episodes of the fresh evaluation (mean action) that picks the best
-    /// candidate.
+    /// candidate; the chosen non-experts' mean-action returns are measured
+    /// on the chosen expert's same episodes.
     pub selection_episodes: usize,
     /// Episodes (with exploration noise) measuring each checkpoint's return.
     pub checkpoint_episodes: usize,
