@@ -25,20 +25,26 @@ from pathlib import Path
 MARKS = {"better": "▲", "worse": "▼", "equivalent": "="}
 
 
-def table_after(lines, heading):
-    """The rows (lists of cells) of the first Markdown table after `heading`."""
+def table_lines(lines, heading):
+    """The lines of the first Markdown table after `heading`, as they are."""
     try:
         start = next(i for i, l in enumerate(lines) if l.strip() == heading)
     except StopIteration:
         sys.exit(f"the report has no heading {heading!r}")
-    rows = []
+    table = []
     for line in lines[start + 1 :]:
         if line.startswith("|"):
-            rows.append([c.strip() for c in line.strip().strip("|").split("|")])
-        elif rows:
+            table.append(line)
+        elif table:
             break
-    if len(rows) < 3:
+    if len(table) < 3:
         sys.exit(f"the report has no table under {heading!r}")
+    return table
+
+
+def table_after(lines, heading):
+    """The header and the rows (lists of cells) of that table."""
+    rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in table_lines(lines, heading)]
     return rows[0], rows[2:]
 
 
@@ -104,13 +110,10 @@ def render(report_text):
 
 def compute(report_text):
     """The report's "Compute per method" table, as it is."""
-    lines = report_text.splitlines()
-    header, rows = table_after(lines, "## Compute per method")
-    if header[0] != "method":
-        sys.exit(f"unexpected compute columns {header}")
-    start = next(i for i, l in enumerate(lines) if l.strip() == "## Compute per method")
-    first = next(i for i in range(start, len(lines)) if lines[i].startswith("|"))
-    return "\n".join(lines[first : first + len(rows) + 2])
+    table = table_lines(report_text.splitlines(), "## Compute per method")
+    if not table[0].startswith("| method |"):
+        sys.exit(f"unexpected compute columns {table[0]}")
+    return "\n".join(table)
 
 
 def replace_between(text, name, table, doc):
