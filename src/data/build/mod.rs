@@ -373,8 +373,7 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
         observer(BuildEvent::Stage { name: format!("expert seed {seed}"), steps: c.iterations });
         expert::run(&c, &run_dir, &mut |p| observer(BuildEvent::Expert { seed, progress: p }))?;
         let last = PolicyFile::load(&run_dir.join(format!("checkpoints/policy-{:06}.safetensors", c.iterations)))?;
-        let eval_seed = 1_000_000 + seed;
-        let r = evaluate(&last.policy, env_id, config.selection_episodes, false, eval_seed, threads)?;
+        let r = evaluate(&last.policy, env_id, config.selection_episodes, false, selection_seed(seed), threads)?;
         candidates.insert(seed, r.mean());
     }
     let (&expert_seed, &expert_deterministic_return) = candidates.iter().max_by(|a, b| a.1.total_cmp(b.1)).expect("at least one candidate");
@@ -413,6 +412,13 @@ pub fn build(config: &DataBuildConfig, out: &Path, observer: &mut dyn FnMut(Buil
     )?;
     write_summary(out, &summary.summary, config.selection_episodes)?;
     Ok(summary.summary)
+}
+
+/// The reset seed of candidate `seed`'s selection evaluation; the chosen
+/// non-experts' mean-action returns are measured on the chosen expert's
+/// same episodes.
+fn selection_seed(seed: u64) -> u64 {
+    1_000_000 + seed
 }
 
 /// What steps 1 and 2 of a build decide: the candidates' returns, the
@@ -479,7 +485,7 @@ fn collect_sets(
             &out.join(&file),
         )?;
         let policy = PolicyFile::load(&out.join(&chosen.path))?.policy;
-        let deterministic = evaluate(&policy, env_id, config.selection_episodes, false, 1_000_000 + expert_seed, threads)?.mean();
+        let deterministic = evaluate(&policy, env_id, config.selection_episodes, false, selection_seed(expert_seed), threads)?.mean();
         non_experts.push(NonExpertChoice {
             target,
             fraction_above_random: NonExpertDefinition::FromRandom.fraction(&chosen, &random, &expert),

@@ -1,11 +1,13 @@
 //! Rebuilding a finished build's datasets from the policies it chose
-//! (`mgail data recollect`), without measuring anything again.
+//! (`mgail data recollect`), without training or choosing anything again.
 
 use std::path::Path;
 
 use serde::Deserialize;
 
-use super::{BuildError, BuildEvent, BuildSummary, CheckpointReturn, Chosen, DataBuildConfig, collect_sets, completed, write_summary};
+use super::{
+    BuildError, BuildEvent, BuildSummary, CheckpointReturn, Chosen, DataBuildConfig, collect_sets, completed, selection_seed, write_summary,
+};
 use crate::data::DataError;
 use crate::io::write_atomic;
 use crate::rl::checkpoint::PolicyFile;
@@ -25,8 +27,8 @@ pub fn recollect_files(summary: &BuildSummary) -> Vec<String> {
 }
 
 /// Rebuilds into `out` the datasets of the finished build in `from` (its
-/// [`recollect_files`], e.g. an exported result), without measuring
-/// anything: the expert's trajectories, the non-expert sets and the
+/// [`recollect_files`], e.g. an exported result), without choosing
+/// anything again: the expert's trajectories, the non-expert sets and the
 /// demonstrations are collected again from the chosen policies, with the
 /// build's seeds, so that they are bit for bit the build's own. Where
 /// `from` lacks the chosen expert's policies (a results folder that kept
@@ -35,7 +37,10 @@ pub fn recollect_files(summary: &BuildSummary) -> Vec<String> {
 /// (one run instead of the build's five). The expert policy is checked
 /// before anything is collected: its selection evaluation must give the
 /// return the summary recorded, or the policies are not the build's (or
-/// this machine does not reproduce its numbers).
+/// this machine does not reproduce its numbers). The non-experts'
+/// mean-action returns are measured again on the same episodes and must
+/// match the recorded ones; a build made before they were recorded gets
+/// them.
 pub fn recollect(
     config: &DataBuildConfig,
     from: &Path,
@@ -105,7 +110,7 @@ pub fn recollect(
     }
     // The expert's selection evaluation, as the build ran it.
     let last = PolicyFile::load(&out.join(&summary.expert.path))?;
-    let r = evaluate(&last.policy, &config.env_id, config.selection_episodes, false, 1_000_000 + seed, config.expert.workers.max(1))?;
+    let r = evaluate(&last.policy, &config.env_id, config.selection_episodes, false, selection_seed(seed), config.expert.workers.max(1))?;
     if r.mean() != summary.expert_deterministic_return {
         return Err(BuildError::Config(format!(
             "{}: its selection return is {} here, the build recorded {}; these are not the build's policies, or this machine does not reproduce its numbers",
