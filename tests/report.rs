@@ -1,8 +1,9 @@
-//! The report over a committed grid export (docs/results/ablation-lambda,
-//! 50 cells): the model's statistics agree with the functions they come
-//! from, the q-values are the Benjamini–Hochberg q of the table's p-values,
-//! and the rendered files keep every byte of the committed report, adding
-//! sections only.
+//! The report over committed grid exports: on docs/results/ablation-lambda
+//! (50 cells) the model's statistics agree with the functions they come
+//! from and the q-values are the Benjamini–Hochberg q of the table's
+//! p-values; and every committed report (ablation, reproduction, baselines,
+//! paper budget, Ant 3M) is what the report command writes from its export
+//! today, byte for byte.
 
 use std::path::{Path, PathBuf};
 
@@ -46,28 +47,64 @@ fn model_of_a_committed_grid() {
     }
 }
 
+/// Writes the report of the committed grid export `docs/results/GRID` and
+/// checks it against the committed report `docs/REPORT`, byte for byte:
+/// the markdown, the LaTeX tables and every figure.
+fn check_committed_report(grid: &str, report_dir: &str) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = root.join("docs/results").join(grid);
+    let plan = mgail::experiment::runner::load_plan(&dir).unwrap();
+    let out = std::env::temp_dir().join(format!("mgail-test-report-{grid}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    report::report(&dir, &plan, &out).unwrap();
+    let committed = root.join("docs").join(report_dir);
+    let regenerate = format!("regenerate with `mgail report docs/results/{grid} --out docs/{report_dir}`");
+    for name in ["report.md", "tables.tex"] {
+        let old = std::fs::read_to_string(committed.join(name)).unwrap();
+        let new = std::fs::read_to_string(out.join(name)).unwrap();
+        assert_eq!(new, old, "{report_dir}/{name}: {regenerate}");
+    }
+    let mut figures = 0;
+    for f in std::fs::read_dir(&committed).unwrap() {
+        let name = f.unwrap().file_name();
+        let name_text = name.to_string_lossy();
+        if ["curves-", "aggregate-", "final-"].iter().any(|p| name_text.starts_with(p)) {
+            let same = std::fs::read(committed.join(&name)).unwrap() == std::fs::read(out.join(&name)).unwrap();
+            assert!(same, "{report_dir}/{name_text}: {regenerate}");
+            figures += 1;
+        }
+    }
+    assert!(figures > 0, "no figures in docs/{report_dir}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
 /// The committed report is what the report command writes today, byte for
 /// byte (it was regenerated when the comparisons with GAIL and the
 /// non-expert definitions were added; its earlier tables were kept).
 #[test]
 fn rendering_keeps_the_committed_bytes() {
-    let dir = grid_dir();
-    let plan = mgail::experiment::runner::load_plan(&dir).unwrap();
-    let out = std::env::temp_dir().join(format!("mgail-test-report-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    report::report(&dir, &plan, &out).unwrap();
-    let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/ablation-lambda");
-    for name in ["report.md", "tables.tex"] {
-        let old = std::fs::read_to_string(committed.join(name)).unwrap();
-        let new = std::fs::read_to_string(out.join(name)).unwrap();
-        assert_eq!(new, old, "{name}: regenerate with `mgail report docs/results/ablation-lambda --out docs/ablation-lambda`");
-    }
-    for f in std::fs::read_dir(&committed).unwrap() {
-        let name = f.unwrap().file_name();
-        let name_text = name.to_string_lossy();
-        if ["curves-", "aggregate-", "final-"].iter().any(|p| name_text.starts_with(p)) {
-            assert_eq!(std::fs::read(committed.join(&name)).unwrap(), std::fs::read(out.join(&name)).unwrap(), "{name:?}");
-        }
-    }
-    std::fs::remove_dir_all(&out).unwrap();
+    check_committed_report("ablation-lambda", "ablation-lambda");
+}
+
+/// The baselines report (600 cells: the GAIL family, PU-GAIL and the
+/// offline methods, with the data builds' mean-action levels) is what the
+/// report command writes from the committed export, byte for byte, so that
+/// docs/baselines.md's tables, made from it, stand on the committed cells.
+#[test]
+fn baselines_report_keeps_the_committed_bytes() {
+    check_committed_report("baselines", "baselines-report");
+}
+
+/// The reproduction's report (the paper's study, 360 cells) from its
+/// committed export.
+#[test]
+fn reproduction_report_keeps_the_committed_bytes() {
+    check_committed_report("reproduction", "reproduction");
+}
+
+/// The paper-budget and Ant 3M reports from their committed exports.
+#[test]
+fn longer_budget_reports_keep_the_committed_bytes() {
+    check_committed_report("paper-budget-halfcheetah", "paper-budget-halfcheetah");
+    check_committed_report("ant-3m", "ant-3m");
 }
