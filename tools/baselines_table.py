@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes docs/baselines.md's results table from the committed report.
 
-    python3 tools/baselines_table.py [REPORT.md [DOC.md]]
+    python3 tools/baselines_table.py [--check] [REPORT.md [DOC.md]]
 
 Reads the report's "Final return (mean (SE) ...)" table and its "Final
 return" verdicts against GAIL (docs/baselines-report/report.md by default),
@@ -16,6 +16,8 @@ method's mean final return over its seeds, marked by the report's verdicts
 lays them out); and what lies between `<!-- compute-table -->` and
 `<!-- /compute-table -->` with the report's "Compute per method" table. Without the markers, or with a report whose tables are not
 where this expects them, it stops with an error and writes nothing.
+With `--check` it writes nothing and fails (exit status 1) when the doc's
+tables are not the report's (python/tests/test_docs.py runs it).
 """
 
 import re
@@ -126,11 +128,20 @@ def replace_between(text, name, table, doc):
 
 
 def main():
-    report = Path(sys.argv[1] if len(sys.argv) > 1 else "docs/baselines-report/report.md")
-    doc = Path(sys.argv[2] if len(sys.argv) > 2 else "docs/baselines.md")
+    args = sys.argv[1:]
+    check = "--check" in args
+    args = [a for a in args if a != "--check"]
+    report = Path(args[0] if len(args) > 0 else "docs/baselines-report/report.md")
+    doc = Path(args[1] if len(args) > 1 else "docs/baselines.md")
     report_text = report.read_text()
-    text = replace_between(doc.read_text(), "final-return-table", render(report_text), doc)
+    old = doc.read_text()
+    text = replace_between(old, "final-return-table", render(report_text), doc)
     text = replace_between(text, "compute-table", compute(report_text), doc)
+    if check:
+        if text != old:
+            sys.exit(f"{doc}: its tables are not {report}'s: run python3 tools/baselines_table.py")
+        print(f"{doc}: the final-return and compute tables are {report}'s")
+        return
     # Written beside the doc and renamed over it: never half a doc.
     tmp = doc.with_name(doc.name + ".tmp")
     tmp.write_text(text)
