@@ -64,17 +64,20 @@ fn check_committed_report(grid: &str, report_dir: &str) {
         let new = std::fs::read_to_string(out.join(name)).unwrap();
         assert_eq!(new, old, "{report_dir}/{name}: {regenerate}");
     }
-    let mut figures = 0;
-    for f in std::fs::read_dir(&committed).unwrap() {
-        let name = f.unwrap().file_name();
-        let name_text = name.to_string_lossy();
-        if ["curves-", "aggregate-", "final-"].iter().any(|p| name_text.starts_with(p)) {
-            let same = std::fs::read(committed.join(&name)).unwrap() == std::fs::read(out.join(&name)).unwrap();
-            assert!(same, "{report_dir}/{name_text}: {regenerate}");
-            figures += 1;
-        }
+    let figures = |d: &Path| -> std::collections::BTreeSet<String> {
+        std::fs::read_dir(d)
+            .unwrap()
+            .map(|f| f.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| ["curves-", "aggregate-", "final-"].iter().any(|p| n.starts_with(p)))
+            .collect()
+    };
+    let names = figures(&committed);
+    assert!(!names.is_empty(), "no figures in docs/{report_dir}");
+    assert_eq!(figures(&out), names, "{report_dir}: the figures written are not the committed ones; {regenerate}");
+    for name in &names {
+        let same = std::fs::read(committed.join(name)).unwrap() == std::fs::read(out.join(name)).unwrap();
+        assert!(same, "{report_dir}/{name}: {regenerate}");
     }
-    assert!(figures > 0, "no figures in docs/{report_dir}");
     std::fs::remove_dir_all(&out).unwrap();
 }
 
