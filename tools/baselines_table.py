@@ -20,6 +20,7 @@ With `--check` it writes nothing and fails (exit status 1) when the doc's
 tables are not the report's (python/tests/test_docs.py runs it).
 """
 
+import argparse
 import re
 import sys
 from pathlib import Path
@@ -128,11 +129,12 @@ def replace_between(text, name, table, doc):
 
 
 def main():
-    args = sys.argv[1:]
-    check = "--check" in args
-    args = [a for a in args if a != "--check"]
-    report = Path(args[0] if len(args) > 0 else "docs/baselines-report/report.md")
-    doc = Path(args[1] if len(args) > 1 else "docs/baselines.md")
+    parser = argparse.ArgumentParser(description="Writes docs/baselines.md's tables from the committed report.")
+    parser.add_argument("report", nargs="?", type=Path, default=Path("docs/baselines-report/report.md"))
+    parser.add_argument("doc", nargs="?", type=Path, default=Path("docs/baselines.md"))
+    parser.add_argument("--check", action="store_true", help="write nothing; fail where the doc's tables differ")
+    args = parser.parse_args()
+    check, report, doc = args.check, args.report, args.doc
     report_text = report.read_text()
     old = doc.read_text()
     text = replace_between(old, "final-return-table", render(report_text), doc)

@@ -9,7 +9,9 @@ import re
 import subprocess
 import sys
 
-DOC = pathlib.Path(__file__).resolve().parents[2] / "docs" / "python.md"
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+DOC = ROOT / "docs" / "python.md"
+TABLES = ROOT / "tools" / "baselines_table.py"
 
 
 def test_the_python_page_runs(tmp_path, monkeypatch) -> None:
@@ -24,10 +26,6 @@ def test_the_python_page_runs(tmp_path, monkeypatch) -> None:
     assert not (tmp_path / "data" / "bad.npz").exists()
 
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-TABLES = ROOT / "tools" / "baselines_table.py"
-
-
 def _check_tables(doc: pathlib.Path) -> subprocess.CompletedProcess:
     report = ROOT / "docs" / "baselines-report" / "report.md"
     return subprocess.run(
@@ -37,14 +35,15 @@ def _check_tables(doc: pathlib.Path) -> subprocess.CompletedProcess:
 
 def test_the_baselines_tables_are_the_reports() -> None:
     """docs/baselines.md's final-return and compute tables are the committed
-    report's (tools/baselines_table.py lays them out), and a changed number
-    in the doc is caught."""
+    report's (tools/baselines_table.py lays them out)."""
     doc = ROOT / "docs" / "baselines.md"
     ok = _check_tables(doc)
     assert ok.returncode == 0, ok.stderr
 
 
 def test_a_changed_baselines_table_is_caught(tmp_path) -> None:
+    """One number changed in a copy of the doc fails the check, which
+    leaves the copy as it was."""
     text = (ROOT / "docs" / "baselines.md").read_text()
     assert text.count("| 916.4 ▲ |") == 1
     changed = tmp_path / "baselines.md"
